@@ -1,1 +1,20 @@
+//! The co-simulation server: it listens for EnergyPlus, runs the lock-step
+//! exchange with a [`octopus_control::Controller`], and spawns and watches
+//! EnergyPlus itself when asked to.
+//!
+//! - [`connection`] owns a socket and yields framed lines.
+//! - [`session`] is the lock-step loop over one connection.
+//! - [`energyplus`] finds EnergyPlus, prepares a run directory and runs it.
+//! - [`trace`] records and reads the lines a session exchanged.
+//!
+//! Sessions share nothing: each has its own listener, port, directory and
+//! controller, so many can run at once on one runtime.
 
+pub mod bcvtb_home;
+pub mod connection;
+pub mod energyplus;
+pub mod session;
+pub mod trace;
+
+pub use energyplus::{EnergyPlus, RunError, RunPlan, RunReport, Version, Wiring};
+pub use session::{InputSpec, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
