@@ -33,7 +33,8 @@
 //! # Leading garbage
 //!
 //! EnergyPlus sends an error flag that precedes the first data exchange from
-//! an uninitialised buffer, so bytes of garbage come before `2 -10 `. The
+//! an uninitialised buffer, so bytes of garbage come before `2 -10 `, glued
+//! to it (`l7\xd1GlU2 -10 ` was recorded from EnergyPlus 25.2). The
 //! decoder therefore accepts a non-normal message (flag ≠ 0) that starts
 //! anywhere in the line, as long as it runs cleanly to the line's end, and
 //! reports how many bytes it skipped. A normal message must start the line:

@@ -108,7 +108,7 @@ pub fn decode_line(line: &[u8]) -> Result<Decoded, DecodeError> {
 /// the end of the line; see "Leading garbage" in the crate docs.
 fn resynchronise(line: &[u8]) -> Option<Decoded> {
     (1..line.len())
-        .filter(|&start| line[start] == b'2' && !line[start - 1].is_ascii_graphic())
+        .filter(|&start| line[start] == b'2')
         .find_map(|start| match message(&line[start..]) {
             Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded { message, skipped: start }),
             _ => None,
@@ -343,6 +343,15 @@ mod tests {
         for (line, expected) in cases {
             assert_eq!(&kind(line), expected, "{line:?}");
         }
+    }
+
+    #[test]
+    fn regression_finds_an_error_flag_glued_to_garbage() {
+        // Recorded from EnergyPlus 25.2 when variables.cfg failed validation:
+        // the garbage runs straight into the message, with no separator.
+        let decoded = decode_line(b"l7\xd1GlU2 -10 ").unwrap();
+        assert_eq!(decoded.message, Message::Error(ErrorCode::Initialization));
+        assert_eq!(decoded.skipped, 6);
     }
 
     #[test]

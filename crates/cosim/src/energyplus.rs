@@ -418,10 +418,11 @@ fn needs_expand_objects(idf: &Path) -> bool {
     std::fs::read_to_string(idf).map(|text| text.to_ascii_lowercase().contains("hvactemplate:")).unwrap_or(false)
 }
 
-/// The `** Severe **` and `** Fatal **` lines of `dir/eplusout.err`, with
-/// their `~~~` continuation lines.
+/// The `** Severe **` and `** Fatal **` lines of the run's `eplusout.err`,
+/// with their `~~~` continuation lines.
 pub fn severe_and_fatal(dir: &Path) -> Vec<String> {
-    let Ok(text) = std::fs::read_to_string(dir.join("eplusout.err")) else { return Vec::new() };
+    let Some(err_file) = err_file(dir) else { return Vec::new() };
+    let Ok(text) = std::fs::read_to_string(&err_file) else { return Vec::new() };
     let mut quoted = Vec::new();
     let mut continuing = false;
     for line in text.lines() {
@@ -439,13 +440,30 @@ pub fn severe_and_fatal(dir: &Path) -> Vec<String> {
     if quoted.len() > MOST {
         let more = quoted.len() - MOST;
         quoted.truncate(MOST);
-        quoted.push(format!("   ... and {more} more lines in {}", dir.join("eplusout.err").display()));
+        quoted.push(format!("   ... and {more} more lines in {}", err_file.display()));
     }
     quoted
 }
 
+/// `dir/eplusout.err`, or, where the user chose another `-d` (serve mode),
+/// the newest `eplusout.err` one folder down.
+fn err_file(dir: &Path) -> Option<PathBuf> {
+    let direct = dir.join("eplusout.err");
+    if direct.is_file() {
+        return Some(direct);
+    }
+    std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .map(|entry| entry.path().join("eplusout.err"))
+        .filter_map(|path| Some((path.metadata().ok()?.modified().ok()?, path)))
+        .max()
+        .map(|(_, path)| path)
+}
+
 fn count_warnings(dir: &Path) -> usize {
-    std::fs::read_to_string(dir.join("eplusout.err"))
+    err_file(dir)
+        .and_then(|path| std::fs::read_to_string(path).ok())
         .map(|text| text.lines().filter(|l| l.trim_start().starts_with("** Warning **")).count())
         .unwrap_or(0)
 }

@@ -82,7 +82,7 @@ pub struct SessionSummary {
 
 /// A session that did not reach a clean end of simulation.
 #[derive(Debug, thiserror::Error)]
-#[error("{kind} (at exchange {exchange}{})", .time.map(|t| format!(", t = {t} s")).unwrap_or_default())]
+#[error("at exchange {exchange}{}", .time.map(|t| format!(" (t = {t} s)")).unwrap_or_default())]
 pub struct SessionError {
     /// The index of the exchange that failed (0 = the first line).
     pub exchange: u64,
