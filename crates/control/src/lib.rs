@@ -127,6 +127,15 @@ pub struct Setback {
     pub occupied_hours: (f64, f64),
 }
 
+impl Setback {
+    /// Office hours for a heating and a cooling setpoint: 21/24 °C from 7 to
+    /// 19 h, set back to 15/30 °C outside them. The traces under `tests/`
+    /// were recorded with it.
+    pub fn office_default() -> Setback {
+        Setback { occupied: vec![21.0, 24.0], unoccupied: vec![15.0, 30.0], occupied_hours: (7.0, 19.0) }
+    }
+}
+
 impl Controller for Setback {
     fn start(&mut self, layout: &Layout) -> Result<(), ControlError> {
         check_arity("setback (occupied)", self.occupied.len(), layout)?;

@@ -105,9 +105,10 @@ pub enum ControllerEntry {
 }
 
 impl ControllerEntry {
-    /// The bundled test zone's default: 21/24 °C from 7 to 19 h, 15/30 °C outside.
+    /// [`Setback::office_default`].
     pub fn default_setback() -> ControllerEntry {
-        ControllerEntry::Setback { occupied: vec![21.0, 24.0], unoccupied: vec![15.0, 30.0], occupied_hours: [7.0, 19.0] }
+        let Setback { occupied, unoccupied, occupied_hours: (start, end) } = Setback::office_default();
+        ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] }
     }
 
     pub fn build(&self) -> Result<Box<dyn Controller>> {
