@@ -46,7 +46,7 @@ mod message;
 mod parse;
 
 pub use message::{encode, ErrorCode, Flag, InvalidMessage, Message, Values};
-pub use parse::{decode_line, Decoded, DecodeError, DecodeErrorKind};
+pub use parse::{decode_line, DecodeError, DecodeErrorKind, Decoded};
 
 /// The only protocol version this crate speaks; EnergyPlus 8.x to 25.x use it.
 pub const PROTOCOL_VERSION: i32 = 2;
