@@ -10,24 +10,16 @@ use harness::{chicago, energyplus, test_zone_idf, test_zone_spec, validator_pyth
 use octopus_control::{ControlError, Controller, Setback, Step};
 use octopus_cosim::bcvtb_home::BcvtbHome;
 use octopus_cosim::energyplus::run_energyplus;
-use octopus_cosim::{
-    EnergyPlus, RunError, RunPlan, SessionErrorKind, SessionOptions, Version, Wiring,
-};
+use octopus_cosim::{EnergyPlus, RunError, RunPlan, SessionErrorKind, SessionOptions, Version, Wiring};
 
 fn plan(idf: &Path, dir: &Path, energyplus: &EnergyPlus) -> RunPlan {
     RunPlan {
         idf: idf.to_owned(),
         weather: chicago(),
         dir: dir.to_owned(),
-        wiring: Wiring {
-            spec: test_zone_spec(),
-            schedule_suffix: energyplus.version.schedule_suffix().into(),
-        },
+        wiring: Wiring { spec: test_zone_spec(), schedule_suffix: energyplus.version.schedule_suffix().into() },
         connect_timeout: Duration::from_secs(60),
-        session: SessionOptions {
-            read_timeout: Duration::from_secs(20),
-            ..Default::default()
-        },
+        session: SessionOptions { read_timeout: Duration::from_secs(20), ..Default::default() },
         record: None,
     }
 }
@@ -44,63 +36,36 @@ struct SignalAt {
 impl Controller for SignalAt {
     fn decide(&mut self, step: &Step<'_>, inputs: &mut [f64]) -> Result<(), ControlError> {
         if step.index == self.at {
-            let status = std::process::Command::new("pkill")
-                .args([self.signal, "-f", &self.dir])
-                .status()
-                .unwrap();
-            assert!(
-                status.success(),
-                "pkill found the EnergyPlus of {}",
-                self.dir
-            );
+            let status = std::process::Command::new("pkill").args([self.signal, "-f", &self.dir]).status().unwrap();
+            assert!(status.success(), "pkill found the EnergyPlus of {}", self.dir);
         }
         self.inner.decide(step, inputs)
     }
 }
 
 fn still_running(dir: &str) -> bool {
-    std::process::Command::new("pgrep")
-        .args(["-f", dir])
-        .status()
-        .unwrap()
-        .success()
+    std::process::Command::new("pgrep").args(["-f", dir]).status().unwrap().success()
 }
 
 #[tokio::test]
 async fn a_three_day_run_completes_with_one_exchange_per_zone_step() {
     let energyplus = energyplus().await;
-    assert_eq!(
-        (energyplus.version.major, energyplus.version.minor),
-        (25, 2)
-    );
+    assert_eq!((energyplus.version.major, energyplus.version.minor), (25, 2));
     let scratch = tempfile::tempdir().unwrap();
     let idf = test_zone_idf(scratch.path(), 3, |text| text);
     let run_dir = scratch.path().join("run");
     let mut controller = Setback::office_default();
-    let report = run_energyplus(
-        &energyplus,
-        &plan(&idf, &run_dir, &energyplus),
-        &validator_python().await,
-        &mut controller,
-    )
-    .await
-    .expect("the run completes");
+    let report =
+        run_energyplus(&energyplus, &plan(&idf, &run_dir, &energyplus), &validator_python().await, &mut controller)
+            .await
+            .expect("the run completes");
     assert_eq!(report.summary.steps, 3 * 96);
     assert_eq!(report.summary.exchanges, 3 * 96 + 1);
     assert_eq!(report.summary.last_time, 3.0 * 86400.0);
     assert_eq!(report.summary.clamped, 0);
     // EnergyPlus ran in the run directory and left its files there.
-    for file in [
-        "socket.cfg",
-        "variables.cfg",
-        "eplusout.err",
-        "eplusout.eso",
-        "energyplus.log",
-    ] {
-        assert!(
-            run_dir.join(file).is_file(),
-            "{file} is in the run directory"
-        );
+    for file in ["socket.cfg", "variables.cfg", "eplusout.err", "eplusout.eso", "energyplus.log"] {
+        assert!(run_dir.join(file).is_file(), "{file} is in the run directory");
     }
     let err = std::fs::read_to_string(run_dir.join("eplusout.err")).unwrap();
     assert!(err.contains("EnergyPlus Completed Successfully"), "{err}");
@@ -113,36 +78,15 @@ async fn energyplus_killed_mid_run_is_an_error_and_leaves_no_process() {
     let idf = test_zone_idf(scratch.path(), 3, |text| text);
     let run_dir = scratch.path().join("killed");
     let dir = run_dir.to_string_lossy().into_owned();
-    let mut controller = SignalAt {
-        at: 100,
-        signal: "-KILL",
-        dir: dir.clone(),
-        inner: Setback::office_default(),
-    };
-    let error = run_energyplus(
-        &energyplus,
-        &plan(&idf, &run_dir, &energyplus),
-        &validator_python().await,
-        &mut controller,
-    )
-    .await
-    .expect_err("a killed EnergyPlus fails the run");
-    let RunError::Session { source, status, .. } = &error else {
-        panic!("{error:?}")
-    };
-    assert!(
-        matches!(
-            source.kind,
-            SessionErrorKind::ClosedBeforeEnd | SessionErrorKind::Read(_)
-        ),
-        "{source:?}"
-    );
+    let mut controller = SignalAt { at: 100, signal: "-KILL", dir: dir.clone(), inner: Setback::office_default() };
+    let error =
+        run_energyplus(&energyplus, &plan(&idf, &run_dir, &energyplus), &validator_python().await, &mut controller)
+            .await
+            .expect_err("a killed EnergyPlus fails the run");
+    let RunError::Session { source, status, .. } = &error else { panic!("{error:?}") };
+    assert!(matches!(source.kind, SessionErrorKind::ClosedBeforeEnd | SessionErrorKind::Read(_)), "{source:?}");
     assert!(source.exchange >= 100);
-    assert_eq!(
-        status.and_then(|s| s.signal()),
-        Some(9),
-        "EnergyPlus was reaped with its SIGKILL status"
-    );
+    assert_eq!(status.and_then(|s| s.signal()), Some(9), "EnergyPlus was reaped with its SIGKILL status");
     assert!(!still_running(&dir));
 }
 
@@ -155,28 +99,13 @@ async fn a_stalled_energyplus_times_out_and_is_killed() {
     let dir = run_dir.to_string_lossy().into_owned();
     let mut plan = plan(&idf, &run_dir, &energyplus);
     plan.session.read_timeout = Duration::from_secs(1);
-    let mut controller = SignalAt {
-        at: 50,
-        signal: "-STOP",
-        dir: dir.clone(),
-        inner: Setback::office_default(),
-    };
+    let mut controller = SignalAt { at: 50, signal: "-STOP", dir: dir.clone(), inner: Setback::office_default() };
     let started = Instant::now();
-    let error = run_energyplus(
-        &energyplus,
-        &plan,
-        &validator_python().await,
-        &mut controller,
-    )
-    .await
-    .expect_err("a stalled EnergyPlus fails the run");
-    let RunError::Session { source, status, .. } = &error else {
-        panic!("{error:?}")
-    };
-    assert!(
-        matches!(source.kind, SessionErrorKind::Timeout(t) if t == Duration::from_secs(1)),
-        "{source:?}"
-    );
+    let error = run_energyplus(&energyplus, &plan, &validator_python().await, &mut controller)
+        .await
+        .expect_err("a stalled EnergyPlus fails the run");
+    let RunError::Session { source, status, .. } = &error else { panic!("{error:?}") };
+    assert!(matches!(source.kind, SessionErrorKind::Timeout(t) if t == Duration::from_secs(1)), "{source:?}");
     assert_eq!(source.exchange, 51);
     assert_eq!(status.and_then(|s| s.signal()), Some(9));
     assert!(started.elapsed() < Duration::from_secs(30));
@@ -200,25 +129,12 @@ async fn an_idf_with_a_typo_fails_before_connecting_quoting_eplusout_err() {
     )
     .await
     .expect_err("a broken IDF fails the run");
-    let RunError::ExitedBeforeConnecting { status, errors } = &error else {
-        panic!("{error:?}")
-    };
+    let RunError::ExitedBeforeConnecting { status, errors } = &error else { panic!("{error:?}") };
     assert!(!status.success());
-    assert!(
-        errors
-            .iter()
-            .any(|l| l.contains("** Severe  **") && l.contains("ZoneControl:Thermostatt")),
-        "{errors:#?}"
-    );
-    assert!(
-        errors.iter().any(|l| l.contains("**  Fatal  **")),
-        "{errors:#?}"
-    );
+    assert!(errors.iter().any(|l| l.contains("** Severe  **") && l.contains("ZoneControl:Thermostatt")), "{errors:#?}");
+    assert!(errors.iter().any(|l| l.contains("**  Fatal  **")), "{errors:#?}");
     assert!(error.to_string().contains("eplusout.err says:"));
-    assert!(
-        started.elapsed() < Duration::from_secs(30),
-        "no wait for the connect timeout"
-    );
+    assert!(started.elapsed() < Duration::from_secs(30), "no wait for the connect timeout");
 }
 
 #[tokio::test]
@@ -228,20 +144,10 @@ async fn a_missing_weather_file_is_named_before_energyplus_starts() {
     let idf = test_zone_idf(scratch.path(), 3, |text| text);
     let mut plan = plan(&idf, &scratch.path().join("run"), &energyplus);
     plan.weather = scratch.path().join("nowhere.epw");
-    let error = run_energyplus(
-        &energyplus,
-        &plan,
-        &validator_python().await,
-        &mut Setback::office_default(),
-    )
-    .await
-    .expect_err("no weather, no run");
-    assert!(
-        error
-            .to_string()
-            .starts_with("cannot find the weather file"),
-        "{error}"
-    );
+    let error = run_energyplus(&energyplus, &plan, &validator_python().await, &mut Setback::office_default())
+        .await
+        .expect_err("no weather, no run");
+    assert!(error.to_string().starts_with("cannot find the weather file"), "{error}");
     assert!(error.to_string().contains("nowhere.epw"), "{error}");
 }
 
@@ -251,32 +157,16 @@ async fn an_energyplus_that_never_connects_times_out_and_is_reaped() {
     let fake = scratch.path().join("energyplus");
     std::fs::write(&fake, "#!/bin/sh\nexec sleep 60\n").unwrap();
     std::fs::set_permissions(&fake, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
-    let sleeper = EnergyPlus {
-        binary: fake,
-        version: Version {
-            major: 25,
-            minor: 2,
-            patch: 0,
-        },
-        found_by: "test",
-    };
+    let sleeper = EnergyPlus { binary: fake, version: Version { major: 25, minor: 2, patch: 0 }, found_by: "test" };
     let idf = test_zone_idf(scratch.path(), 3, |text| text);
     let run_dir = scratch.path().join("silent");
     let mut plan = plan(&idf, &run_dir, &sleeper);
     plan.connect_timeout = Duration::from_secs(1);
     let started = Instant::now();
-    let error = run_energyplus(
-        &sleeper,
-        &plan,
-        &validator_python().await,
-        &mut Setback::office_default(),
-    )
-    .await
-    .expect_err("no connection, no run");
-    assert!(
-        matches!(error, RunError::NeverConnected { within, .. } if within == Duration::from_secs(1)),
-        "{error:?}"
-    );
+    let error = run_energyplus(&sleeper, &plan, &validator_python().await, &mut Setback::office_default())
+        .await
+        .expect_err("no connection, no run");
+    assert!(matches!(error, RunError::NeverConnected { within, .. } if within == Duration::from_secs(1)), "{error:?}");
     assert!(started.elapsed() < Duration::from_secs(10));
     assert!(!still_running(&run_dir.to_string_lossy()));
 }
@@ -312,12 +202,6 @@ async fn the_java_stand_in_really_validates_variables_cfg_against_the_dtd() {
         assert!(!output.status.success(), "{bad}");
         assert!(!output.stderr.is_empty());
     }
-    let other = std::process::Command::new(home.bin.join("java"))
-        .arg("-version")
-        .output()
-        .unwrap();
-    assert!(
-        !other.status.success(),
-        "the stand-in runs nothing but the validator"
-    );
+    let other = std::process::Command::new(home.bin.join("java")).arg("-version").output().unwrap();
+    assert!(!other.status.success(), "the stand-in runs nothing but the validator");
 }

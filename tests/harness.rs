@@ -10,19 +10,14 @@ use octopus_control::Controller;
 use octopus_cosim::connection::Connection;
 use octopus_cosim::session::run_session;
 use octopus_cosim::trace::{read_trace, Direction, Recorder, TraceLine};
-use octopus_cosim::{
-    EnergyPlus, InputSpec, SessionError, SessionOptions, SessionSpec, SessionSummary,
-};
+use octopus_cosim::{EnergyPlus, InputSpec, SessionError, SessionOptions, SessionSpec, SessionSummary};
 use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::task::JoinHandle;
 
 /// The checkout's root.
 pub fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("tests/ sits in the checkout")
-        .to_owned()
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the checkout").to_owned()
 }
 
 /// A trace under `tests/traces`.
@@ -32,28 +27,15 @@ pub fn trace(name: &str) -> Vec<TraceLine> {
 
 /// What the bundled test zone exchanges (energyplus_models/test_zone/test_zone.toml).
 pub fn test_zone_spec() -> SessionSpec {
-    let input = |schedule: &str, min, max| InputSpec {
-        schedule: schedule.into(),
-        min,
-        max,
-    };
-    let output = |key: &str, name: &str| OutputVariable {
-        key: key.into(),
-        name: name.into(),
-    };
+    let input = |schedule: &str, min, max| InputSpec { schedule: schedule.into(), min, max };
+    let output = |key: &str, name: &str| OutputVariable { key: key.into(), name: name.into() };
     SessionSpec {
         inputs: vec![input("HtgSP", 10.0, 30.0), input("ClgSP", 18.0, 40.0)],
         outputs: vec![
             output("Environment", "Site Outdoor Air Drybulb Temperature"),
             output("ZONE ONE", "Zone Mean Air Temperature"),
-            output(
-                "ZONE ONE Ideal Loads",
-                "Zone Ideal Loads Supply Air Total Heating Energy",
-            ),
-            output(
-                "ZONE ONE Ideal Loads",
-                "Zone Ideal Loads Supply Air Total Cooling Energy",
-            ),
+            output("ZONE ONE Ideal Loads", "Zone Ideal Loads Supply Air Total Heating Energy"),
+            output("ZONE ONE Ideal Loads", "Zone Ideal Loads Supply Air Total Cooling Energy"),
         ],
     }
 }
@@ -66,23 +48,13 @@ pub async fn serve_once<C: Controller + 'static>(
     options: SessionOptions,
     record: Option<PathBuf>,
 ) -> (SocketAddr, JoinHandle<Result<SessionSummary, SessionError>>) {
-    let listener = TcpListener::bind((Ipv4Addr::LOCALHOST, 0))
-        .await
-        .expect("bind on loopback");
+    let listener = TcpListener::bind((Ipv4Addr::LOCALHOST, 0)).await.expect("bind on loopback");
     let address = listener.local_addr().unwrap();
     let session = tokio::spawn(async move {
         let (stream, _) = listener.accept().await.expect("a client connects");
-        let mut recorder =
-            record.map(|path| Recorder::create(&path, false).expect("create the trace"));
+        let mut recorder = record.map(|path| Recorder::create(&path, false).expect("create the trace"));
         let mut connection = Connection::new(stream, options.max_line);
-        let outcome = run_session(
-            &mut connection,
-            &spec,
-            &mut controller,
-            &options,
-            recorder.as_mut(),
-        )
-        .await;
+        let outcome = run_session(&mut connection, &spec, &mut controller, &options, recorder.as_mut()).await;
         if let Some(recorder) = recorder {
             recorder.finish().unwrap();
         }
@@ -95,11 +67,7 @@ pub async fn serve_once<C: Controller + 'static>(
 #[derive(Debug, PartialEq)]
 pub enum Divergence {
     /// The server sent `got` where the trace has `expected` (trace line `index`).
-    Reply {
-        index: usize,
-        expected: String,
-        got: String,
-    },
+    Reply { index: usize, expected: String, got: String },
     /// The server closed the connection where the trace has a reply.
     Closed { index: usize, expected: String },
 }
@@ -114,16 +82,11 @@ pub struct Replayed {
 /// The fake EnergyPlus: connects to `address` and plays EnergyPlus's side of
 /// `trace`, checking every server line against the recorded one.
 pub async fn play(trace: &[TraceLine], address: SocketAddr) -> Result<Replayed, Divergence> {
-    let stream = TcpStream::connect(address)
-        .await
-        .expect("connect to the server");
+    let stream = TcpStream::connect(address).await.expect("connect to the server");
     stream.set_nodelay(true).unwrap();
     let (read, mut write) = stream.into_split();
     let mut read = BufReader::new(read);
-    let mut replayed = Replayed {
-        sent: 0,
-        replies: 0,
-    };
+    let mut replayed = Replayed { sent: 0, replies: 0 };
     let mut line = Vec::new();
     for (index, traced) in trace.iter().enumerate() {
         match traced.direction {
@@ -146,11 +109,7 @@ pub async fn play(trace: &[TraceLine], address: SocketAddr) -> Result<Replayed, 
                 }
                 let got = line.strip_suffix(b"\n").unwrap_or(&line);
                 if got != traced.bytes.as_slice() {
-                    return Err(Divergence::Reply {
-                        index,
-                        expected,
-                        got: String::from_utf8_lossy(got).into_owned(),
-                    });
+                    return Err(Divergence::Reply { index, expected, got: String::from_utf8_lossy(got).into_owned() });
                 }
                 replayed.replies += 1;
             }
@@ -184,18 +143,10 @@ pub fn chicago() -> PathBuf {
 /// A copy of the test zone's IDF in `dir` whose run period is 1 January to
 /// `last_day` January, with `edit` applied to its text.
 pub fn test_zone_idf(dir: &Path, last_day: u32, edit: impl FnOnce(String) -> String) -> PathBuf {
-    let text =
-        std::fs::read_to_string(repo_root().join("energyplus_models/test_zone/test_zone.idf"))
-            .unwrap();
+    let text = std::fs::read_to_string(repo_root().join("energyplus_models/test_zone/test_zone.idf")).unwrap();
     let marker = "  31,                      !- End Day of Month";
-    assert!(
-        text.contains(marker),
-        "the test zone's run period has changed; update the test harness"
-    );
-    let text = text.replace(
-        marker,
-        &format!("  {last_day},                       !- End Day of Month"),
-    );
+    assert!(text.contains(marker), "the test zone's run period has changed; update the test harness");
+    let text = text.replace(marker, &format!("  {last_day},                       !- End Day of Month"));
     let path = dir.join("test_zone_short.idf");
     std::fs::write(&path, edit(text)).unwrap();
     path

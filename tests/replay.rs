@@ -13,16 +13,9 @@ const JANUARY: &str = "test_zone_january_setback.trace";
 #[tokio::test]
 async fn a_recorded_january_replays_with_identical_replies() {
     let lines = trace(JANUARY);
-    let (address, session) = serve_once(
-        test_zone_spec(),
-        Setback::office_default(),
-        SessionOptions::default(),
-        None,
-    )
-    .await;
-    let replayed = play(&lines, address)
-        .await
-        .expect("every reply matches the recording");
+    let (address, session) =
+        serve_once(test_zone_spec(), Setback::office_default(), SessionOptions::default(), None).await;
+    let replayed = play(&lines, address).await.expect("every reply matches the recording");
     let summary = session.await.unwrap().expect("the session ends cleanly");
 
     // January: 31 days of 96 zone steps, plus the warm-up exchange at t = 0,
@@ -38,19 +31,10 @@ async fn a_recorded_january_replays_with_identical_replies() {
 async fn a_different_controller_diverges_at_the_first_reply() {
     // Guards the harness itself: a replay that compared nothing would pass.
     let lines = trace(JANUARY);
-    let (address, _session) = serve_once(
-        test_zone_spec(),
-        Fixed::new(vec![20.0, 25.0]),
-        SessionOptions::default(),
-        None,
-    )
-    .await;
+    let (address, _session) =
+        serve_once(test_zone_spec(), Fixed::new(vec![20.0, 25.0]), SessionOptions::default(), None).await;
     match play(&lines, address).await {
-        Err(Divergence::Reply {
-            index,
-            expected,
-            got,
-        }) => {
+        Err(Divergence::Reply { index, expected, got }) => {
             assert_eq!(index, 1);
             assert_eq!(expected, "2 0 2 0 0 0e+00 1.5e+01 3e+01 ");
             assert_eq!(got, "2 0 2 0 0 0e+00 2e+01 2.5e+01 ");
@@ -64,21 +48,13 @@ async fn recording_a_replay_reproduces_the_trace() {
     let lines = trace(JANUARY);
     let dir = tempfile::tempdir().unwrap();
     let again = dir.path().join("again.trace");
-    let (address, session) = serve_once(
-        test_zone_spec(),
-        Setback::office_default(),
-        SessionOptions::default(),
-        Some(again.clone()),
-    )
-    .await;
+    let (address, session) =
+        serve_once(test_zone_spec(), Setback::office_default(), SessionOptions::default(), Some(again.clone())).await;
     play(&lines, address).await.unwrap();
     session.await.unwrap().unwrap();
     let rerecorded = read_trace(&again).unwrap();
     let strip = |lines: &[octopus_cosim::trace::TraceLine]| {
-        lines
-            .iter()
-            .map(|l| (l.direction, l.bytes.clone()))
-            .collect::<Vec<_>>()
+        lines.iter().map(|l| (l.direction, l.bytes.clone())).collect::<Vec<_>>()
     };
     assert_eq!(strip(&rerecorded), strip(&lines));
 }
@@ -88,46 +64,15 @@ async fn an_energyplus_error_flag_behind_garbage_is_acknowledged_and_reported() 
     // Recorded from EnergyPlus 25.2 whose variables.cfg failed validation:
     // `<garbage>2 -10 ` then `<garbage>2 -1 `, each waiting for a reply.
     let lines = trace("test_zone_invalid_variables_cfg.trace");
-    assert!(
-        lines[0].bytes.iter().any(|b| !b.is_ascii()),
-        "the recording keeps the garbage bytes"
-    );
-    let (address, session) = serve_once(
-        test_zone_spec(),
-        Setback::office_default(),
-        SessionOptions::default(),
-        None,
-    )
-    .await;
-    let replayed = play(&lines, address)
-        .await
-        .expect("both flags are acknowledged");
+    assert!(lines[0].bytes.iter().any(|b| !b.is_ascii()), "the recording keeps the garbage bytes");
+    let (address, session) =
+        serve_once(test_zone_spec(), Setback::office_default(), SessionOptions::default(), None).await;
+    let replayed = play(&lines, address).await.expect("both flags are acknowledged");
     assert_eq!(replayed.replies, 2);
-    let error = session
-        .await
-        .unwrap()
-        .expect_err("an EnergyPlus error fails the session");
-    assert!(
-        matches!(
-            error.kind,
-            SessionErrorKind::Reported(ErrorCode::Initialization)
-        ),
-        "{error:?}"
-    );
+    let error = session.await.unwrap().expect_err("an EnergyPlus error fails the session");
+    assert!(matches!(error.kind, SessionErrorKind::Reported(ErrorCode::Initialization)), "{error:?}");
     assert_eq!(error.exchange, 0);
-    let replies: Vec<_> = lines
-        .iter()
-        .filter(|l| l.direction == Direction::FromServer)
-        .collect();
-    let flags: Vec<_> = replies
-        .iter()
-        .map(|l| octopus_bcvtb::decode_line(&l.bytes).unwrap().message)
-        .collect();
-    assert_eq!(
-        flags,
-        [
-            Message::Error(ErrorCode::Initialization),
-            Message::Error(ErrorCode::Terminated)
-        ]
-    );
+    let replies: Vec<_> = lines.iter().filter(|l| l.direction == Direction::FromServer).collect();
+    let flags: Vec<_> = replies.iter().map(|l| octopus_bcvtb::decode_line(&l.bytes).unwrap().message).collect();
+    assert_eq!(flags, [Message::Error(ErrorCode::Initialization), Message::Error(ErrorCode::Terminated)]);
 }

@@ -34,10 +34,7 @@ struct Client {
 impl Client {
     async fn connect(address: std::net::SocketAddr) -> Client {
         let (read, write) = TcpStream::connect(address).await.unwrap().into_split();
-        Client {
-            read: BufReader::new(read),
-            write,
-        }
+        Client { read: BufReader::new(read), write }
     }
 
     async fn send(&mut self, bytes: &[u8]) {
@@ -87,137 +84,70 @@ async fn malformed_line_is_a_decode_error_naming_the_exchange_and_text() {
     .await;
     assert_eq!(replies.len(), 1);
     assert_eq!(error.exchange, 1);
-    let SessionErrorKind::Decode(decode) = &error.kind else {
-        panic!("{error:?}")
-    };
-    assert_eq!(
-        decode.kind,
-        DecodeErrorKind::Malformed {
-            expected: "double",
-            at: 17
-        }
-    );
+    let SessionErrorKind::Decode(decode) = &error.kind else { panic!("{error:?}") };
+    assert_eq!(decode.kind, DecodeErrorKind::Malformed { expected: "double", at: 17 });
     let text = format!("{}: {}: {}", error, error.kind, decode);
-    assert!(
-        text.contains("at exchange 1 (t = 0 s)") && text.contains("\"2 0 4 0 0 900 -5 oops 1 0\""),
-        "{text}"
-    );
+    assert!(text.contains("at exchange 1 (t = 0 s)") && text.contains("\"2 0 4 0 0 900 -5 oops 1 0\""), "{text}");
 }
 
 #[tokio::test]
 async fn wrong_value_count_is_refused() {
-    let (error, _) = failing_session(
-        test_zone_spec(),
-        Setback::office_default(),
-        &[b"2 0 3 0 0 0 1.0 2.0 3.0\n"],
-    )
-    .await;
-    assert!(
-        matches!(
-            error.kind,
-            SessionErrorKind::WrongOutputCount {
-                expected: 4,
-                found: 3,
-                ..
-            }
-        ),
-        "{error:?}"
-    );
+    let (error, _) =
+        failing_session(test_zone_spec(), Setback::office_default(), &[b"2 0 3 0 0 0 1.0 2.0 3.0\n"]).await;
+    assert!(matches!(error.kind, SessionErrorKind::WrongOutputCount { expected: 4, found: 3, .. }), "{error:?}");
 }
 
 #[tokio::test]
 async fn over_long_line_is_refused_without_waiting_for_its_end() {
     let long = vec![b'2'; 70 * 1024];
     let (error, _) = failing_session(test_zone_spec(), Setback::office_default(), &[&long]).await;
-    assert!(
-        matches!(
-            error.kind,
-            SessionErrorKind::Read(ConnectionError::LineTooLong(_))
-        ),
-        "{error:?}"
-    );
+    assert!(matches!(error.kind, SessionErrorKind::Read(ConnectionError::LineTooLong(_))), "{error:?}");
 }
 
 #[tokio::test]
 async fn non_finite_values_from_energyplus_are_refused() {
-    let (error, _) = failing_session(
-        test_zone_spec(),
-        Setback::office_default(),
-        &[b"2 0 4 0 0 0 -5.0 nan 1000.0 0.0\n"],
-    )
-    .await;
-    let SessionErrorKind::Decode(decode) = &error.kind else {
-        panic!("{error:?}")
-    };
+    let (error, _) =
+        failing_session(test_zone_spec(), Setback::office_default(), &[b"2 0 4 0 0 0 -5.0 nan 1000.0 0.0\n"]).await;
+    let SessionErrorKind::Decode(decode) = &error.kind else { panic!("{error:?}") };
     assert_eq!(decode.kind, DecodeErrorKind::NonFinite { index: Some(1) });
 }
 
 #[tokio::test]
 async fn unknown_flag_is_refused() {
-    let (error, _) =
-        failing_session(test_zone_spec(), Setback::office_default(), &[b"2 5 \n"]).await;
-    let SessionErrorKind::Decode(decode) = &error.kind else {
-        panic!("{error:?}")
-    };
+    let (error, _) = failing_session(test_zone_spec(), Setback::office_default(), &[b"2 5 \n"]).await;
+    let SessionErrorKind::Decode(decode) = &error.kind else { panic!("{error:?}") };
     assert_eq!(decode.kind, DecodeErrorKind::UnknownFlag(5));
 }
 
 #[tokio::test]
 async fn a_client_closing_mid_run_ends_the_session() {
-    let (error, replies) = failing_session(
-        test_zone_spec(),
-        Setback::office_default(),
-        &[data(0.0).as_bytes(), data(900.0).as_bytes()],
-    )
-    .await;
+    let (error, replies) =
+        failing_session(test_zone_spec(), Setback::office_default(), &[data(0.0).as_bytes(), data(900.0).as_bytes()])
+            .await;
     assert_eq!(replies.len(), 2);
-    assert!(
-        matches!(error.kind, SessionErrorKind::ClosedBeforeEnd),
-        "{error:?}"
-    );
+    assert!(matches!(error.kind, SessionErrorKind::ClosedBeforeEnd), "{error:?}");
     assert_eq!((error.exchange, error.time), (2, Some(900.0)));
 }
 
 #[tokio::test]
 async fn a_client_closing_mid_line_ends_the_session() {
-    let (error, _) = failing_session(
-        test_zone_spec(),
-        Setback::office_default(),
-        &[data(0.0).as_bytes(), b"2 0 4 0"],
-    )
-    .await;
-    assert!(
-        matches!(
-            error.kind,
-            SessionErrorKind::Read(ConnectionError::ClosedMidLine(_))
-        ),
-        "{error:?}"
-    );
+    let (error, _) =
+        failing_session(test_zone_spec(), Setback::office_default(), &[data(0.0).as_bytes(), b"2 0 4 0"]).await;
+    assert!(matches!(error.kind, SessionErrorKind::Read(ConnectionError::ClosedMidLine(_))), "{error:?}");
 }
 
 #[tokio::test]
 async fn a_stalled_client_times_out() {
-    let (address, session) =
-        serve_once(test_zone_spec(), Setback::office_default(), quick(), None).await;
+    let (address, session) = serve_once(test_zone_spec(), Setback::office_default(), quick(), None).await;
     let mut client = Client::connect(address).await;
     client.send(data(0.0).as_bytes()).await;
     assert!(client.reply().await.is_some());
     let started = Instant::now();
     // Send nothing more, but keep the socket open.
-    let error = session
-        .await
-        .unwrap()
-        .expect_err("a stall must end the session");
-    assert!(
-        matches!(error.kind, SessionErrorKind::Timeout(t) if t == Duration::from_millis(300)),
-        "{error:?}"
-    );
+    let error = session.await.unwrap().expect_err("a stall must end the session");
+    assert!(matches!(error.kind, SessionErrorKind::Timeout(t) if t == Duration::from_millis(300)), "{error:?}");
     assert!(started.elapsed() < Duration::from_secs(5));
-    assert_eq!(
-        client.reply().await,
-        None,
-        "the server hangs up on a stalled client"
-    );
+    assert_eq!(client.reply().await, None, "the server hangs up on a stalled client");
 }
 
 /// A controller that misbehaves at its second decision.
@@ -237,21 +167,11 @@ impl Controller for Returns {
 async fn regression_nan_from_the_controller_is_never_sent() {
     // EnergyPlus accepts a NaN setpoint and crashes much later; the server
     // must refuse to send one.
-    let (error, replies) = failing_session(
-        test_zone_spec(),
-        Returns(f64::NAN, 25.0),
-        &[data(0.0).as_bytes(), data(900.0).as_bytes()],
-    )
-    .await;
-    assert_eq!(
-        replies,
-        ["2 0 2 0 0 0e+00 2e+01 2.5e+01 \n"],
-        "only the good reply went out"
-    );
-    assert!(
-        matches!(&error.kind, SessionErrorKind::NonFiniteInput { input, .. } if input == "HtgSP"),
-        "{error:?}"
-    );
+    let (error, replies) =
+        failing_session(test_zone_spec(), Returns(f64::NAN, 25.0), &[data(0.0).as_bytes(), data(900.0).as_bytes()])
+            .await;
+    assert_eq!(replies, ["2 0 2 0 0 0e+00 2e+01 2.5e+01 \n"], "only the good reply went out");
+    assert!(matches!(&error.kind, SessionErrorKind::NonFiniteInput { input, .. } if input == "HtgSP"), "{error:?}");
 }
 
 #[tokio::test]
@@ -273,16 +193,12 @@ async fn out_of_range_controller_values_are_clamped_and_counted() {
 
 #[tokio::test]
 async fn out_of_range_reply_is_the_bound() {
-    let (address, _session) =
-        serve_once(test_zone_spec(), Returns(99.0, -5.0), quick(), None).await;
+    let (address, _session) = serve_once(test_zone_spec(), Returns(99.0, -5.0), quick(), None).await;
     let mut client = Client::connect(address).await;
     client.send(data(0.0).as_bytes()).await;
     client.reply().await.unwrap();
     client.send(data(900.0).as_bytes()).await;
-    assert_eq!(
-        client.reply().await.as_deref(),
-        Some("2 0 2 0 0 9e+02 3e+01 1.8e+01 \n")
-    );
+    assert_eq!(client.reply().await.as_deref(), Some("2 0 2 0 0 9e+02 3e+01 1.8e+01 \n"));
 }
 
 #[tokio::test]
@@ -295,10 +211,7 @@ async fn a_failing_controller_ends_its_session() {
     }
     let (error, replies) = failing_session(test_zone_spec(), Broken, &[data(0.0).as_bytes()]).await;
     assert!(replies.is_empty());
-    assert!(
-        matches!(error.kind, SessionErrorKind::Controller(_)),
-        "{error:?}"
-    );
+    assert!(matches!(error.kind, SessionErrorKind::Controller(_)), "{error:?}");
 }
 
 #[tokio::test]
@@ -306,27 +219,13 @@ async fn many_sessions_at_once_do_not_cross_and_a_failing_one_spares_the_rest() 
     let january = trace("test_zone_january_setback.trace");
     let mut sessions = Vec::new();
     for _ in 0..6 {
-        sessions.push(
-            serve_once(
-                test_zone_spec(),
-                Setback::office_default(),
-                SessionOptions::default(),
-                None,
-            )
-            .await,
-        );
+        sessions.push(serve_once(test_zone_spec(), Setback::office_default(), SessionOptions::default(), None).await);
     }
     // Two more sessions with their own controllers, one of them broken by
     // a client that sends garbage.
-    let (fixed_address, fixed_session) = serve_once(
-        test_zone_spec(),
-        Fixed::new(vec![19.0, 27.0]),
-        quick(),
-        None,
-    )
-    .await;
-    let (bad_address, bad_session) =
-        serve_once(test_zone_spec(), Setback::office_default(), quick(), None).await;
+    let (fixed_address, fixed_session) =
+        serve_once(test_zone_spec(), Fixed::new(vec![19.0, 27.0]), quick(), None).await;
+    let (bad_address, bad_session) = serve_once(test_zone_spec(), Setback::office_default(), quick(), None).await;
 
     let replays: Vec<_> = sessions
         .iter()
@@ -356,10 +255,7 @@ async fn many_sessions_at_once_do_not_cross_and_a_failing_one_spares_the_rest() 
     });
 
     for replay in replays {
-        replay
-            .await
-            .unwrap()
-            .expect("each replay gets exactly its own replies");
+        replay.await.unwrap().expect("each replay gets exactly its own replies");
     }
     for (_, session) in sessions {
         assert_eq!(session.await.unwrap().unwrap().steps, 31 * 96);
@@ -367,18 +263,11 @@ async fn many_sessions_at_once_do_not_cross_and_a_failing_one_spares_the_rest() 
     let fixed_replies = fixed.await.unwrap();
     for (step, reply) in fixed_replies.iter().enumerate() {
         let time = time_field(step as f64 * 900.0);
-        assert_eq!(
-            *reply,
-            format!("2 0 2 0 0 {time} 1.9e+01 2.7e+01 \n"),
-            "reply {step} of the fixed session"
-        );
+        assert_eq!(*reply, format!("2 0 2 0 0 {time} 1.9e+01 2.7e+01 \n"), "reply {step} of the fixed session");
     }
     assert_eq!(fixed_session.await.unwrap().unwrap().steps, 199);
     assert_eq!(bad.await.unwrap(), None, "the garbage client is hung up on");
-    assert!(matches!(
-        bad_session.await.unwrap().unwrap_err().kind,
-        SessionErrorKind::Decode(_)
-    ));
+    assert!(matches!(bad_session.await.unwrap().unwrap_err().kind, SessionErrorKind::Decode(_)));
 }
 
 /// How the encoder writes a time stamp.

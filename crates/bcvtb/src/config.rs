@@ -71,10 +71,7 @@ mod tests {
     #[test]
     fn socket_cfg_names_host_and_port() {
         let text = socket_cfg("127.0.0.1:40123".parse().unwrap());
-        assert!(
-            text.contains("<socket port=\"40123\" hostname=\"127.0.0.1\"/>"),
-            "{text}"
-        );
+        assert!(text.contains("<socket port=\"40123\" hostname=\"127.0.0.1\"/>"), "{text}");
         assert!(text.starts_with("<?xml"));
     }
 
@@ -82,17 +79,12 @@ mod tests {
     fn variables_cfg_lists_inputs_then_outputs_escaped() {
         let variables = Variables {
             inputs: vec!["HtgSP_xi_dy_".into(), "A&B".into()],
-            outputs: vec![OutputVariable {
-                key: "ZONE <1>".into(),
-                name: "Zone Mean Air Temperature".into(),
-            }],
+            outputs: vec![OutputVariable { key: "ZONE <1>".into(), name: "Zone Mean Air Temperature".into() }],
         };
         let text = variables_cfg(&variables);
         let htg = text.find("schedule=\"HtgSP_xi_dy_\"").unwrap();
         let amp = text.find("schedule=\"A&amp;B\"").unwrap();
-        let out = text
-            .find("name=\"ZONE &lt;1&gt;\" type=\"Zone Mean Air Temperature\"")
-            .unwrap();
+        let out = text.find("name=\"ZONE &lt;1&gt;\" type=\"Zone Mean Air Temperature\"").unwrap();
         assert!(htg < amp && amp < out, "{text}");
         assert!(text.contains("<!DOCTYPE BCVTB-variables SYSTEM \"variables.dtd\">"));
     }

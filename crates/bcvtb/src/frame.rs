@@ -28,10 +28,7 @@ pub fn next_line(buffer: &mut BytesMut, max_line: usize) -> Result<Option<Bytes>
             buffer.advance(1);
             Ok(Some(line))
         }
-        None if buffer.len() > max_line => Err(LineTooLong {
-            max: max_line,
-            excerpt: crate::parse::excerpt(buffer),
-        }),
+        None if buffer.len() > max_line => Err(LineTooLong { max: max_line, excerpt: crate::parse::excerpt(buffer) }),
         None => Ok(None),
     }
 }
@@ -43,14 +40,8 @@ mod tests {
     #[test]
     fn splits_complete_lines_and_keeps_the_rest() {
         let mut buffer = BytesMut::from(&b"2 1 \n2 0 0 0 0 0 \npartial"[..]);
-        assert_eq!(
-            next_line(&mut buffer, 100).unwrap().as_deref(),
-            Some(&b"2 1 "[..])
-        );
-        assert_eq!(
-            next_line(&mut buffer, 100).unwrap().as_deref(),
-            Some(&b"2 0 0 0 0 0 "[..])
-        );
+        assert_eq!(next_line(&mut buffer, 100).unwrap().as_deref(), Some(&b"2 1 "[..]));
+        assert_eq!(next_line(&mut buffer, 100).unwrap().as_deref(), Some(&b"2 0 0 0 0 0 "[..]));
         assert_eq!(next_line(&mut buffer, 100).unwrap(), None);
         assert_eq!(&buffer[..], b"partial");
     }
@@ -58,10 +49,7 @@ mod tests {
     #[test]
     fn a_line_of_exactly_the_maximum_is_accepted() {
         let mut buffer = BytesMut::from(&b"12345\n"[..]);
-        assert_eq!(
-            next_line(&mut buffer, 5).unwrap().as_deref(),
-            Some(&b"12345"[..])
-        );
+        assert_eq!(next_line(&mut buffer, 5).unwrap().as_deref(), Some(&b"12345"[..]));
     }
 
     #[test]

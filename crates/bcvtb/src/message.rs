@@ -104,12 +104,7 @@ impl Values {
         if let Some((index, &value)) = doubles.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(InvalidMessage::NonFiniteValue { index, value });
         }
-        Ok(Values {
-            time,
-            doubles,
-            integers,
-            booleans,
-        })
+        Ok(Values { time, doubles, integers, booleans })
     }
 
     /// Seconds since the start of the run period.
@@ -195,14 +190,19 @@ fn push_field(line: &mut String, field: fmt::Arguments<'_>) {
 fn push_double(line: &mut String, value: f64) {
     // Rust's `{:e}` is the shortest round-trip form, but with a bare exponent
     // ("2.1e1"); C readers accept that too, yet the sign and two digits keep
-    // the line in the form every BCVTB peer writes and expects.
-    let shortest = format!("{value:e}");
-    let (mantissa, exponent) = shortest
-        .split_once('e')
-        .expect("`{:e}` always writes an exponent");
-    let exponent: i32 = exponent.parse().expect("`{:e}` writes an integer exponent");
-    let sign = if exponent < 0 { '-' } else { '+' };
-    let _ = write!(line, "{mantissa}e{sign}{:02}", exponent.unsigned_abs());
+    // the line in the form every BCVTB peer writes and expects. The exponent
+    // is rewritten in place to spare an allocation per value.
+    let start = line.len();
+    let _ = write!(line, "{value:e}");
+    let e = start + line[start..].find('e').expect("`{:e}` always writes an exponent");
+    let exponent: i32 = line[e + 1..].parse().expect("`{:e}` writes an integer exponent");
+    line.truncate(e + 1);
+    line.push(if exponent < 0 { '-' } else { '+' });
+    let magnitude = exponent.unsigned_abs();
+    if magnitude < 10 {
+        line.push('0');
+    }
+    let _ = write!(line, "{magnitude}");
     line.push(' ');
 }
 
@@ -223,18 +223,10 @@ mod tests {
             (Message::Error(ErrorCode::Terminated), "2 -1 \n"),
             (Message::Error(ErrorCode::Initialization), "2 -10 \n"),
             (Message::Error(ErrorCode::TimeIntegration), "2 -20 \n"),
+            (Message::Normal(Values::new(900.0, vec![21.0, -0.5]).unwrap()), "2 0 2 0 0 9e+02 2.1e+01 -5e-01 \n"),
+            (Message::Normal(Values::new(0.0, vec![]).unwrap()), "2 0 0 0 0 0e+00 \n"),
             (
-                Message::Normal(Values::new(900.0, vec![21.0, -0.5]).unwrap()),
-                "2 0 2 0 0 9e+02 2.1e+01 -5e-01 \n",
-            ),
-            (
-                Message::Normal(Values::new(0.0, vec![]).unwrap()),
-                "2 0 0 0 0 0e+00 \n",
-            ),
-            (
-                Message::Normal(
-                    Values::with_all(1.5, vec![1e-300], vec![-3], vec![true, false]).unwrap(),
-                ),
+                Message::Normal(Values::with_all(1.5, vec![1e-300], vec![-3], vec![true, false]).unwrap()),
                 "2 0 1 1 2 1.5e+00 1e-300 -3 1 0 \n",
             ),
         ];
@@ -245,17 +237,11 @@ mod tests {
 
     #[test]
     fn values_refuse_non_finite_numbers() {
-        assert!(matches!(
-            Values::new(f64::NAN, vec![]),
-            Err(InvalidMessage::NonFiniteTime(_))
-        ));
+        assert!(matches!(Values::new(f64::NAN, vec![]), Err(InvalidMessage::NonFiniteTime(_))));
         assert!(matches!(
             Values::new(0.0, vec![1.0, f64::INFINITY]),
             Err(InvalidMessage::NonFiniteValue { index: 1, .. })
         ));
-        assert!(matches!(
-            Values::new(0.0, vec![f64::NAN]),
-            Err(InvalidMessage::NonFiniteValue { index: 0, .. })
-        ));
+        assert!(matches!(Values::new(0.0, vec![f64::NAN]), Err(InvalidMessage::NonFiniteValue { index: 0, .. })));
     }
 }

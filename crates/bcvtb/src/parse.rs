@@ -55,10 +55,7 @@ const EXCERPT_BYTES: usize = 80;
 
 impl DecodeError {
     fn new(kind: DecodeErrorKind, line: &[u8]) -> DecodeError {
-        DecodeError {
-            kind,
-            excerpt: excerpt(line),
-        }
+        DecodeError { kind, excerpt: excerpt(line) }
     }
 }
 
@@ -80,19 +77,13 @@ impl fmt::Display for DecodeErrorKind {
                 write!(f, "malformed message: expected {expected} at byte {at}")
             }
             DecodeErrorKind::UnsupportedVersion(v) => {
-                write!(
-                    f,
-                    "protocol version {v} is not supported (only {PROTOCOL_VERSION})"
-                )
+                write!(f, "protocol version {v} is not supported (only {PROTOCOL_VERSION})")
             }
             DecodeErrorKind::UnknownFlag(flag) => {
                 write!(f, "unknown flag {flag} (expected 0, 1, -1, -10 or -20)")
             }
             DecodeErrorKind::CountMismatch { declared, found } => {
-                write!(
-                    f,
-                    "header declares {declared} values but the line has {found}"
-                )
+                write!(f, "header declares {declared} values but the line has {found}")
             }
             DecodeErrorKind::NonFinite { index: None } => {
                 write!(f, "time stamp is not a finite number")
@@ -111,10 +102,7 @@ pub fn decode_line(line: &[u8]) -> Result<Decoded, DecodeError> {
         return Err(DecodeError::new(DecodeErrorKind::Empty, line));
     }
     match message(trimmed) {
-        Ok(message) => Ok(Decoded {
-            message,
-            skipped: 0,
-        }),
+        Ok(message) => Ok(Decoded { message, skipped: 0 }),
         Err(kind) => resynchronise(trimmed).ok_or_else(|| DecodeError::new(kind, line)),
     }
 }
@@ -122,15 +110,10 @@ pub fn decode_line(line: &[u8]) -> Result<Decoded, DecodeError> {
 /// Finds a non-normal message that starts after leading garbage and runs to
 /// the end of the line; see "Leading garbage" in the crate docs.
 fn resynchronise(line: &[u8]) -> Option<Decoded> {
-    (1..line.len())
-        .filter(|&start| line[start] == b'2')
-        .find_map(|start| match message(&line[start..]) {
-            Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded {
-                message,
-                skipped: start,
-            }),
-            _ => None,
-        })
+    (1..line.len()).filter(|&start| line[start] == b'2').find_map(|start| match message(&line[start..]) {
+        Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded { message, skipped: start }),
+        _ => None,
+    })
 }
 
 fn trim_line_end(line: &[u8]) -> &[u8] {
@@ -142,38 +125,26 @@ fn trim_line_end(line: &[u8]) -> &[u8] {
 /// fails, with byte offsets into `line`.
 fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
     let at = |rest: &[u8]| line.len() - rest.len();
-    let malformed = |expected, rest: &[u8]| DecodeErrorKind::Malformed {
-        expected,
-        at: at(rest),
-    };
+    let malformed = |expected, rest: &[u8]| DecodeErrorKind::Malformed { expected, at: at(rest) };
 
     let (rest, _) = space0::<_, nom::error::Error<&[u8]>>(line).expect("space0 cannot fail");
     let (rest, version) = version(rest).map_err(|_| malformed("version", rest))?;
     if version != i64::from(PROTOCOL_VERSION) {
         return Err(DecodeErrorKind::UnsupportedVersion(version));
     }
-    let (rest, _) =
-        space1(rest).map_err(|_: nom::Err<nom::error::Error<&[u8]>>| malformed("space", rest))?;
+    let (rest, _) = space1(rest).map_err(|_: nom::Err<nom::error::Error<&[u8]>>| malformed("space", rest))?;
     let (rest, flag) = flag(rest).map_err(|_| malformed("flag", rest))?;
     match flag {
         0 => {}
-        1 => {
-            return end_of_line(rest)
-                .map(|_| Message::Finished)
-                .map_err(|_| malformed("end of line", rest))
-        }
+        1 => return end_of_line(rest).map(|_| Message::Finished).map_err(|_| malformed("end of line", rest)),
         code => {
             let code = ErrorCode::from_wire(code).ok_or(DecodeErrorKind::UnknownFlag(code))?;
-            return end_of_line(rest)
-                .map(|_| Message::Error(code))
-                .map_err(|_| malformed("end of line", rest));
+            return end_of_line(rest).map(|_| Message::Error(code)).map_err(|_| malformed("end of line", rest));
         }
     }
 
-    let (rest, (n_dbl, n_int, n_bool)) =
-        counts(rest).map_err(|_| malformed("three value counts", rest))?;
-    let (rest, _) =
-        space1(rest).map_err(|_: nom::Err<nom::error::Error<&[u8]>>| malformed("time", rest))?;
+    let (rest, (n_dbl, n_int, n_bool)) = counts(rest).map_err(|_| malformed("three value counts", rest))?;
+    let (rest, _) = space1(rest).map_err(|_: nom::Err<nom::error::Error<&[u8]>>| malformed("time", rest))?;
     let (rest, time) = double(rest).map_err(|_| {
         if non_finite_literal(rest).is_ok() {
             DecodeErrorKind::NonFinite { index: None }
@@ -188,25 +159,19 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
     let (rest, fields) = fields(rest).map_err(|_| malformed("values separated by spaces", rest))?;
     let declared = n_dbl.saturating_add(n_int).saturating_add(n_bool);
     if fields.len() != declared {
-        return Err(DecodeErrorKind::CountMismatch {
-            declared,
-            found: fields.len(),
-        });
+        return Err(DecodeErrorKind::CountMismatch { declared, found: fields.len() });
     }
     debug_assert!(rest.is_empty());
 
     let mut doubles = Vec::with_capacity(n_dbl);
     for (index, field) in fields[..n_dbl].iter().enumerate() {
-        let value = all_consuming(double)
-            .parse(field)
-            .map(|(_, v)| v)
-            .map_err(|_| {
-                if all_consuming(non_finite_literal).parse(field).is_ok() {
-                    DecodeErrorKind::NonFinite { index: Some(index) }
-                } else {
-                    malformed("double", field_rest(line, field))
-                }
-            })?;
+        let value = all_consuming(double).parse(field).map(|(_, v)| v).map_err(|_| {
+            if all_consuming(non_finite_literal).parse(field).is_ok() {
+                DecodeErrorKind::NonFinite { index: Some(index) }
+            } else {
+                malformed("double", field_rest(line, field))
+            }
+        })?;
         if !value.is_finite() {
             return Err(DecodeErrorKind::NonFinite { index: Some(index) });
         }
@@ -231,8 +196,7 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
         })
         .collect::<Result<Vec<_>, _>>()?;
 
-    let values = Values::with_all(time, doubles, integers, booleans)
-        .expect("every double was checked to be finite");
+    let values = Values::with_all(time, doubles, integers, booleans).expect("every double was checked to be finite");
     Ok(Message::Normal(values))
 }
 
@@ -278,10 +242,7 @@ fn double(input: &[u8]) -> IResult<&[u8], f64> {
     let text = std::str::from_utf8(text).expect("recognize_float takes ASCII only");
     match text.parse::<f64>() {
         Ok(value) => Ok((rest, value)),
-        Err(_) => Err(nom::Err::Error(nom::error::Error::new(
-            input,
-            nom::error::ErrorKind::Float,
-        ))),
+        Err(_) => Err(nom::Err::Error(nom::error::Error::new(input, nom::error::ErrorKind::Float))),
     }
 }
 
@@ -340,7 +301,8 @@ mod tests {
 
     #[test]
     fn decodes_what_energyplus_writes() {
-        let line = b"2 0 3 0 0 9.000000000000000e+02 -1.725000000000000e+01  2.100000000000000e+01 0.000000000000000e+00 ";
+        let line =
+            b"2 0 3 0 0 9.000000000000000e+02 -1.725000000000000e+01  2.100000000000000e+01 0.000000000000000e+00 ";
         let decoded = decode_line(line).unwrap();
         assert_eq!(decoded.skipped, 0);
         let values = decoded.message.values().unwrap();
@@ -359,11 +321,7 @@ mod tests {
             ("2 -20 ", Flag::Error(ErrorCode::TimeIntegration)),
         ];
         for (line, flag) in cases {
-            assert_eq!(
-                decode_line(line.as_bytes()).unwrap().message.flag(),
-                *flag,
-                "{line:?}"
-            );
+            assert_eq!(decode_line(line.as_bytes()).unwrap().message.flag(), *flag, "{line:?}");
         }
     }
 
@@ -381,38 +339,14 @@ mod tests {
             ("2 1 0 0 0", malformed("end of line", 3)),
             ("2 0 1 0", malformed("three value counts", 3)),
             ("2 0 1 0 0", malformed("time", 9)),
-            (
-                "2 0 2 0 0 0 1.0",
-                DecodeErrorKind::CountMismatch {
-                    declared: 2,
-                    found: 1,
-                },
-            ),
-            (
-                "2 0 1 0 0 0 1.0 2.0",
-                DecodeErrorKind::CountMismatch {
-                    declared: 1,
-                    found: 2,
-                },
-            ),
+            ("2 0 2 0 0 0 1.0", DecodeErrorKind::CountMismatch { declared: 2, found: 1 }),
+            ("2 0 1 0 0 0 1.0 2.0", DecodeErrorKind::CountMismatch { declared: 1, found: 2 }),
             ("2 0 1 0 0 0 abc", malformed("double", 12)),
             ("2 0 1 0 0 0 1.0x", malformed("double", 12)),
-            (
-                "2 0 2 0 0 0 1 nan",
-                DecodeErrorKind::NonFinite { index: Some(1) },
-            ),
-            (
-                "2 0 1 0 0 0 -inf",
-                DecodeErrorKind::NonFinite { index: Some(0) },
-            ),
-            (
-                "2 0 1 0 0 0 1e400",
-                DecodeErrorKind::NonFinite { index: Some(0) },
-            ),
-            (
-                "2 0 1 0 0 nan 1",
-                DecodeErrorKind::NonFinite { index: None },
-            ),
+            ("2 0 2 0 0 0 1 nan", DecodeErrorKind::NonFinite { index: Some(1) }),
+            ("2 0 1 0 0 0 -inf", DecodeErrorKind::NonFinite { index: Some(0) }),
+            ("2 0 1 0 0 0 1e400", DecodeErrorKind::NonFinite { index: Some(0) }),
+            ("2 0 1 0 0 nan 1", DecodeErrorKind::NonFinite { index: None }),
             ("2 0 0 1 0 0 1.5", malformed("integer", 12)),
             ("2 0 0 0 1 0 2", malformed("boolean", 12)),
             ("junk 2 0 1 0 0 0 1", malformed("version", 0)),
@@ -446,10 +380,7 @@ mod tests {
         // with junk in front must not be quietly accepted.
         let mut line = vec![0x80, 0x00];
         line.extend_from_slice(b"2 0 1 0 0 0 1.0 ");
-        assert!(matches!(
-            decode_line(&line).unwrap_err().kind,
-            DecodeErrorKind::Malformed { .. }
-        ));
+        assert!(matches!(decode_line(&line).unwrap_err().kind, DecodeErrorKind::Malformed { .. }));
     }
 
     #[test]

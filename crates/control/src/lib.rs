@@ -132,11 +132,7 @@ impl Setback {
     /// 19 h, set back to 15/30 °C outside them. The traces under `tests/`
     /// were recorded with it.
     pub fn office_default() -> Setback {
-        Setback {
-            occupied: vec![21.0, 24.0],
-            unoccupied: vec![15.0, 30.0],
-            occupied_hours: (7.0, 19.0),
-        }
+        Setback { occupied: vec![21.0, 24.0], unoccupied: vec![15.0, 30.0], occupied_hours: (7.0, 19.0) }
     }
 }
 
@@ -149,11 +145,7 @@ impl Controller for Setback {
     fn decide(&mut self, step: &Step<'_>, inputs: &mut [f64]) -> Result<(), ControlError> {
         let hour = (step.time / 3600.0).rem_euclid(24.0);
         let (start, end) = self.occupied_hours;
-        let values = if hour >= start && hour < end {
-            &self.occupied
-        } else {
-            &self.unoccupied
-        };
+        let values = if hour >= start && hour < end { &self.occupied } else { &self.unoccupied };
         inputs.copy_from_slice(values);
         Ok(())
     }
@@ -176,19 +168,13 @@ mod tests {
     use super::*;
 
     fn layout(inputs: &[&str]) -> Layout {
-        Layout {
-            inputs: inputs.iter().map(|s| s.to_string()).collect(),
-            outputs: vec![],
-        }
+        Layout { inputs: inputs.iter().map(|s| s.to_string()).collect(), outputs: vec![] }
     }
 
     #[test]
     fn setback_switches_on_the_hour_of_day() {
-        let mut controller = Setback {
-            occupied: vec![21.0, 24.0],
-            unoccupied: vec![15.0, 30.0],
-            occupied_hours: (7.0, 19.0),
-        };
+        let mut controller =
+            Setback { occupied: vec![21.0, 24.0], unoccupied: vec![15.0, 30.0], occupied_hours: (7.0, 19.0) };
         controller.start(&layout(&["heat", "cool"])).unwrap();
         let cases = [
             (0.0, [15.0, 30.0]),
@@ -200,28 +186,14 @@ mod tests {
         ];
         for (time, expected) in cases {
             let mut inputs = [0.0; 2];
-            controller
-                .decide(
-                    &Step {
-                        time,
-                        index: 0,
-                        outputs: &[],
-                    },
-                    &mut inputs,
-                )
-                .unwrap();
+            controller.decide(&Step { time, index: 0, outputs: &[] }, &mut inputs).unwrap();
             assert_eq!(inputs, expected, "at {time} s");
         }
     }
 
     #[test]
     fn a_controller_with_the_wrong_number_of_values_refuses_to_start() {
-        let error = Fixed::new(vec![20.0])
-            .start(&layout(&["heat", "cool"]))
-            .unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "fixed controller has 1 values but the building takes 2 inputs (heat, cool)"
-        );
+        let error = Fixed::new(vec![20.0]).start(&layout(&["heat", "cool"])).unwrap_err();
+        assert_eq!(error.to_string(), "fixed controller has 1 values but the building takes 2 inputs (heat, cool)");
     }
 }

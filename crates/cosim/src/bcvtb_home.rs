@@ -64,10 +64,7 @@ impl BcvtbHome {
         fs::create_dir_all(&bin)?;
         fs::write(xml.join(VARIABLES_DTD_FILE), VARIABLES_DTD)?;
         let java = bin.join("java");
-        fs::write(
-            &java,
-            JAVA_STAND_IN.replacen("{python}", &python.to_string_lossy(), 1),
-        )?;
+        fs::write(&java, JAVA_STAND_IN.replacen("{python}", &python.to_string_lossy(), 1))?;
         fs::set_permissions(&java, fs::Permissions::from_mode(0o755))?;
         Ok(BcvtbHome { home, bin })
     }

@@ -30,11 +30,7 @@ pub struct Connection<S> {
 
 impl<S: AsyncRead + AsyncWrite + Unpin> Connection<S> {
     pub fn new(stream: S, max_line: usize) -> Connection<S> {
-        Connection {
-            stream,
-            buffer: BytesMut::with_capacity(4096),
-            max_line,
-        }
+        Connection { stream, buffer: BytesMut::with_capacity(4096), max_line }
     }
 
     /// The next line without its `\n`; `Ok(None)` when the peer closed the
@@ -48,10 +44,7 @@ impl<S: AsyncRead + AsyncWrite + Unpin> Connection<S> {
                 return if self.buffer.is_empty() {
                     Ok(None)
                 } else {
-                    Err(ConnectionError::ClosedMidLine(format!(
-                        "{} bytes pending",
-                        self.buffer.len()
-                    )))
+                    Err(ConnectionError::ClosedMidLine(format!("{} bytes pending", self.buffer.len())))
                 };
             }
         }
@@ -82,14 +75,8 @@ mod tests {
             client.write_all(b"2 1 \n2 0 0 0").await.unwrap();
             client.write_all(b" 0 0 \n").await.unwrap();
         });
-        assert_eq!(
-            connection.read_line().await.unwrap().as_deref(),
-            Some(&b"2 1 "[..])
-        );
-        assert_eq!(
-            connection.read_line().await.unwrap().as_deref(),
-            Some(&b"2 0 0 0 0 0 "[..])
-        );
+        assert_eq!(connection.read_line().await.unwrap().as_deref(), Some(&b"2 1 "[..]));
+        assert_eq!(connection.read_line().await.unwrap().as_deref(), Some(&b"2 0 0 0 0 0 "[..]));
         writer.await.unwrap();
         assert!(connection.read_line().await.unwrap().is_none());
     }
@@ -100,9 +87,6 @@ mod tests {
         let mut connection = Connection::new(server, 100);
         client.write_all(b"2 0 1").await.unwrap();
         drop(client);
-        assert!(matches!(
-            connection.read_line().await,
-            Err(ConnectionError::ClosedMidLine(_))
-        ));
+        assert!(matches!(connection.read_line().await, Err(ConnectionError::ClosedMidLine(_))));
     }
 }

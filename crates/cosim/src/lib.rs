@@ -17,6 +17,4 @@ pub mod session;
 pub mod trace;
 
 pub use energyplus::{EnergyPlus, RunError, RunPlan, RunReport, Version, Wiring};
-pub use session::{
-    InputSpec, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary,
-};
+pub use session::{InputSpec, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};

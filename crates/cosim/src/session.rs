@@ -37,11 +37,7 @@ impl SessionSpec {
     pub fn layout(&self) -> Layout {
         Layout {
             inputs: self.inputs.iter().map(|i| i.schedule.clone()).collect(),
-            outputs: self
-                .outputs
-                .iter()
-                .map(|o| format!("{}:{}", o.key, o.name))
-                .collect(),
+            outputs: self.outputs.iter().map(|o| format!("{}:{}", o.key, o.name)).collect(),
         }
     }
 }
@@ -105,14 +101,8 @@ pub enum SessionErrorKind {
     Write(#[source] io::Error),
     #[error("EnergyPlus sent an invalid message")]
     Decode(#[source] DecodeError),
-    #[error(
-        "EnergyPlus sent {found} values where variables.cfg lists {expected} outputs, in {excerpt}"
-    )]
-    WrongOutputCount {
-        expected: usize,
-        found: usize,
-        excerpt: String,
-    },
+    #[error("EnergyPlus sent {found} values where variables.cfg lists {expected} outputs, in {excerpt}")]
+    WrongOutputCount { expected: usize, found: usize, excerpt: String },
     #[error("the controller failed")]
     Controller(#[source] ControlError),
     #[error("the controller returned {value} for {input}; refusing to send a non-finite value")]
@@ -160,29 +150,10 @@ where
     C: Controller + ?Sized,
 {
     let started = Instant::now();
-    let mut state = LoopState {
-        exchange: 0,
-        time: None,
-    };
-    let result = exchange_until_end(
-        connection,
-        spec,
-        controller,
-        options,
-        &mut recorder,
-        &mut state,
-    )
-    .await;
-    controller.finish(if result.is_ok() {
-        SessionEnd::Finished
-    } else {
-        SessionEnd::Failed
-    });
-    let fail = |kind| SessionError {
-        exchange: state.exchange,
-        time: state.time,
-        kind,
-    };
+    let mut state = LoopState { exchange: 0, time: None };
+    let result = exchange_until_end(connection, spec, controller, options, &mut recorder, &mut state).await;
+    controller.finish(if result.is_ok() { SessionEnd::Finished } else { SessionEnd::Failed });
+    let fail = |kind| SessionError { exchange: state.exchange, time: state.time, kind };
     match result {
         Ok(mut summary) => {
             summary.wall = started.elapsed();
@@ -209,36 +180,19 @@ where
     S: AsyncRead + AsyncWrite + Unpin,
     C: Controller + ?Sized,
 {
-    controller
-        .start(&spec.layout())
-        .map_err(SessionErrorKind::Controller)?;
-    let mut summary = SessionSummary {
-        exchanges: 0,
-        steps: 0,
-        last_time: 0.0,
-        clamped: 0,
-        wall: Duration::ZERO,
-    };
+    controller.start(&spec.layout()).map_err(SessionErrorKind::Controller)?;
+    let mut summary = SessionSummary { exchanges: 0, steps: 0, last_time: 0.0, clamped: 0, wall: Duration::ZERO };
     let mut clamped_inputs = vec![false; spec.inputs.len()];
     let mut inputs = vec![0.0; spec.inputs.len()];
     let mut reply = BytesMut::with_capacity(64 + 32 * spec.inputs.len());
 
     loop {
-        let wait = if state.exchange == 0 {
-            options.first_message_timeout
-        } else {
-            options.read_timeout
-        };
-        let line = read(connection, wait)
-            .await?
-            .ok_or(SessionErrorKind::ClosedBeforeEnd)?;
+        let wait = if state.exchange == 0 { options.first_message_timeout } else { options.read_timeout };
+        let line = read(connection, wait).await?.ok_or(SessionErrorKind::ClosedBeforeEnd)?;
         record(recorder, Direction::FromEnergyPlus, &line)?;
         let decoded = decode_line(&line).map_err(SessionErrorKind::Decode)?;
         if decoded.skipped > 0 {
-            tracing::debug!(
-                skipped = decoded.skipped,
-                "skipped garbage before an EnergyPlus message"
-            );
+            tracing::debug!(skipped = decoded.skipped, "skipped garbage before an EnergyPlus message");
         }
 
         let values = match decoded.message {
@@ -266,21 +220,11 @@ where
             });
         }
 
-        let step = Step {
-            time: values.time(),
-            index: state.exchange,
-            outputs: values.doubles(),
-        };
-        controller
-            .decide(&step, &mut inputs)
-            .map_err(SessionErrorKind::Controller)?;
-        for ((value, input), warned) in inputs.iter_mut().zip(&spec.inputs).zip(&mut clamped_inputs)
-        {
+        let step = Step { time: values.time(), index: state.exchange, outputs: values.doubles() };
+        controller.decide(&step, &mut inputs).map_err(SessionErrorKind::Controller)?;
+        for ((value, input), warned) in inputs.iter_mut().zip(&spec.inputs).zip(&mut clamped_inputs) {
             if !value.is_finite() {
-                return Err(SessionErrorKind::NonFiniteInput {
-                    input: input.schedule.clone(),
-                    value: *value,
-                });
+                return Err(SessionErrorKind::NonFiniteInput { input: input.schedule.clone(), value: *value });
             }
             if *value < input.min || *value > input.max {
                 if !*warned {
@@ -295,16 +239,11 @@ where
             }
         }
 
-        let message = Message::Normal(
-            Values::new(values.time(), inputs.clone()).expect("inputs were checked finite"),
-        );
+        let message = Message::Normal(Values::new(values.time(), inputs.clone()).expect("inputs were checked finite"));
         reply.clear();
         encode(&message, &mut reply);
         record(recorder, Direction::FromServer, &reply)?;
-        connection
-            .write_all(&reply)
-            .await
-            .map_err(SessionErrorKind::Write)?;
+        connection.write_all(&reply).await.map_err(SessionErrorKind::Write)?;
 
         summary.exchanges += 1;
         if values.time() > 0.0 {
@@ -325,15 +264,9 @@ async fn read<S: AsyncRead + AsyncWrite + Unpin>(
     }
 }
 
-fn record(
-    recorder: &mut Option<&mut Recorder>,
-    direction: Direction,
-    line: &[u8],
-) -> Result<(), SessionErrorKind> {
+fn record(recorder: &mut Option<&mut Recorder>, direction: Direction, line: &[u8]) -> Result<(), SessionErrorKind> {
     match recorder {
-        Some(recorder) => recorder
-            .record(direction, line)
-            .map_err(SessionErrorKind::Record),
+        Some(recorder) => recorder.record(direction, line).map_err(SessionErrorKind::Record),
         None => Ok(()),
     }
 }
@@ -348,10 +281,7 @@ async fn acknowledge<S: AsyncRead + AsyncWrite + Unpin>(
     let mut ack = BytesMut::new();
     encode(message, &mut ack);
     record(recorder, Direction::FromServer, &ack)?;
-    connection
-        .write_all(&ack)
-        .await
-        .map_err(SessionErrorKind::Write)
+    connection.write_all(&ack).await.map_err(SessionErrorKind::Write)
 }
 
 /// After an error flag EnergyPlus sends `2 -1` and waits again; acknowledge

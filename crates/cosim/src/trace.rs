@@ -57,29 +57,18 @@ pub enum TraceError {
     #[error("{path} is not an octopus trace (its first line is not \"{TRACE_HEADER}\")")]
     NotATrace { path: PathBuf },
     #[error("{path}:{line}: {reason}")]
-    Malformed {
-        path: PathBuf,
-        line: usize,
-        reason: String,
-    },
+    Malformed { path: PathBuf, line: usize, reason: String },
 }
 
 /// Reads a whole trace file.
 pub fn read_trace(path: &Path) -> Result<Vec<TraceLine>, TraceError> {
-    let io_error = |source| TraceError::Io {
-        path: path.to_owned(),
-        source,
-    };
+    let io_error = |source| TraceError::Io { path: path.to_owned(), source };
     let reader = io::BufReader::new(File::open(path).map_err(io_error)?);
     let mut lines = reader.lines();
     match lines.next() {
         Some(Ok(first)) if first == TRACE_HEADER => {}
         Some(Err(e)) => return Err(io_error(e)),
-        _ => {
-            return Err(TraceError::NotATrace {
-                path: path.to_owned(),
-            })
-        }
+        _ => return Err(TraceError::NotATrace { path: path.to_owned() }),
     }
     let mut traced = Vec::new();
     for (index, line) in lines.enumerate() {
@@ -87,20 +76,14 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceLine>, TraceError> {
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        let malformed = |reason: String| TraceError::Malformed {
-            path: path.to_owned(),
-            line: index + 2,
-            reason,
-        };
+        let malformed = |reason: String| TraceError::Malformed { path: path.to_owned(), line: index + 2, reason };
         traced.push(parse_trace_line(&line).map_err(malformed)?);
     }
     Ok(traced)
 }
 
 fn parse_trace_line(line: &str) -> Result<TraceLine, String> {
-    let (letter, rest) = line
-        .split_once(' ')
-        .ok_or("expected a direction and a line")?;
+    let (letter, rest) = line.split_once(' ').ok_or("expected a direction and a line")?;
     let direction = match letter {
         "E" => Direction::FromEnergyPlus,
         "S" => Direction::FromServer,
@@ -109,22 +92,11 @@ fn parse_trace_line(line: &str) -> Result<TraceLine, String> {
     let (at, escaped) = match rest.strip_prefix('@') {
         Some(stamped) => {
             let (stamp, escaped) = stamped.split_once(' ').unwrap_or((stamped, ""));
-            (
-                Some(
-                    stamp
-                        .parse::<f64>()
-                        .map_err(|e| format!("bad time stamp {stamp:?}: {e}"))?,
-                ),
-                escaped,
-            )
+            (Some(stamp.parse::<f64>().map_err(|e| format!("bad time stamp {stamp:?}: {e}"))?), escaped)
         }
         None => (None, rest),
     };
-    Ok(TraceLine {
-        direction,
-        at,
-        bytes: unescape(escaped)?,
-    })
+    Ok(TraceLine { direction, at, bytes: unescape(escaped)? })
 }
 
 /// Undoes `<[u8]>::escape_ascii`.
@@ -146,20 +118,10 @@ fn unescape(text: &str) -> Result<Vec<u8>, String> {
                 let [Some(hi), Some(lo)] = hex else {
                     return Err("truncated \\x escape".into());
                 };
-                let digits = std::str::from_utf8(&[hi, lo])
-                    .map_err(|e| e.to_string())?
-                    .to_owned();
-                bytes.push(
-                    u8::from_str_radix(&digits, 16)
-                        .map_err(|_| format!("bad \\x escape {digits:?}"))?,
-                );
+                let digits = std::str::from_utf8(&[hi, lo]).map_err(|e| e.to_string())?.to_owned();
+                bytes.push(u8::from_str_radix(&digits, 16).map_err(|_| format!("bad \\x escape {digits:?}"))?);
             }
-            other => {
-                return Err(format!(
-                    "unknown escape \\{}",
-                    other.map(char::from).unwrap_or(' ')
-                ))
-            }
+            other => return Err(format!("unknown escape \\{}", other.map(char::from).unwrap_or(' '))),
         }
     }
     Ok(bytes)
@@ -179,12 +141,7 @@ impl Recorder {
     pub fn create(path: &Path, timestamps: bool) -> io::Result<Recorder> {
         let mut out = BufWriter::new(File::create(path)?);
         writeln!(out, "{TRACE_HEADER}")?;
-        Ok(Recorder {
-            out,
-            path: path.to_owned(),
-            started: Instant::now(),
-            timestamps,
-        })
+        Ok(Recorder { out, path: path.to_owned(), started: Instant::now(), timestamps })
     }
 
     pub fn path(&self) -> &Path {
@@ -227,35 +184,21 @@ mod tests {
     fn lines_round_trip_through_a_trace_file_garbage_included() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("session.trace");
-        let garbage = [
-            0x80u8, 0x00, b'\\', b'"', b' ', b'2', b' ', b'-', b'1', b'0', b' ',
-        ];
+        let garbage = [0x80u8, 0x00, b'\\', b'"', b' ', b'2', b' ', b'-', b'1', b'0', b' '];
         for timestamps in [false, true] {
             let mut recorder = Recorder::create(&path, timestamps).unwrap();
             recorder.comment("layout: 2 inputs\nsecond line").unwrap();
-            recorder
-                .record(Direction::FromEnergyPlus, b"2 0 1 0 0 0e+00 1e+00 ")
-                .unwrap();
-            recorder
-                .record(Direction::FromServer, b"2 0 1 0 0 0e+00 2e+00 \n")
-                .unwrap();
-            recorder
-                .record(Direction::FromEnergyPlus, &garbage)
-                .unwrap();
+            recorder.record(Direction::FromEnergyPlus, b"2 0 1 0 0 0e+00 1e+00 ").unwrap();
+            recorder.record(Direction::FromServer, b"2 0 1 0 0 0e+00 2e+00 \n").unwrap();
+            recorder.record(Direction::FromEnergyPlus, &garbage).unwrap();
             recorder.finish().unwrap();
 
             let lines = read_trace(&path).unwrap();
-            let bytes: Vec<_> = lines
-                .iter()
-                .map(|l| (l.direction, l.bytes.clone()))
-                .collect();
+            let bytes: Vec<_> = lines.iter().map(|l| (l.direction, l.bytes.clone())).collect();
             assert_eq!(
                 bytes,
                 vec![
-                    (
-                        Direction::FromEnergyPlus,
-                        b"2 0 1 0 0 0e+00 1e+00 ".to_vec()
-                    ),
+                    (Direction::FromEnergyPlus, b"2 0 1 0 0 0e+00 1e+00 ".to_vec()),
                     (Direction::FromServer, b"2 0 1 0 0 0e+00 2e+00 ".to_vec()),
                     (Direction::FromEnergyPlus, garbage.to_vec()),
                 ]
@@ -269,10 +212,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("not.trace");
         std::fs::write(&path, "E 2 1 \n").unwrap();
-        assert!(matches!(
-            read_trace(&path),
-            Err(TraceError::NotATrace { .. })
-        ));
+        assert!(matches!(read_trace(&path), Err(TraceError::NotATrace { .. })));
     }
 
     #[test]
@@ -281,9 +221,6 @@ mod tests {
         let path = dir.path().join("bad.trace");
         std::fs::write(&path, format!("{TRACE_HEADER}\nE 2 1 \nX 2 1 \n")).unwrap();
         let error = read_trace(&path).unwrap_err().to_string();
-        assert!(
-            error.ends_with("bad.trace:3: unknown direction \"X\" (expected E or S)"),
-            "{error}"
-        );
+        assert!(error.ends_with("bad.trace:3: unknown direction \"X\" (expected E or S)"), "{error}");
     }
 }

@@ -50,19 +50,11 @@ pub struct Model {
 }
 
 pub fn load_model(path: &Path) -> Result<Model> {
-    let text = std::fs::read_to_string(path).with_context(|| {
-        format!(
-            "cannot read model description {} (choose one with --model)",
-            path.display()
-        )
-    })?;
-    let file: ModelFile = toml::from_str(&text)
-        .with_context(|| format!("invalid model description {}", path.display()))?;
-    ensure!(
-        !file.outputs.is_empty(),
-        "{}: a model must list at least one output",
-        path.display()
-    );
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read model description {} (choose one with --model)", path.display()))?;
+    let file: ModelFile =
+        toml::from_str(&text).with_context(|| format!("invalid model description {}", path.display()))?;
+    ensure!(!file.outputs.is_empty(), "{}: a model must list at least one output", path.display());
     for input in &file.inputs {
         ensure!(
             input.min.is_finite() && input.max.is_finite() && input.min <= input.max,
@@ -74,10 +66,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
         );
     }
     let base = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "model".into());
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
     Ok(Model {
         name,
         idf: base.join(file.idf),
@@ -85,20 +74,9 @@ pub fn load_model(path: &Path) -> Result<Model> {
             inputs: file
                 .inputs
                 .into_iter()
-                .map(|i| InputSpec {
-                    schedule: i.schedule,
-                    min: i.min,
-                    max: i.max,
-                })
+                .map(|i| InputSpec { schedule: i.schedule, min: i.min, max: i.max })
                 .collect(),
-            outputs: file
-                .outputs
-                .into_iter()
-                .map(|o| OutputVariable {
-                    key: o.key,
-                    name: o.variable,
-                })
-                .collect(),
+            outputs: file.outputs.into_iter().map(|o| OutputVariable { key: o.key, name: o.variable }).collect(),
         },
     })
 }
@@ -124,44 +102,24 @@ pub enum ControllerEntry {
     /// The same values every step.
     Fixed { values: Vec<f64> },
     /// Occupied values during `occupied_hours` of each day, unoccupied ones outside.
-    Setback {
-        occupied: Vec<f64>,
-        unoccupied: Vec<f64>,
-        occupied_hours: [f64; 2],
-    },
+    Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
 }
 
 impl ControllerEntry {
     /// [`Setback::office_default`].
     pub fn default_setback() -> ControllerEntry {
-        let Setback {
-            occupied,
-            unoccupied,
-            occupied_hours: (start, end),
-        } = Setback::office_default();
-        ControllerEntry::Setback {
-            occupied,
-            unoccupied,
-            occupied_hours: [start, end],
-        }
+        let Setback { occupied, unoccupied, occupied_hours: (start, end) } = Setback::office_default();
+        ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] }
     }
 
     pub fn build(&self) -> Result<Box<dyn Controller>> {
         Ok(match self.clone() {
             ControllerEntry::Fixed { values } => Box::new(Fixed::new(values)),
-            ControllerEntry::Setback {
-                occupied,
-                unoccupied,
-                occupied_hours: [start, end],
-            } => {
+            ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] } => {
                 if !(0.0..=24.0).contains(&start) || !(0.0..=24.0).contains(&end) || start > end {
                     bail!("setback occupied_hours must be within [0, 24] and in order, not [{start}, {end}]");
                 }
-                Box::new(Setback {
-                    occupied,
-                    unoccupied,
-                    occupied_hours: (start, end),
-                })
+                Box::new(Setback { occupied, unoccupied, occupied_hours: (start, end) })
             }
         })
     }
@@ -187,19 +145,10 @@ pub struct EnergyPlusEntry {
 }
 
 pub fn load_config(path: &Path) -> Result<ConfigFile> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read config {}", path.display()))?;
-    let mut config: ConfigFile =
-        toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
+    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
+    let mut config: ConfigFile = toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    for path in [
-        &mut config.model,
-        &mut config.weather,
-        &mut config.energyplus.path,
-    ]
-    .into_iter()
-    .flatten()
-    {
+    for path in [&mut config.model, &mut config.weather, &mut config.energyplus.path].into_iter().flatten() {
         *path = base.join(&*path);
     }
     Ok(config)
@@ -211,10 +160,7 @@ pub fn seconds(value: f64, what: &str) -> Result<Duration> {
 }
 
 /// The session limits from `[timeouts]` and the command line.
-pub fn session_options(
-    first_message_s: Option<f64>,
-    read_s: Option<f64>,
-) -> Result<SessionOptions> {
+pub fn session_options(first_message_s: Option<f64>, read_s: Option<f64>) -> Result<SessionOptions> {
     let mut options = SessionOptions::default();
     if let Some(s) = first_message_s {
         options.first_message_timeout = seconds(s, "the first-message timeout")?;
@@ -231,21 +177,8 @@ mod tests {
 
     #[test]
     fn the_bundled_model_loads_with_its_wire_order() {
-        let model = load_model(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../..")
-                .join(DEFAULT_MODEL),
-        )
-        .unwrap();
-        assert_eq!(
-            model
-                .spec
-                .inputs
-                .iter()
-                .map(|i| i.schedule.as_str())
-                .collect::<Vec<_>>(),
-            ["HtgSP", "ClgSP"]
-        );
+        let model = load_model(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(DEFAULT_MODEL)).unwrap();
+        assert_eq!(model.spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>(), ["HtgSP", "ClgSP"]);
         assert_eq!(model.spec.outputs.len(), 4);
         assert!(model.idf.ends_with("test_zone.idf"));
     }
@@ -254,22 +187,15 @@ mod tests {
     fn a_misspelt_key_is_an_error_that_names_it() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("m.toml");
-        std::fs::write(
-            &path,
-            "idf = \"x.idf\"\n[[outputs]]\nkey = \"A\"\nvariabel = \"B\"\n",
-        )
-        .unwrap();
+        std::fs::write(&path, "idf = \"x.idf\"\n[[outputs]]\nkey = \"A\"\nvariabel = \"B\"\n").unwrap();
         let error = format!("{:#}", load_model(&path).unwrap_err());
         assert!(error.contains("variabel"), "{error}");
     }
 
     #[test]
     fn controller_entries_parse_by_kind() {
-        let config: ConfigFile =
-            toml::from_str("[controller]\nkind = \"fixed\"\nvalues = [20.0, 25.0]\n").unwrap();
-        assert!(
-            matches!(config.controller, Some(ControllerEntry::Fixed { ref values }) if values == &[20.0, 25.0])
-        );
+        let config: ConfigFile = toml::from_str("[controller]\nkind = \"fixed\"\nvalues = [20.0, 25.0]\n").unwrap();
+        assert!(matches!(config.controller, Some(ControllerEntry::Fixed { ref values }) if values == &[20.0, 25.0]));
         assert!(toml::from_str::<ConfigFile>("[controller]\nkind = \"magic\"\n").is_err());
     }
 }

@@ -11,16 +11,10 @@ use clap::{Args, Parser, Subcommand};
 use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prepared};
 use octopus_cosim::{EnergyPlus, RunPlan, SessionSummary, Wiring};
 
-use crate::config::{
-    load_config, load_model, seconds, session_options, ConfigFile, ControllerEntry,
-};
+use crate::config::{load_config, load_model, seconds, session_options, ConfigFile, ControllerEntry};
 
 #[derive(Debug, Parser)]
-#[command(
-    name = "octopus",
-    version,
-    about = "Co-simulation controller for EnergyPlus buildings"
-)]
+#[command(name = "octopus", version, about = "Co-simulation controller for EnergyPlus buildings")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,
@@ -114,117 +108,61 @@ fn resolve(common: &Common) -> Result<Resolved> {
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
     };
-    let model_path = common
-        .model
-        .clone()
-        .or_else(|| config.model.clone())
-        .unwrap_or_else(|| config::DEFAULT_MODEL.into());
+    let model_path =
+        common.model.clone().or_else(|| config.model.clone()).unwrap_or_else(|| config::DEFAULT_MODEL.into());
     let model = load_model(&model_path)?;
     let controller = match (common.controller.as_deref(), &common.values) {
-        (Some("fixed"), Some(values)) | (None, Some(values)) => ControllerEntry::Fixed {
-            values: values.clone(),
-        },
-        (Some("fixed"), None) => anyhow::bail!(
-            "--controller fixed needs --values (one per input: {})",
-            input_names(&model)
-        ),
+        (Some("fixed"), Some(values)) | (None, Some(values)) => ControllerEntry::Fixed { values: values.clone() },
+        (Some("fixed"), None) => {
+            anyhow::bail!("--controller fixed needs --values (one per input: {})", input_names(&model))
+        }
         (Some("setback"), _) => ControllerEntry::default_setback(),
-        _ => config
-            .controller
-            .clone()
-            .unwrap_or_else(ControllerEntry::default_setback),
+        _ => config.controller.clone().unwrap_or_else(ControllerEntry::default_setback),
     };
-    Ok(Resolved {
-        config,
-        model,
-        controller,
-    })
+    Ok(Resolved { config, model, controller })
 }
 
 fn input_names(model: &config::Model) -> String {
-    model
-        .spec
-        .inputs
-        .iter()
-        .map(|i| i.schedule.as_str())
-        .collect::<Vec<_>>()
-        .join(", ")
+    model.spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>().join(", ")
 }
 
 async fn locate(common: &Common, config: &ConfigFile) -> Result<EnergyPlus> {
-    let explicit = common
-        .energyplus
-        .as_deref()
-        .or(config.energyplus.path.as_deref());
+    let explicit = common.energyplus.as_deref().or(config.energyplus.path.as_deref());
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
     Ok(energyplus)
 }
 
-fn wiring(
-    model: &config::Model,
-    config: &ConfigFile,
-    version: Option<octopus_cosim::Version>,
-) -> Wiring {
+fn wiring(model: &config::Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
     let schedule_suffix = config
         .energyplus
         .schedule_suffix
         .clone()
-        .unwrap_or_else(|| {
-            version
-                .map(|v| v.schedule_suffix())
-                .unwrap_or("_xi_dy_")
-                .to_owned()
-        });
-    Wiring {
-        spec: model.spec.clone(),
-        schedule_suffix,
-    }
+        .unwrap_or_else(|| version.map(|v| v.schedule_suffix()).unwrap_or("_xi_dy_").to_owned());
+    Wiring { spec: model.spec.clone(), schedule_suffix }
 }
 
 async fn run_spawned(args: RunArgs) -> Result<()> {
-    let Resolved {
-        config,
-        model,
-        controller,
-    } = resolve(&args.common)?;
-    let weather = args
-        .weather
-        .clone()
-        .or_else(|| config.weather.clone())
-        .unwrap_or_else(|| config::DEFAULT_WEATHER.into());
+    let Resolved { config, model, controller } = resolve(&args.common)?;
+    let weather =
+        args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| config::DEFAULT_WEATHER.into());
     let energyplus = locate(&args.common, &config).await?;
     let python = locate_validator_python().await?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| default_run_dir(&model.name));
-    let connect = args
-        .common
-        .connect_timeout
-        .or(config.timeouts.connect_s)
-        .unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
+    let dir = args.out.clone().unwrap_or_else(|| default_run_dir(&model.name));
+    let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
     let plan = RunPlan {
         idf: model.idf.clone(),
         weather,
         dir,
         wiring: wiring(&model, &config, Some(energyplus.version)),
         connect_timeout: seconds(connect, "the connect timeout")?,
-        session: session_options(
-            config.timeouts.first_message_s,
-            args.common.read_timeout.or(config.timeouts.read_s),
-        )?,
-        record: args
-            .common
-            .record
-            .clone()
-            .map(|path| (path, args.common.record_timestamps)),
+        session: session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?,
+        record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
     };
     let mut controller = controller.build()?;
-    let report =
-        octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut *controller)
-            .await
-            .with_context(|| format!("run of {} in {}", model.name, plan.dir.display()))?;
+    let report = octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut *controller)
+        .await
+        .with_context(|| format!("run of {} in {}", model.name, plan.dir.display()))?;
     let summary = Summary {
         model: &model.name,
         mode: "run",
@@ -240,11 +178,7 @@ async fn run_spawned(args: RunArgs) -> Result<()> {
 }
 
 async fn serve(args: ServeArgs) -> Result<()> {
-    let Resolved {
-        config,
-        model,
-        controller,
-    } = resolve(&args.common)?;
+    let Resolved { config, model, controller } = resolve(&args.common)?;
     // The version decides the schedule-name suffix; without a findable
     // EnergyPlus the 25.x rule applies (and the config can override it).
     let version = match locate(&args.common, &config).await {
@@ -257,11 +191,7 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let python = locate_validator_python().await?;
     let wiring = wiring(&model, &config, version);
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
-    let connect = args
-        .common
-        .connect_timeout
-        .or(config.timeouts.connect_s)
-        .unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
+    let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let dir = prepared.dir.clone();
     let env_file = dir.join("energyplus-env.sh");
     std::fs::write(
@@ -274,26 +204,17 @@ async fn serve(args: ServeArgs) -> Result<()> {
         ),
     )
     .with_context(|| format!("cannot write {}", env_file.display()))?;
-    println!(
-        "octopus: listening on {} for {}",
-        prepared.address, model.name
-    );
+    println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
     println!(
         "octopus: start EnergyPlus in {dir}:\n  cd '{dir}' && . ./energyplus-env.sh && energyplus -w WEATHER.epw -d out '{idf}'",
         dir = dir.display(),
         idf = model.idf.canonicalize().unwrap_or(model.idf.clone()).display()
     );
-    let options = session_options(
-        config.timeouts.first_message_s,
-        args.common.read_timeout.or(config.timeouts.read_s),
-    )?;
+    let options =
+        session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?;
     let mut controller = controller.build()?;
-    let record = args
-        .common
-        .record
-        .clone()
-        .map(|path| (path, args.common.record_timestamps));
+    let record = args.common.record.clone().map(|path| (path, args.common.record_timestamps));
     let started = std::time::Instant::now();
     let served = serve_prepared(
         prepared,
@@ -320,9 +241,7 @@ async fn serve(args: ServeArgs) -> Result<()> {
 }
 
 fn default_run_dir(model: &str) -> PathBuf {
-    let now = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .unwrap_or_default();
+    let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
     PathBuf::from("runs").join(format!("{model}-{}-{}", now.as_secs(), std::process::id()))
 }
 
@@ -364,13 +283,7 @@ impl Summary<'_> {
         if json {
             println!("{}", self.json());
         } else {
-            println!(
-                "octopus {}: {}: {} (output in {})",
-                self.mode,
-                self.model,
-                self.session,
-                self.dir.display()
-            );
+            println!("octopus {}: {}: {} (output in {})", self.mode, self.model, self.session, self.dir.display());
         }
     }
 }
