@@ -205,3 +205,18 @@ async fn the_java_stand_in_really_validates_variables_cfg_against_the_dtd() {
     let other = std::process::Command::new(home.bin.join("java")).arg("-version").output().unwrap();
     assert!(!other.status.success(), "the stand-in runs nothing but the validator");
 }
+
+#[tokio::test]
+async fn a_controller_that_does_not_fit_fails_before_energyplus_starts() {
+    let energyplus = energyplus().await;
+    let scratch = tempfile::tempdir().unwrap();
+    let idf = test_zone_idf(scratch.path(), 3, |text| text);
+    let run_dir = scratch.path().join("misfit");
+    let mut three_values = octopus_control::Fixed::new(vec![20.0, 25.0, 1.0]);
+    let error =
+        run_energyplus(&energyplus, &plan(&idf, &run_dir, &energyplus), &validator_python().await, &mut three_values)
+            .await
+            .expect_err("three values for two inputs");
+    assert!(matches!(error, RunError::Controller(_)), "{error:?}");
+    assert!(!run_dir.exists(), "nothing was prepared or spawned");
+}

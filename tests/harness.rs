@@ -50,6 +50,7 @@ pub async fn serve_once<C: Controller + 'static>(
 ) -> (SocketAddr, JoinHandle<Result<SessionSummary, SessionError>>) {
     let listener = TcpListener::bind((Ipv4Addr::LOCALHOST, 0)).await.expect("bind on loopback");
     let address = listener.local_addr().unwrap();
+    controller.start(&spec.layout()).expect("the controller fits the test zone");
     let session = tokio::spawn(async move {
         let (stream, _) = listener.accept().await.expect("a client connects");
         let mut recorder = record.map(|path| Recorder::create(&path, false).expect("create the trace"));

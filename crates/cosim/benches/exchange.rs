@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use octopus_bcvtb::config::OutputVariable;
-use octopus_control::Fixed;
+use octopus_control::{Controller, Fixed};
 use octopus_cosim::connection::Connection;
 use octopus_cosim::session::run_session;
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
@@ -53,6 +53,7 @@ async fn peer<S: AsyncRead + AsyncWrite + Unpin>(stream: S, lines: &[Vec<u8>]) {
 async fn session_over<S: AsyncRead + AsyncWrite + Unpin>(server: S, client: S, lines: &[Vec<u8>]) -> Duration {
     let spec = spec();
     let mut controller = Fixed::new(vec![21.0, 0.5, 90.0, 0.0, 24.0]);
+    controller.start(&spec.layout()).unwrap();
     let options = SessionOptions::default();
     let started = Instant::now();
     let mut connection = Connection::new(server, options.max_line);

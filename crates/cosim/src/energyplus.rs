@@ -88,6 +88,8 @@ pub enum RunError {
     NoValidator { tried: String },
     #[error("{what} {}", path.display())]
     Io { what: &'static str, path: PathBuf, source: io::Error },
+    #[error("the controller does not fit the building")]
+    Controller(#[source] octopus_control::ControlError),
     #[error("run directory {} already has files; choose a new one", .0.display())]
     DirectoryNotEmpty(PathBuf),
     #[error("EnergyPlus exited ({status}) before connecting{}", quote(.errors))]
@@ -313,6 +315,7 @@ pub async fn run_energyplus(
         |path: &Path, what| path.canonicalize().map_err(|source| RunError::Io { what, path: path.to_owned(), source });
     let idf = absolute(&plan.idf, "cannot find the IDF")?;
     let weather = absolute(&plan.weather, "cannot find the weather file")?;
+    controller.start(&plan.wiring.spec.layout()).map_err(RunError::Controller)?;
     let prepared = prepare_dir(&plan.dir, &plan.wiring, python).await?;
     let dir = prepared.dir.clone();
     let log_path = dir.join("energyplus.log");
@@ -407,7 +410,7 @@ pub async fn run_energyplus(
             Ok(RunReport { summary, dir, wall: started.elapsed(), warnings })
         }
         Err(source) => {
-            tracing::error!(error = %source, "co-simulation failed; stopping EnergyPlus");
+            tracing::error!(error = %error_chain(&source), "co-simulation failed; stopping EnergyPlus");
             drop(connection);
             // Give EnergyPlus a moment to exit by itself (it does after an
             // error flag) before it is killed, so its own status is kept.
@@ -418,6 +421,18 @@ pub async fn run_energyplus(
             Err(RunError::Session { source, status, errors: severe_and_fatal(&dir) })
         }
     }
+}
+
+/// An error and its causes on one line, for logs.
+fn error_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        text.push_str(": ");
+        text.push_str(&cause.to_string());
+        source = cause.source();
+    }
+    text
 }
 
 fn new_recorder(path: &Path, timestamps: bool, prepared: &PreparedDir) -> Result<Recorder, RunError> {
@@ -510,6 +525,7 @@ pub async fn serve_prepared(
     record: Option<(PathBuf, bool)>,
     controller: &mut (dyn Controller + '_),
 ) -> Result<Served, RunError> {
+    controller.start(&spec.layout()).map_err(RunError::Controller)?;
     let mut recorder = match &record {
         Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
         None => None,

@@ -138,6 +138,10 @@ const ERROR_FOLLOW_UP_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// Runs the lock-step loop on an accepted connection until EnergyPlus ends
 /// the simulation, acknowledging the end so that it can exit.
+///
+/// The caller has called [`Controller::start`] with `spec.layout()` (before
+/// spawning EnergyPlus, so that a controller that does not fit the building
+/// fails first); this calls [`Controller::finish`] however the session ends.
 pub async fn run_session<S, C>(
     connection: &mut Connection<S>,
     spec: &SessionSpec,
@@ -180,7 +184,6 @@ where
     S: AsyncRead + AsyncWrite + Unpin,
     C: Controller + ?Sized,
 {
-    controller.start(&spec.layout()).map_err(SessionErrorKind::Controller)?;
     let mut summary = SessionSummary { exchanges: 0, steps: 0, last_time: 0.0, clamped: 0, wall: Duration::ZERO };
     let mut clamped_inputs = vec![false; spec.inputs.len()];
     let mut inputs = vec![0.0; spec.inputs.len()];
