@@ -109,12 +109,20 @@ pub fn decode_line(line: &[u8]) -> Result<Decoded, DecodeError> {
 
 /// Finds a non-normal message that starts after leading garbage and runs to
 /// the end of the line; see "Leading garbage" in the crate docs.
+///
+/// Only the last [`RESYNC_WINDOW`] bytes are searched: a non-normal message
+/// is a few bytes long, and a wider search would make every malformed long
+/// line cost time quadratic in its length.
 fn resynchronise(line: &[u8]) -> Option<Decoded> {
-    (1..line.len()).filter(|&start| line[start] == b'2').find_map(|start| match message(&line[start..]) {
+    let first = line.len().saturating_sub(RESYNC_WINDOW).max(1);
+    (first..line.len()).filter(|&start| line[start] == b'2').find_map(|start| match message(&line[start..]) {
         Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded { message, skipped: start }),
         _ => None,
     })
 }
+
+/// How far from the end of a line a message after garbage may start.
+const RESYNC_WINDOW: usize = 64;
 
 fn trim_line_end(line: &[u8]) -> &[u8] {
     line.strip_suffix(b"\r").unwrap_or(line)
@@ -372,6 +380,17 @@ mod tests {
         let decoded = decode_line(&line).unwrap();
         assert_eq!(decoded.message, Message::Error(ErrorCode::Initialization));
         assert_eq!(decoded.skipped, 5);
+    }
+
+    #[test]
+    fn regression_a_long_malformed_line_is_refused_in_linear_time() {
+        // Resynchronising at every "2" of a 64 KiB line of "2 2 2 ..." took
+        // time quadratic in its length; the search is now bounded.
+        let line = b"2 ".repeat(32 * 1024);
+        assert!(decode_line(&line).is_err());
+        let mut glued = b"x".repeat(10_000);
+        glued.extend_from_slice(b"2 -20 ");
+        assert_eq!(decode_line(&glued).unwrap().message, Message::Error(ErrorCode::TimeIntegration));
     }
 
     #[test]
