@@ -1,0 +1,364 @@
+//! EnergyPlus input files: reading them, and writing a controllable copy.
+//!
+//! [`controllable_copy`] takes a model and the roles a controller needs
+//! (which schedule each actuator drives, which output each observation
+//! reads) and returns the text of a copy that EnergyPlus will co-simulate:
+//! the `ExternalInterface` objects and `Output:Variable`s it lacks are added
+//! from the fragments in the checkout's `idf/` folder, the actuated schedules
+//! become `ExternalInterface:Schedule`s, and the run period and orientation
+//! are set. Every name is checked first, so that a misspelt one is an error
+//! naming it rather than an EnergyPlus run that fails later.
+
+mod dictionary;
+mod parse;
+
+use std::fmt::Write as _;
+
+pub use dictionary::VariableDictionary;
+pub use parse::{objects, Object, SyntaxError};
+
+const EXTERNAL_INTERFACE: &str = include_str!("../../../idf/external_interface.idf");
+const EXTERNAL_INTERFACE_SCHEDULE: &str = include_str!("../../../idf/external_interface_schedule.idf");
+const OUTPUT_VARIABLE: &str = include_str!("../../../idf/output_variable.idf");
+const RUN_PERIOD: &str = include_str!("../../../idf/run_period.idf");
+
+/// The schedule classes an actuator may name; any of them is replaced by an
+/// `ExternalInterface:Schedule` of the same name.
+const SCHEDULE_CLASSES: &[&str] = &[
+    "Schedule:Compact",
+    "Schedule:Constant",
+    "Schedule:Year",
+    "Schedule:File",
+    "Schedule:Week:Compact",
+    "ExternalInterface:Schedule",
+];
+
+/// A schedule the controller sets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Actuator {
+    /// What it is for, for messages (`heating_setpoint`).
+    pub role: String,
+    /// The schedule's name in the IDF.
+    pub schedule: String,
+    /// Its value before the first exchange (warm-up and sizing).
+    pub initial: f64,
+}
+
+/// An output the controller reads.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observed {
+    pub role: String,
+    pub key: String,
+    pub variable: String,
+}
+
+/// A run period within one year.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunPeriod {
+    pub name: String,
+    pub begin: (u32, u32),
+    pub end: (u32, u32),
+    /// The calendar year, which fixes the day of the week of each date.
+    pub year: i32,
+}
+
+/// What else a run changes in the copy.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Changes {
+    pub run_period: Option<RunPeriod>,
+    /// `Building`'s North Axis: the azimuth, clockwise from true north, of
+    /// the model's +y axis.
+    pub north_axis_deg: Option<f64>,
+}
+
+/// Why a model cannot be made controllable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IdfError {
+    #[error("the IDF does not parse: {0}")]
+    Syntax(#[from] SyntaxError),
+    #[error("{role}: no schedule named {name:?} in the IDF{}", did_you_mean(.suggestions))]
+    UnknownSchedule { role: String, name: String, suggestions: Vec<String> },
+    #[error("{role}: no object named {key:?} in the IDF to report {variable:?} for{}", did_you_mean(.suggestions))]
+    UnknownKey { role: String, key: String, variable: String, suggestions: Vec<String> },
+    #[error("{role}: EnergyPlus has no output variable {variable:?}{}", did_you_mean(.suggestions))]
+    UnknownVariable { role: String, variable: String, suggestions: Vec<String> },
+    #[error("the IDF already uses ExternalInterface {found:?}; Octopus needs PtolemyServer")]
+    OtherInterface { found: String },
+    #[error("the IDF has no Building object to orient")]
+    NoBuilding,
+}
+
+fn did_you_mean(suggestions: &[String]) -> String {
+    match suggestions {
+        [] => String::new(),
+        [one] => format!(" (did you mean {one:?}?)"),
+        many => {
+            format!(" (did you mean one of {}?)", many.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "))
+        }
+    }
+}
+
+/// The text of a controllable copy of `text`. `dictionary`, when given, is
+/// what variable names are checked against.
+pub fn controllable_copy(
+    text: &str,
+    actuators: &[Actuator],
+    observed: &[Observed],
+    changes: &Changes,
+    dictionary: Option<&VariableDictionary>,
+) -> Result<String, IdfError> {
+    let objects = objects(text)?;
+    let mut removed: Vec<(&Object, String)> = Vec::new();
+    let mut added = String::from("\n!- ===== Added by Octopus for co-simulation =====\n");
+
+    match objects.iter().find(|o| o.is("ExternalInterface")) {
+        Some(interface) if interface.name().is_some_and(|n| n.eq_ignore_ascii_case("PtolemyServer")) => {}
+        Some(interface) => return Err(IdfError::OtherInterface { found: interface.name().unwrap_or("").to_owned() }),
+        None => added.push_str(&format!("\n{EXTERNAL_INTERFACE}")),
+    }
+
+    for actuator in actuators {
+        let schedule = objects
+            .iter()
+            .find(|o| {
+                SCHEDULE_CLASSES.iter().any(|c| o.is(c))
+                    && o.name().is_some_and(|n| n.eq_ignore_ascii_case(&actuator.schedule))
+            })
+            .ok_or_else(|| IdfError::UnknownSchedule {
+                role: actuator.role.clone(),
+                name: actuator.schedule.clone(),
+                suggestions: closest(&actuator.schedule, schedule_names(&objects)),
+            })?;
+        if schedule.is("ExternalInterface:Schedule") {
+            continue;
+        }
+        let limits = schedule.field(1).unwrap_or("").to_owned();
+        removed.push((
+            schedule,
+            format!("! {} {} is set by Octopus (see the end of this file)", schedule.class, actuator.schedule),
+        ));
+        added.push('\n');
+        added.push_str(&fill(
+            EXTERNAL_INTERFACE_SCHEDULE,
+            &[
+                ("role", &actuator.role),
+                ("name", schedule.name().unwrap_or(&actuator.schedule)),
+                ("limits", &limits),
+                ("initial", &actuator.initial.to_string()),
+            ],
+        ));
+    }
+
+    for observation in observed {
+        check_key(&objects, observation)?;
+        if let Some(dictionary) = dictionary {
+            if !dictionary.knows(&observation.variable) {
+                return Err(IdfError::UnknownVariable {
+                    role: observation.role.clone(),
+                    variable: observation.variable.clone(),
+                    suggestions: dictionary.closest(&observation.variable),
+                });
+            }
+        }
+        let reported = objects.iter().any(|o| {
+            o.is("Output:Variable")
+                && o.field(0).is_some_and(|k| k.eq_ignore_ascii_case(&observation.key) || k == "*")
+                && o.field(1).is_some_and(|v| v.eq_ignore_ascii_case(&observation.variable))
+                && o.field(2).is_some_and(|f| f.eq_ignore_ascii_case("Timestep") || f.eq_ignore_ascii_case("Detailed"))
+        });
+        if !reported {
+            added.push('\n');
+            added.push_str(&fill(
+                OUTPUT_VARIABLE,
+                &[("role", &observation.role), ("key", &observation.key), ("variable", &observation.variable)],
+            ));
+        }
+    }
+
+    if let Some(period) = &changes.run_period {
+        for run_period in objects.iter().filter(|o| o.is("RunPeriod")) {
+            removed.push((
+                run_period,
+                format!("! RunPeriod {} is replaced by Octopus's", run_period.name().unwrap_or("")),
+            ));
+        }
+        added.push('\n');
+        added.push_str(&fill(
+            RUN_PERIOD,
+            &[
+                ("name", &period.name),
+                ("begin_month", &period.begin.0.to_string()),
+                ("begin_day", &period.begin.1.to_string()),
+                ("end_month", &period.end.0.to_string()),
+                ("end_day", &period.end.1.to_string()),
+                ("year", &period.year.to_string()),
+            ],
+        ));
+    }
+
+    let mut replaced: Vec<(&Object, String)> = Vec::new();
+    if let Some(north_axis) = changes.north_axis_deg {
+        let building = objects.iter().find(|o| o.is("Building")).ok_or(IdfError::NoBuilding)?;
+        let mut fields = building.fields.clone();
+        fields.resize(fields.len().max(2), String::new());
+        fields[1] = north_axis.to_string();
+        replaced.push((building, render(&building.class, &fields)));
+    }
+
+    removed.extend(replaced);
+    removed.sort_by_key(|(object, _)| object.span.start);
+    let mut copy = String::with_capacity(text.len() + added.len());
+    let mut at = 0;
+    for (object, replacement) in removed {
+        copy.push_str(&text[at..object.span.start]);
+        copy.push_str(&replacement);
+        at = object.span.end;
+    }
+    copy.push_str(&text[at..]);
+    copy.push_str(&added);
+    Ok(copy)
+}
+
+fn schedule_names(objects: &[Object]) -> impl Iterator<Item = &str> {
+    objects.iter().filter(|o| SCHEDULE_CLASSES.iter().any(|c| o.is(c))).filter_map(Object::name)
+}
+
+fn check_key(objects: &[Object], observation: &Observed) -> Result<(), IdfError> {
+    let key = observation.key.as_str();
+    if key.eq_ignore_ascii_case("Environment") || key == "*" {
+        return Ok(());
+    }
+    if objects.iter().any(|o| o.name().is_some_and(|n| n.eq_ignore_ascii_case(key))) {
+        return Ok(());
+    }
+    Err(IdfError::UnknownKey {
+        role: observation.role.clone(),
+        key: key.to_owned(),
+        variable: observation.variable.clone(),
+        suggestions: closest(key, objects.iter().filter_map(Object::name).chain(["Environment"])),
+    })
+}
+
+/// Up to three names like `wanted`, best first.
+fn closest<'a>(wanted: &str, names: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let wanted = wanted.to_ascii_lowercase();
+    let mut scored: Vec<(f64, &str)> = names
+        .map(|name| (strsim::jaro_winkler(&wanted, &name.to_ascii_lowercase()), name))
+        .filter(|(score, _)| *score > 0.8)
+        .collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0));
+    scored.dedup_by(|a, b| a.1.eq_ignore_ascii_case(b.1));
+    scored.into_iter().take(3).map(|(_, name)| name.to_owned()).collect()
+}
+
+/// A fragment with its `{placeholders}` filled.
+fn fill(fragment: &str, values: &[(&str, &str)]) -> String {
+    values.iter().fold(fragment.to_owned(), |text, (name, value)| text.replace(&format!("{{{name}}}"), value))
+}
+
+fn render(class: &str, fields: &[String]) -> String {
+    let mut text = format!("{class},");
+    for (index, field) in fields.iter().enumerate() {
+        let end = if index + 1 == fields.len() { ';' } else { ',' };
+        let _ = write!(text, "\n  {field}{end}");
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MODEL: &str = "Version, 25.2;\nBuilding, B, 0, Suburbs;\nZone, OFFICE;\n\
+        Schedule:Compact, HtgSP, Temperature, Through: 12/31, For: AllDays, Until: 24:00, 20;\n\
+        ExternalInterface:Schedule, ClgSP, Temperature, 24;\n\
+        RunPeriod, Year, 1, 1, , 12, 31, , , Yes, Yes, No, Yes, Yes;\n\
+        Output:Variable, OFFICE, Zone Mean Air Temperature, Hourly;\n";
+
+    fn actuator(role: &str, schedule: &str) -> Actuator {
+        Actuator { role: role.into(), schedule: schedule.into(), initial: 20.0 }
+    }
+
+    fn observed(role: &str, key: &str, variable: &str) -> Observed {
+        Observed { role: role.into(), key: key.into(), variable: variable.into() }
+    }
+
+    #[test]
+    fn adds_what_the_model_lacks_and_keeps_the_rest() {
+        let changes = Changes {
+            run_period: Some(RunPeriod { name: "July".into(), begin: (7, 1), end: (7, 31), year: 2017 }),
+            north_axis_deg: Some(180.0),
+        };
+        let copy = controllable_copy(
+            MODEL,
+            &[actuator("heating_setpoint", "HtgSP"), actuator("cooling_setpoint", "ClgSP")],
+            &[observed("indoor_temperature", "OFFICE", "Zone Mean Air Temperature")],
+            &changes,
+            None,
+        )
+        .unwrap();
+        let objects = objects(&copy).unwrap();
+        let count = |class: &str| objects.iter().filter(|o| o.is(class)).count();
+        assert_eq!(count("ExternalInterface"), 1);
+        assert_eq!(count("ExternalInterface:Schedule"), 2);
+        assert_eq!(count("Schedule:Compact"), 0, "the actuated schedule was taken out");
+        assert_eq!(count("RunPeriod"), 1);
+        assert_eq!(count("Output:Variable"), 2, "hourly is not enough: a Timestep one is added");
+        let htg = objects.iter().find(|o| o.is("ExternalInterface:Schedule") && o.name() == Some("HtgSP")).unwrap();
+        assert_eq!(htg.fields, ["HtgSP", "Temperature", "20"]);
+        let period = objects.iter().find(|o| o.is("RunPeriod")).unwrap();
+        assert_eq!(&period.fields[..7], ["July", "7", "1", "2017", "7", "31", "2017"]);
+        let building = objects.iter().find(|o| o.is("Building")).unwrap();
+        assert_eq!(building.fields, ["B", "180", "Suburbs"]);
+        assert!(copy.starts_with("Version, 25.2;"), "untouched text stays as it was");
+    }
+
+    #[test]
+    fn misspelt_names_are_errors_that_name_them() {
+        let cases: Vec<(Vec<Actuator>, Vec<Observed>, &str)> = vec![
+            (vec![actuator("heating_setpoint", "HtgSp ")], vec![], "heating_setpoint: no schedule named \"HtgSp \" in the IDF (did you mean \"HtgSP\"?)"),
+            (vec![actuator("dimming", "Dimming")], vec![], "dimming: no schedule named \"Dimming\" in the IDF"),
+            (
+                vec![],
+                vec![observed("indoor_temperature", "OFICE", "Zone Mean Air Temperature")],
+                "indoor_temperature: no object named \"OFICE\" in the IDF to report \"Zone Mean Air Temperature\" for (did you mean \"OFFICE\"?)",
+            ),
+        ];
+        for (actuators, observed, message) in cases {
+            let error = controllable_copy(MODEL, &actuators, &observed, &Changes::default(), None).unwrap_err();
+            assert_eq!(error.to_string(), message);
+        }
+    }
+
+    #[test]
+    fn another_external_interface_is_refused() {
+        let model = format!("{MODEL}ExternalInterface, FunctionalMockupUnitExport;\n");
+        let error = controllable_copy(&model, &[], &[], &Changes::default(), None).unwrap_err();
+        assert!(matches!(error, IdfError::OtherInterface { .. }));
+    }
+
+    #[test]
+    fn variable_names_are_checked_against_the_dictionary() {
+        let dictionary = VariableDictionary::from_names(["Zone Mean Air Temperature", "{} Air Relative Humidity"]);
+        let ok = controllable_copy(
+            MODEL,
+            &[],
+            &[observed("indoor_rh", "OFFICE", "Zone Air Relative Humidity")],
+            &Changes::default(),
+            Some(&dictionary),
+        );
+        assert!(ok.is_ok(), "{ok:?}");
+        let error = controllable_copy(
+            MODEL,
+            &[],
+            &[observed("indoor_temperature", "OFFICE", "Zone Mean Air Temprature")],
+            &Changes::default(),
+            Some(&dictionary),
+        )
+        .unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "indoor_temperature: EnergyPlus has no output variable \"Zone Mean Air Temprature\" (did you mean \"Zone Mean Air Temperature\"?)"
+        );
+    }
+}
