@@ -1,0 +1,228 @@
+//! The adapter between the server's wire-level [`Controller`] and a
+//! building-level [`Policy`]: it reads the exchange by role, scores the step
+//! that just ended, asks the policy, and writes the inputs in wire order.
+
+use chrono::{Duration, NaiveDateTime};
+use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
+
+use crate::observation::Observation;
+use crate::policy::{Context, Policy};
+use crate::reward::{kwh, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
+use crate::roles::{Actuator, RoleMap, Sensor};
+
+/// What a building controller needs to know of the building and the run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BuildingSetup {
+    pub roles: RoleMap,
+    pub reward: RewardConfig,
+    /// Illuminance the lights add at the desk at full output, lux.
+    pub design_illuminance_lux: f64,
+    /// The wall-clock start of the run period (t = 0).
+    pub start: NaiveDateTime,
+}
+
+/// One zone time step, as the per-step CSV shows it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepRecord {
+    /// The end of the step, seconds since the start of the run period.
+    pub time: f64,
+    pub clock: NaiveDateTime,
+    /// What EnergyPlus reported, in wire order.
+    pub outputs: Vec<f64>,
+    /// The inputs in effect during the step, in wire order.
+    pub applied: Vec<f64>,
+    pub measures: StepMeasures,
+    pub terms: RewardTerms,
+}
+
+/// A [`Controller`] that drives a building through a [`Policy`] and keeps
+/// the run's metrics and per-step records.
+#[derive(Debug)]
+pub struct BuildingController<P> {
+    setup: BuildingSetup,
+    pub policy: P,
+    applied: Vec<f64>,
+    metrics: Metrics,
+    records: Vec<StepRecord>,
+}
+
+impl<P: Policy> BuildingController<P> {
+    pub fn new(setup: BuildingSetup, policy: P) -> BuildingController<P> {
+        let applied = setup.roles.actuators.iter().map(|a| a.initial).collect();
+        let metrics = Metrics::new(setup.reward.ranges);
+        BuildingController { setup, policy, applied, metrics, records: Vec::new() }
+    }
+
+    pub fn summary(&self) -> Summary {
+        self.metrics.summary()
+    }
+
+    pub fn records(&self) -> &[StepRecord] {
+        &self.records
+    }
+
+    pub fn setup(&self) -> &BuildingSetup {
+        &self.setup
+    }
+}
+
+/// What the step that ended in `observation` measured, with the inputs that
+/// were in effect during it (`applied`, in wire order).
+pub fn measure(setup: &BuildingSetup, applied: &[f64], observation: &Observation<'_>) -> StepMeasures {
+    let get = |sensor| observation.get(sensor);
+    let joules = |sensor| get(sensor).unwrap_or(0.0);
+    let dimming = setup
+        .roles
+        .actuator_index(Actuator::Dimming)
+        .map(|i| applied[i])
+        .or_else(|| get(Sensor::Dimming))
+        .unwrap_or(0.0);
+    StepMeasures {
+        occupied: get(Sensor::Occupants).is_some_and(|n| n > 0.0),
+        pmv: get(Sensor::Pmv),
+        illuminance: get(Sensor::DaylightIlluminance).map(|daylight| daylight + dimming * setup.design_illuminance_lux),
+        co2: get(Sensor::Co2),
+        hvac_kwh: kwh(joules(Sensor::HeatingCoilEnergy)
+            + joules(Sensor::CoolingCoilEnergy)
+            + joules(Sensor::FanEnergy)),
+        lights_kwh: kwh(joules(Sensor::LightsEnergy)),
+    }
+}
+
+impl<P: Policy> Controller for BuildingController<P> {
+    fn start(&mut self, layout: &Layout) -> Result<(), ControlError> {
+        let roles = &self.setup.roles;
+        if layout.inputs.len() != roles.actuators.len() || layout.outputs.len() != roles.sensors.len() {
+            return Err(ControlError::new(format!(
+                "the building maps {} actuators and {} sensors, the session exchanges {} inputs and {} outputs",
+                roles.actuators.len(),
+                roles.sensors.len(),
+                layout.inputs.len(),
+                layout.outputs.len()
+            )));
+        }
+        self.applied = roles.actuators.iter().map(|a| a.initial).collect();
+        self.metrics = Metrics::new(self.setup.reward.ranges);
+        self.records.clear();
+        Ok(())
+    }
+
+    fn decide(&mut self, step: &Step<'_>, inputs: &mut [f64]) -> Result<(), ControlError> {
+        let observation = Observation::new(&self.setup.roles, step.outputs);
+        let seconds = Duration::try_milliseconds((step.time * 1000.0).round() as i64)
+            .ok_or_else(|| ControlError::new(format!("time stamp {} s is out of range", step.time)))?;
+        let clock = self.setup.start + seconds;
+        // The exchange at t = 0 carries the last warm-up step: not scored.
+        let reward = if step.time > 0.0 {
+            let measures = measure(&self.setup, &self.applied, &observation);
+            let terms = self.setup.reward.terms(&measures);
+            self.metrics.add(&measures, &terms);
+            self.records.push(StepRecord {
+                time: step.time,
+                clock,
+                outputs: step.outputs.to_vec(),
+                applied: self.applied.clone(),
+                measures,
+                terms,
+            });
+            Some(terms)
+        } else {
+            None
+        };
+        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward });
+        for ((input, wire), previous) in inputs.iter_mut().zip(&self.setup.roles.actuators).zip(&self.applied) {
+            *input = actuation.get(wire.role).unwrap_or(*previous).clamp(wire.min, wire.max);
+        }
+        self.applied.copy_from_slice(inputs);
+        Ok(())
+    }
+
+    fn finish(&mut self, end: SessionEnd) {
+        if end == SessionEnd::Finished {
+            self.policy.end_of_episode();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::actions::Actuation;
+    use crate::policy::FixedPolicy;
+    use crate::roles::{ActuatorWire, SensorWire};
+    use chrono::NaiveDate;
+
+    fn setup() -> BuildingSetup {
+        let sensor = |role| SensorWire { role, key: "K".into(), variable: "V".into() };
+        BuildingSetup {
+            roles: RoleMap {
+                actuators: vec![
+                    ActuatorWire {
+                        role: Actuator::Dimming,
+                        schedule: "Dimming".into(),
+                        min: 0.0,
+                        max: 1.0,
+                        initial: 1.0,
+                    },
+                    ActuatorWire {
+                        role: Actuator::HeatingSetpoint,
+                        schedule: "HtgSP".into(),
+                        min: 10.0,
+                        max: 30.0,
+                        initial: 20.0,
+                    },
+                ],
+                sensors: vec![
+                    sensor(Sensor::Occupants),
+                    sensor(Sensor::DaylightIlluminance),
+                    sensor(Sensor::Pmv),
+                    sensor(Sensor::Co2),
+                    sensor(Sensor::HeatingCoilEnergy),
+                    sensor(Sensor::LightsEnergy),
+                ],
+            },
+            reward: RewardConfig::default(),
+            design_illuminance_lux: 500.0,
+            start: NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(0, 0, 0).unwrap(),
+        }
+    }
+
+    fn layout(setup: &BuildingSetup) -> Layout {
+        Layout {
+            inputs: setup.roles.actuators.iter().map(|a| a.schedule.clone()).collect(),
+            outputs: setup.roles.sensors.iter().map(|s| s.role.name().into()).collect(),
+        }
+    }
+
+    #[test]
+    fn scores_each_step_with_the_inputs_that_were_in_effect() {
+        let setup = setup();
+        let half_dim = Actuation { dimming: Some(0.5), ..Actuation::default() };
+        let mut controller = BuildingController::new(setup.clone(), FixedPolicy(half_dim));
+        controller.start(&layout(&setup)).unwrap();
+        let mut inputs = [0.0; 2];
+        // t = 0: the warm-up step, not scored; the first decision dims to 0.5
+        // and keeps the heating setpoint at its initial value.
+        let outputs = [5.0, 200.0, 0.1, 600.0, 3.6e6, 1.8e6];
+        controller.decide(&Step { time: 0.0, index: 0, outputs: &outputs }, &mut inputs).unwrap();
+        assert_eq!(inputs, [0.5, 20.0]);
+        assert!(controller.records().is_empty());
+        controller.decide(&Step { time: 900.0, index: 1, outputs: &outputs }, &mut inputs).unwrap();
+        let record = &controller.records()[0];
+        assert_eq!(record.applied, [0.5, 20.0]);
+        assert_eq!(record.measures.illuminance, Some(200.0 + 0.5 * 500.0));
+        assert_eq!((record.measures.hvac_kwh, record.measures.lights_kwh), (1.0, 0.5));
+        assert_eq!(record.clock.to_string(), "2017-01-02 00:15:00");
+        let summary = controller.summary();
+        assert_eq!(summary.steps, 1);
+        assert_eq!(summary.illuminance.violation_rate, 1.0, "450 lux is below 500");
+    }
+
+    #[test]
+    fn a_layout_of_another_building_is_refused() {
+        let setup = setup();
+        let mut controller = BuildingController::new(setup, FixedPolicy(Actuation::default()));
+        let error = controller.start(&Layout { inputs: vec!["x".into()], outputs: vec![] }).unwrap_err();
+        assert!(error.to_string().contains("maps 2 actuators and 6 sensors"), "{error}");
+    }
+}

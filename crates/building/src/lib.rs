@@ -1,0 +1,28 @@
+//! The building as a controller sees it.
+//!
+//! - [`roles`]: what each exchanged value means ([`Actuator`], [`Sensor`])
+//!   and a building's map from roles to wire order.
+//! - [`actions`]: the actuation a policy returns, and the agent's branched
+//!   discrete action space (H, L, B, W).
+//! - [`observation`]: reading an exchange by role; the normalised state vector.
+//! - [`reward`]: the OCTOPUS reward, the comfort ranges and the paper's metrics.
+//! - [`policy`]: the [`Policy`] trait, the rule-based baseline and fixed actions.
+//! - [`controller`]: [`BuildingController`], which makes any policy a
+//!   wire-level `octopus_control::Controller`.
+//!
+//! No tokio, no tch: policies that need libtorch implement [`Policy`] in
+//! their own crate.
+
+pub mod actions;
+pub mod controller;
+pub mod observation;
+pub mod policy;
+pub mod reward;
+pub mod roles;
+
+pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
+pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
+pub use observation::{Observation, StateBounds, StateEncoder};
+pub use policy::{Context, FixedPolicy, OfficeHours, Policy, RuleBased};
+pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
+pub use roles::{Actuator, ActuatorWire, RoleMap, Sensor, SensorWire};

@@ -1,0 +1,153 @@
+//! Policies: what decides the actuation each step, given the building's
+//! view of the exchange. The agent crates implement [`Policy`] too.
+
+use chrono::{Datelike, NaiveDateTime, Timelike, Weekday};
+
+use crate::actions::Actuation;
+use crate::observation::Observation;
+use crate::reward::RewardTerms;
+
+/// What a policy sees at one decision.
+#[derive(Debug, Clone, Copy)]
+pub struct Context<'a> {
+    /// Seconds since the start of the run period; the decision applies to
+    /// `[time, time + Δt]`.
+    pub time: f64,
+    /// The wall-clock date and time at `time`, in the run period's calendar.
+    pub clock: NaiveDateTime,
+    pub observation: Observation<'a>,
+    /// The reward of the step that just ended; None at the warm-up exchange.
+    pub reward: Option<RewardTerms>,
+}
+
+/// A policy for the building's actuators.
+pub trait Policy: Send {
+    /// The actuation to apply from `context.time` on.
+    fn act(&mut self, context: &Context<'_>) -> Actuation;
+
+    /// The run period ended (a truncation: the building goes on).
+    fn end_of_episode(&mut self) {}
+}
+
+/// Office hours: weekdays, `[start, end)` hours.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OfficeHours {
+    pub start_hour: f64,
+    pub end_hour: f64,
+}
+
+impl Default for OfficeHours {
+    /// 8:00 to 18:00, as the bundled office's occupancy schedule.
+    fn default() -> OfficeHours {
+        OfficeHours { start_hour: 8.0, end_hour: 18.0 }
+    }
+}
+
+impl OfficeHours {
+    pub fn contains(&self, clock: NaiveDateTime) -> bool {
+        let weekday = !matches!(clock.weekday(), Weekday::Sat | Weekday::Sun);
+        let hour = f64::from(clock.hour()) + f64::from(clock.minute()) / 60.0;
+        weekday && hour >= self.start_hour && hour < self.end_hour
+    }
+}
+
+/// Degrees Fahrenheit to Celsius.
+pub fn celsius(fahrenheit: f64) -> f64 {
+    (fahrenheit - 32.0) * 5.0 / 9.0
+}
+
+/// The paper's rule-based baseline (§V-B, the LEED Gold campus policy):
+/// heating 70 °F and cooling 74 °F, kept within the policy's bounds
+/// (cooling 72–80 °F, heating 65–72 °F, heating ≤ cooling − 1 °F); lights at
+/// full output during office hours and off outside them; blind and window
+/// closed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RuleBased {
+    pub heating_f: f64,
+    pub cooling_f: f64,
+    pub lighting: OfficeHours,
+}
+
+impl Default for RuleBased {
+    fn default() -> RuleBased {
+        RuleBased { heating_f: 70.0, cooling_f: 74.0, lighting: OfficeHours::default() }
+    }
+}
+
+impl RuleBased {
+    /// The setpoints after the policy's limits: an adjustment that would
+    /// break them moves both setpoints together.
+    pub fn setpoints_f(&self) -> (f64, f64) {
+        let mut cooling = self.cooling_f.clamp(72.0, 80.0);
+        let mut heating = self.heating_f.clamp(65.0, 72.0);
+        if heating > cooling - 1.0 {
+            let shift = heating - (cooling - 1.0);
+            heating -= shift / 2.0;
+            cooling += shift / 2.0;
+        }
+        (heating, cooling)
+    }
+}
+
+impl Policy for RuleBased {
+    fn act(&mut self, context: &Context<'_>) -> Actuation {
+        let (heating, cooling) = self.setpoints_f();
+        Actuation {
+            heating_setpoint: Some(celsius(heating)),
+            cooling_setpoint: Some(celsius(cooling)),
+            dimming: Some(if self.lighting.contains(context.clock) { 1.0 } else { 0.0 }),
+            slat_angle: Some(180.0),
+            window_opening: Some(0.0),
+        }
+    }
+}
+
+/// The same actuation every step (what-if runs, physics tests).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedPolicy(pub Actuation);
+
+impl Policy for FixedPolicy {
+    fn act(&mut self, _: &Context<'_>) -> Actuation {
+        self.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use chrono::NaiveDate;
+
+    #[test]
+    fn rule_based_setpoints_are_70_and_74_f() {
+        let (heating, cooling) = RuleBased::default().setpoints_f();
+        assert_eq!((heating, cooling), (70.0, 74.0));
+        assert!((celsius(70.0) - 21.111_111).abs() < 1e-6);
+        assert!((celsius(74.0) - 23.333_333).abs() < 1e-6);
+    }
+
+    #[test]
+    fn rule_based_limits_hold() {
+        let cases = [((60.0, 90.0), (65.0, 80.0)), ((72.0, 72.0), (71.5, 72.5)), ((71.0, 73.0), (71.0, 73.0))];
+        for ((heating_f, cooling_f), expected) in cases {
+            let policy = RuleBased { heating_f, cooling_f, ..RuleBased::default() };
+            assert_eq!(policy.setpoints_f(), expected, "{heating_f}/{cooling_f}");
+        }
+    }
+
+    #[test]
+    fn office_hours_are_weekdays_eight_to_six() {
+        let at = |d, h, m| NaiveDate::from_ymd_opt(2017, 1, d).unwrap().and_hms_opt(h, m, 0).unwrap();
+        let hours = OfficeHours::default();
+        // 2 January 2017 was a Monday, 1 January a Sunday.
+        let cases = [
+            (at(2, 8, 0), true),
+            (at(2, 7, 45), false),
+            (at(2, 17, 45), true),
+            (at(2, 18, 0), false),
+            (at(1, 12, 0), false),
+        ];
+        for (clock, open) in cases {
+            assert_eq!(hours.contains(clock), open, "{clock}");
+        }
+    }
+}

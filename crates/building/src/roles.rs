@@ -1,0 +1,242 @@
+//! What each exchanged value means: the actuator and sensor roles, and the
+//! map from roles to a building's wire order.
+
+use std::fmt;
+
+/// A value the controller sets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Actuator {
+    HeatingSetpoint,
+    CoolingSetpoint,
+    Dimming,
+    SlatAngle,
+    WindowOpening,
+}
+
+impl Actuator {
+    pub const ALL: [Actuator; 5] = [
+        Actuator::HeatingSetpoint,
+        Actuator::CoolingSetpoint,
+        Actuator::Dimming,
+        Actuator::SlatAngle,
+        Actuator::WindowOpening,
+    ];
+
+    /// The role's name in mapping files and CSV headers.
+    pub fn name(self) -> &'static str {
+        match self {
+            Actuator::HeatingSetpoint => "heating_setpoint",
+            Actuator::CoolingSetpoint => "cooling_setpoint",
+            Actuator::Dimming => "dimming",
+            Actuator::SlatAngle => "slat_angle",
+            Actuator::WindowOpening => "window_opening",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Actuator> {
+        Actuator::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// A value EnergyPlus reports. The first fifteen are the OCTOPUS paper's
+/// state items; the rest feed the reward and the metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Sensor {
+    OutdoorTemperature,
+    OutdoorHumidity,
+    IndoorTemperature,
+    IndoorHumidity,
+    DiffuseSolar,
+    DirectSolar,
+    /// EnergyPlus reports the cosine of the solar incidence angle on the window.
+    SolarIncidenceCosine,
+    WindSpeed,
+    WindDirection,
+    Pmv,
+    HeatingSetpoint,
+    CoolingSetpoint,
+    Dimming,
+    WindowOpening,
+    BlindAngle,
+    Occupants,
+    DaylightIlluminance,
+    Co2,
+    HeatingCoilEnergy,
+    CoolingCoilEnergy,
+    FanEnergy,
+    LightsEnergy,
+}
+
+impl Sensor {
+    pub const ALL: [Sensor; 22] = [
+        Sensor::OutdoorTemperature,
+        Sensor::OutdoorHumidity,
+        Sensor::IndoorTemperature,
+        Sensor::IndoorHumidity,
+        Sensor::DiffuseSolar,
+        Sensor::DirectSolar,
+        Sensor::SolarIncidenceCosine,
+        Sensor::WindSpeed,
+        Sensor::WindDirection,
+        Sensor::Pmv,
+        Sensor::HeatingSetpoint,
+        Sensor::CoolingSetpoint,
+        Sensor::Dimming,
+        Sensor::WindowOpening,
+        Sensor::BlindAngle,
+        Sensor::Occupants,
+        Sensor::DaylightIlluminance,
+        Sensor::Co2,
+        Sensor::HeatingCoilEnergy,
+        Sensor::CoolingCoilEnergy,
+        Sensor::FanEnergy,
+        Sensor::LightsEnergy,
+    ];
+
+    /// The paper's fifteen state items, in its order.
+    pub const STATE: [Sensor; 15] = [
+        Sensor::OutdoorTemperature,
+        Sensor::OutdoorHumidity,
+        Sensor::IndoorTemperature,
+        Sensor::IndoorHumidity,
+        Sensor::DiffuseSolar,
+        Sensor::DirectSolar,
+        Sensor::SolarIncidenceCosine,
+        Sensor::WindSpeed,
+        Sensor::WindDirection,
+        Sensor::Pmv,
+        Sensor::HeatingSetpoint,
+        Sensor::CoolingSetpoint,
+        Sensor::Dimming,
+        Sensor::WindowOpening,
+        Sensor::BlindAngle,
+    ];
+
+    /// The energy terms, all in joules per zone time step.
+    pub const ENERGY: [Sensor; 4] =
+        [Sensor::HeatingCoilEnergy, Sensor::CoolingCoilEnergy, Sensor::FanEnergy, Sensor::LightsEnergy];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Sensor::OutdoorTemperature => "outdoor_temperature",
+            Sensor::OutdoorHumidity => "outdoor_humidity",
+            Sensor::IndoorTemperature => "indoor_temperature",
+            Sensor::IndoorHumidity => "indoor_humidity",
+            Sensor::DiffuseSolar => "diffuse_solar",
+            Sensor::DirectSolar => "direct_solar",
+            Sensor::SolarIncidenceCosine => "solar_incidence_cosine",
+            Sensor::WindSpeed => "wind_speed",
+            Sensor::WindDirection => "wind_direction",
+            Sensor::Pmv => "pmv",
+            Sensor::HeatingSetpoint => "heating_setpoint",
+            Sensor::CoolingSetpoint => "cooling_setpoint",
+            Sensor::Dimming => "dimming",
+            Sensor::WindowOpening => "window_opening",
+            Sensor::BlindAngle => "blind_angle",
+            Sensor::Occupants => "occupants",
+            Sensor::DaylightIlluminance => "daylight_illuminance",
+            Sensor::Co2 => "co2",
+            Sensor::HeatingCoilEnergy => "heating_coil_energy",
+            Sensor::CoolingCoilEnergy => "cooling_coil_energy",
+            Sensor::FanEnergy => "fan_energy",
+            Sensor::LightsEnergy => "lights_energy",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Sensor> {
+        Sensor::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+impl fmt::Display for Actuator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl fmt::Display for Sensor {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An actuator as wired in one building.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActuatorWire {
+    pub role: Actuator,
+    /// The IDF schedule it drives.
+    pub schedule: String,
+    pub min: f64,
+    pub max: f64,
+    /// Before the first exchange.
+    pub initial: f64,
+}
+
+/// A sensor as wired in one building.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SensorWire {
+    pub role: Sensor,
+    pub key: String,
+    pub variable: String,
+}
+
+/// A building's roles in wire order. Roles it lacks are absent.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RoleMap {
+    pub actuators: Vec<ActuatorWire>,
+    pub sensors: Vec<SensorWire>,
+}
+
+/// A role map that cannot work.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum RoleError {
+    #[error("role {0} is mapped twice")]
+    Duplicate(String),
+    #[error("{role}: range [{min}, {max}] is empty or not finite")]
+    BadRange { role: String, min: String, max: String },
+    #[error("the building has no sensor for {needed}, which {why}")]
+    Missing { needed: Sensor, why: &'static str },
+}
+
+impl RoleMap {
+    /// Checks the map; `required` sensors must be present.
+    pub fn validate(&self, required: &[(Sensor, &'static str)]) -> Result<(), RoleError> {
+        let mut seen = std::collections::HashSet::new();
+        for wire in &self.actuators {
+            if !seen.insert(wire.role.name()) {
+                return Err(RoleError::Duplicate(wire.role.name().into()));
+            }
+            if !(wire.min.is_finite() && wire.max.is_finite() && wire.min <= wire.max) {
+                return Err(RoleError::BadRange {
+                    role: wire.role.name().into(),
+                    min: wire.min.to_string(),
+                    max: wire.max.to_string(),
+                });
+            }
+        }
+        let mut seen = std::collections::HashSet::new();
+        for wire in &self.sensors {
+            if !seen.insert(wire.role.name()) {
+                return Err(RoleError::Duplicate(wire.role.name().into()));
+            }
+        }
+        for &(needed, why) in required {
+            if self.sensor_index(needed).is_none() {
+                return Err(RoleError::Missing { needed, why });
+            }
+        }
+        Ok(())
+    }
+
+    pub fn sensor_index(&self, role: Sensor) -> Option<usize> {
+        self.sensors.iter().position(|s| s.role == role)
+    }
+
+    pub fn actuator_index(&self, role: Actuator) -> Option<usize> {
+        self.actuators.iter().position(|a| a.role == role)
+    }
+
+    pub fn has(&self, role: Actuator) -> bool {
+        self.actuator_index(role).is_some()
+    }
+}
