@@ -10,11 +10,11 @@ use harness::{chicago, energyplus, test_zone_idf, test_zone_spec, validator_pyth
 use octopus_control::{ControlError, Controller, Setback, Step};
 use octopus_cosim::bcvtb_home::BcvtbHome;
 use octopus_cosim::energyplus::run_energyplus;
-use octopus_cosim::{EnergyPlus, RunError, RunPlan, SessionErrorKind, SessionOptions, Version, Wiring};
+use octopus_cosim::{EnergyPlus, ModelInput, RunError, RunPlan, SessionErrorKind, SessionOptions, Version, Wiring};
 
 fn plan(idf: &Path, dir: &Path, energyplus: &EnergyPlus) -> RunPlan {
     RunPlan {
-        idf: idf.to_owned(),
+        idf: ModelInput::File(idf.to_owned()),
         weather: chicago(),
         dir: dir.to_owned(),
         wiring: Wiring { spec: test_zone_spec(), schedule_suffix: energyplus.version.schedule_suffix().into() },

@@ -129,7 +129,7 @@ impl<P: Policy> Controller for BuildingController<P> {
         } else {
             None
         };
-        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward });
+        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward })?;
         for ((input, wire), previous) in inputs.iter_mut().zip(&self.setup.roles.actuators).zip(&self.applied) {
             *input = actuation.get(wire.role).unwrap_or(*previous).clamp(wire.min, wire.max);
         }

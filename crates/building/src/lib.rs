@@ -23,6 +23,6 @@ pub mod roles;
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{Observation, StateBounds, StateEncoder};
-pub use policy::{Context, FixedPolicy, OfficeHours, Policy, RuleBased};
+pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, RoleMap, Sensor, SensorWire};

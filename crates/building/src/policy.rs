@@ -3,9 +3,12 @@
 
 use chrono::{Datelike, NaiveDateTime, Timelike, Weekday};
 
+use octopus_control::{ControlError, Controller, Layout, Step};
+
 use crate::actions::Actuation;
 use crate::observation::Observation;
 use crate::reward::RewardTerms;
+use crate::roles::{Actuator, RoleMap};
 
 /// What a policy sees at one decision.
 #[derive(Debug, Clone, Copy)]
@@ -22,11 +25,52 @@ pub struct Context<'a> {
 
 /// A policy for the building's actuators.
 pub trait Policy: Send {
-    /// The actuation to apply from `context.time` on.
-    fn act(&mut self, context: &Context<'_>) -> Actuation;
+    /// The actuation to apply from `context.time` on; an error ends the session.
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError>;
 
     /// The run period ended (a truncation: the building goes on).
     fn end_of_episode(&mut self) {}
+}
+
+impl<P: Policy + ?Sized> Policy for Box<P> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        (**self).act(context)
+    }
+    fn end_of_episode(&mut self) {
+        (**self).end_of_episode()
+    }
+}
+
+/// A wire-level [`Controller`] (one value per input, in wire order) used as
+/// a building policy, so that its runs are measured like any other.
+pub struct InWireOrder<C> {
+    pub inner: C,
+    actuators: Vec<Actuator>,
+    index: u64,
+    values: Vec<f64>,
+}
+
+impl<C: Controller> InWireOrder<C> {
+    /// `layout` is what the session will exchange; `start` is called now.
+    pub fn new(mut inner: C, roles: &RoleMap, layout: &Layout) -> Result<InWireOrder<C>, ControlError> {
+        inner.start(layout)?;
+        let actuators: Vec<Actuator> = roles.actuators.iter().map(|a| a.role).collect();
+        let values = vec![0.0; actuators.len()];
+        Ok(InWireOrder { inner, actuators, index: 0, values })
+    }
+}
+
+impl<C: Controller> Policy for InWireOrder<C> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        let step = Step { time: context.time, index: self.index, outputs: context.observation.outputs() };
+        self.index += 1;
+        self.inner.decide(&step, &mut self.values)?;
+        let mut actuation = Actuation::default();
+        for (&role, &value) in self.actuators.iter().zip(&self.values) {
+            actuation.set(role, value);
+        }
+        Ok(actuation)
+    }
 }
 
 /// Office hours: weekdays, `[start, end)` hours.
@@ -90,15 +134,15 @@ impl RuleBased {
 }
 
 impl Policy for RuleBased {
-    fn act(&mut self, context: &Context<'_>) -> Actuation {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let (heating, cooling) = self.setpoints_f();
-        Actuation {
+        Ok(Actuation {
             heating_setpoint: Some(celsius(heating)),
             cooling_setpoint: Some(celsius(cooling)),
             dimming: Some(if self.lighting.contains(context.clock) { 1.0 } else { 0.0 }),
             slat_angle: Some(180.0),
             window_opening: Some(0.0),
-        }
+        })
     }
 }
 
@@ -107,8 +151,8 @@ impl Policy for RuleBased {
 pub struct FixedPolicy(pub Actuation);
 
 impl Policy for FixedPolicy {
-    fn act(&mut self, _: &Context<'_>) -> Actuation {
-        self.0
+    fn act(&mut self, _: &Context<'_>) -> Result<Actuation, ControlError> {
+        Ok(self.0)
     }
 }
 

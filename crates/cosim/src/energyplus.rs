@@ -275,7 +275,7 @@ pub async fn prepare_dir(dir: &Path, wiring: &Wiring, python: &Path) -> Result<P
 /// One spawned co-simulation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunPlan {
-    pub idf: PathBuf,
+    pub idf: ModelInput,
     pub weather: PathBuf,
     /// The run's output folder; EnergyPlus's working directory and `-d`.
     pub dir: PathBuf,
@@ -286,6 +286,16 @@ pub struct RunPlan {
     pub session: SessionOptions,
     /// Write a trace here, with time stamps if the flag is set.
     pub record: Option<(PathBuf, bool)>,
+}
+
+/// The model EnergyPlus runs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelInput {
+    /// An IDF on disk, run as it is.
+    File(PathBuf),
+    /// The text of a prepared copy, written into the run directory as
+    /// `in.idf` (the user's own file is never touched).
+    Copy(String),
 }
 
 /// What a completed run did.
@@ -313,11 +323,27 @@ pub async fn run_energyplus(
 ) -> Result<RunReport, RunError> {
     let absolute =
         |path: &Path, what| path.canonicalize().map_err(|source| RunError::Io { what, path: path.to_owned(), source });
-    let idf = absolute(&plan.idf, "cannot find the IDF")?;
+    let idf = match &plan.idf {
+        ModelInput::File(path) => Some(absolute(path, "cannot find the IDF")?),
+        ModelInput::Copy(_) => None,
+    };
     let weather = absolute(&plan.weather, "cannot find the weather file")?;
     controller.start(&plan.wiring.spec.layout()).map_err(RunError::Controller)?;
     let prepared = prepare_dir(&plan.dir, &plan.wiring, python).await?;
     let dir = prepared.dir.clone();
+    let idf = match (idf, &plan.idf) {
+        (Some(path), _) => path,
+        (None, ModelInput::Copy(text)) => {
+            let path = dir.join("in.idf");
+            std::fs::write(&path, text).map_err(|source| RunError::Io {
+                what: "cannot write",
+                path: path.clone(),
+                source,
+            })?;
+            path
+        }
+        (None, ModelInput::File(_)) => unreachable!("a file input was resolved above"),
+    };
     let log_path = dir.join("energyplus.log");
     let log = std::fs::File::create(&log_path).map_err(|source| RunError::Io {
         what: "cannot create",

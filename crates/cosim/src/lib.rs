@@ -16,5 +16,5 @@ pub mod energyplus;
 pub mod session;
 pub mod trace;
 
-pub use energyplus::{EnergyPlus, RunError, RunPlan, RunReport, Version, Wiring};
+pub use energyplus::{EnergyPlus, ModelInput, RunError, RunPlan, RunReport, Version, Wiring};
 pub use session::{InputSpec, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};

@@ -1,42 +1,63 @@
 //! The TOML files at the edge, turned into the runtime types of the library
 //! crates. Relative paths in a file are relative to that file's folder.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{bail, ensure, Context, Result};
+use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
-use octopus_control::{Controller, Fixed, Setback};
+use octopus_building::{
+    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, RewardConfig, RoleMap, Sensor, SensorWire,
+};
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
 
 /// The bundled default building, relative to the checkout.
-pub const DEFAULT_MODEL: &str = "energyplus_models/test_zone/test_zone.toml";
-/// The bundled default weather: Chicago O'Hare TMY3.
-pub const DEFAULT_WEATHER: &str = "weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw";
+pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
 
-/// A model description: the IDF and what it exchanges, in wire order.
+/// Weather files that ship with the project, by short name.
+pub const WEATHER: &[(&str, &str, &str)] = &[
+    ("chicago", "weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw", "Chicago O'Hare TMY3"),
+    (
+        "tucson",
+        "weather/USA_AZ_Davis-Monthan.AFB.722745_TMY3.epw",
+        "Tucson Davis-Monthan AFB TMY3 (hot-dry stand-in for the paper's Merced)",
+    ),
+];
+
+/// The calendar year of every run period: it fixes each date's weekday.
+pub const CALENDAR_YEAR: i32 = 2017;
+
+/// A model description (`energyplus_models/*/*.toml`, or a user's mapping).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ModelFile {
     idf: PathBuf,
+    /// Azimuth of the model's +y axis (Building's North Axis), degrees.
+    window_azimuth_deg: Option<f64>,
+    design_illuminance_lux: Option<f64>,
     #[serde(default)]
-    inputs: Vec<InputEntry>,
+    actuators: BTreeMap<String, ActuatorEntry>,
     #[serde(default)]
-    outputs: Vec<OutputEntry>,
+    sensors: BTreeMap<String, SensorEntry>,
+    /// Check sensor variable names against EnergyPlus's list (default true).
+    check_variable_names: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct InputEntry {
+struct ActuatorEntry {
     schedule: String,
     min: f64,
     max: f64,
+    initial: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct OutputEntry {
+struct SensorEntry {
     key: String,
     variable: String,
 }
@@ -46,7 +67,30 @@ struct OutputEntry {
 pub struct Model {
     pub name: String,
     pub idf: PathBuf,
-    pub spec: SessionSpec,
+    pub roles: RoleMap,
+    pub north_axis_deg: Option<f64>,
+    pub design_illuminance_lux: f64,
+    pub check_variable_names: bool,
+}
+
+impl Model {
+    /// The session's wire layout: actuators and sensors in role order.
+    pub fn session_spec(&self) -> SessionSpec {
+        SessionSpec {
+            inputs: self
+                .roles
+                .actuators
+                .iter()
+                .map(|a| InputSpec { schedule: a.schedule.clone(), min: a.min, max: a.max })
+                .collect(),
+            outputs: self
+                .roles
+                .sensors
+                .iter()
+                .map(|s| OutputVariable { key: s.key.clone(), name: s.variable.clone() })
+                .collect(),
+        }
+    }
 }
 
 pub fn load_model(path: &Path) -> Result<Model> {
@@ -54,30 +98,59 @@ pub fn load_model(path: &Path) -> Result<Model> {
         .with_context(|| format!("cannot read model description {} (choose one with --model)", path.display()))?;
     let file: ModelFile =
         toml::from_str(&text).with_context(|| format!("invalid model description {}", path.display()))?;
-    ensure!(!file.outputs.is_empty(), "{}: a model must list at least one output", path.display());
-    for input in &file.inputs {
+    let mut actuators = Vec::new();
+    for (name, entry) in &file.actuators {
+        let role = Actuator::from_name(name).with_context(|| {
+            format!(
+                "{}: unknown actuator role {name:?} (known: {})",
+                path.display(),
+                Actuator::ALL.map(Actuator::name).join(", ")
+            )
+        })?;
         ensure!(
-            input.min.is_finite() && input.max.is_finite() && input.min <= input.max,
-            "{}: input {} has an invalid range [{}, {}]",
+            entry.min.is_finite() && entry.max.is_finite() && entry.min <= entry.max,
+            "{}: actuator {name} has an invalid range [{}, {}]",
             path.display(),
-            input.schedule,
-            input.min,
-            input.max
+            entry.min,
+            entry.max
         );
+        let initial = entry.initial.unwrap_or((entry.min + entry.max) / 2.0);
+        actuators.push(ActuatorWire {
+            role,
+            schedule: entry.schedule.clone(),
+            min: entry.min,
+            max: entry.max,
+            initial,
+        });
     }
+    let mut sensors = Vec::new();
+    for (name, entry) in &file.sensors {
+        let role = Sensor::from_name(name).with_context(|| {
+            format!(
+                "{}: unknown sensor role {name:?} (known: {})",
+                path.display(),
+                Sensor::ALL.map(Sensor::name).join(", ")
+            )
+        })?;
+        sensors.push(SensorWire { role, key: entry.key.clone(), variable: entry.variable.clone() });
+    }
+    ensure!(!sensors.is_empty(), "{}: a model must map at least one sensor", path.display());
+    // Wire order is role order, whatever the order of the file.
+    actuators.sort_by_key(|a| a.role);
+    sensors.sort_by_key(|s| s.role);
+    let roles = RoleMap { actuators, sensors };
+    roles.validate(&[]).with_context(|| format!("invalid model description {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
     Ok(Model {
         name,
         idf: base.join(file.idf),
-        spec: SessionSpec {
-            inputs: file
-                .inputs
-                .into_iter()
-                .map(|i| InputSpec { schedule: i.schedule, min: i.min, max: i.max })
-                .collect(),
-            outputs: file.outputs.into_iter().map(|o| OutputVariable { key: o.key, name: o.variable }).collect(),
-        },
+        roles,
+        north_axis_deg: file.window_azimuth_deg,
+        design_illuminance_lux: file
+            .design_illuminance_lux
+            .unwrap_or(octopus_building::reward::DEFAULT_DESIGN_ILLUMINANCE_LUX),
+        check_variable_names: file.check_variable_names.unwrap_or(true),
     })
 }
 
@@ -87,41 +160,109 @@ pub fn load_model(path: &Path) -> Result<Model> {
 #[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub model: Option<PathBuf>,
-    pub weather: Option<PathBuf>,
+    pub weather: Option<String>,
+    pub period: Option<String>,
     pub controller: Option<ControllerEntry>,
+    #[serde(default)]
+    pub reward: RewardEntry,
+    #[serde(default)]
+    pub actions: ActionsEntry,
     #[serde(default)]
     pub timeouts: TimeoutsEntry,
     #[serde(default)]
     pub energyplus: EnergyPlusEntry,
 }
 
-/// `[controller]`: which policy drives the inputs.
-#[derive(Debug, Clone, Deserialize)]
+/// `[controller]`: which policy drives the building.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum ControllerEntry {
-    /// The same values every step.
-    Fixed { values: Vec<f64> },
-    /// Occupied values during `occupied_hours` of each day, unoccupied ones outside.
+    /// The paper's rule-based baseline.
+    RuleBased,
+    /// The same values every step, by actuator role; roles left out keep
+    /// their initial values.
+    Fixed {
+        #[serde(flatten)]
+        values: BTreeMap<String, f64>,
+    },
+    /// Wire-level night setback: one value per input, in wire order.
     Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
 }
 
-impl ControllerEntry {
-    /// [`Setback::office_default`].
-    pub fn default_setback() -> ControllerEntry {
-        let Setback { occupied, unoccupied, occupied_hours: (start, end) } = Setback::office_default();
-        ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] }
+/// Fixed values by role name, checked.
+pub fn fixed_actuation(values: &BTreeMap<String, f64>) -> Result<Actuation> {
+    let mut actuation = Actuation::default();
+    for (name, &value) in values {
+        let role = Actuator::from_name(name).with_context(|| {
+            format!(
+                "fixed controller: unknown actuator {name:?} (known: {})",
+                Actuator::ALL.map(Actuator::name).join(", ")
+            )
+        })?;
+        ensure!(value.is_finite(), "fixed controller: {name} = {value} is not a finite number");
+        actuation.set(role, value);
     }
+    Ok(actuation)
+}
 
-    pub fn build(&self) -> Result<Box<dyn Controller>> {
-        Ok(match self.clone() {
-            ControllerEntry::Fixed { values } => Box::new(Fixed::new(values)),
-            ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] } => {
-                if !(0.0..=24.0).contains(&start) || !(0.0..=24.0).contains(&end) || start > end {
-                    bail!("setback occupied_hours must be within [0, 24] and in order, not [{start}, {end}]");
-                }
-                Box::new(Setback { occupied, unoccupied, occupied_hours: (start, end) })
+/// `[reward]`: the comfort ranges and the reward's weights and scales.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardEntry {
+    pub weights: Option<[f64; 4]>,
+    pub scale: Option<[f64; 4]>,
+    pub pmv: Option<f64>,
+    pub illuminance_lux: Option<[f64; 2]>,
+    pub co2_ppm: Option<[f64; 2]>,
+}
+
+impl RewardEntry {
+    pub fn build(&self) -> Result<RewardConfig> {
+        let defaults = RewardConfig::default();
+        let ranges = ComfortRanges {
+            pmv: self.pmv.unwrap_or(defaults.ranges.pmv),
+            illuminance_lux: self.illuminance_lux.map(|[a, b]| (a, b)).unwrap_or(defaults.ranges.illuminance_lux),
+            co2_ppm: self.co2_ppm.map(|[a, b]| (a, b)).unwrap_or(defaults.ranges.co2_ppm),
+        };
+        let config = RewardConfig {
+            weights: self.weights.unwrap_or(defaults.weights),
+            scale: self.scale.unwrap_or(defaults.scale),
+            ranges,
+        };
+        ensure!(config.scale.iter().all(|s| s.is_finite() && *s > 0.0), "[reward] scale must be positive");
+        ensure!(config.weights.iter().all(|w| w.is_finite() && *w >= 0.0), "[reward] weights must be non-negative");
+        Ok(config)
+    }
+}
+
+/// `[actions]`: which branches the agent controls (the paper's ablation).
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionsEntry {
+    /// Any of "hvac", "lighting", "blind", "window".
+    pub branches: Option<Vec<String>>,
+    pub deadband: Option<f64>,
+}
+
+impl ActionsEntry {
+    pub fn build(&self) -> Result<ActionConfig> {
+        let mut config = ActionConfig::default();
+        if let Some(branches) = &self.branches {
+            let names = ["hvac", "lighting", "blind", "window"];
+            config.branches = [false; 4];
+            for branch in branches {
+                let index = names
+                    .iter()
+                    .position(|n| n == branch)
+                    .with_context(|| format!("[actions] unknown branch {branch:?} (known: {})", names.join(", ")))?;
+                config.branches[index] = true;
             }
-        })
+        }
+        if let Some(deadband) = self.deadband {
+            ensure!(deadband.is_finite() && deadband >= 0.0, "[actions] deadband must be ≥ 0");
+            config.deadband = deadband;
+        }
+        Ok(config)
     }
 }
 
@@ -148,10 +289,82 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
     let mut config: ConfigFile = toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    for path in [&mut config.model, &mut config.weather, &mut config.energyplus.path].into_iter().flatten() {
+    for path in [&mut config.model, &mut config.energyplus.path].into_iter().flatten() {
         *path = base.join(&*path);
     }
+    if let Some(weather) = &mut config.weather {
+        if !WEATHER.iter().any(|(name, _, _)| name == weather) {
+            *weather = base.join(&*weather).to_string_lossy().into_owned();
+        }
+    }
     Ok(config)
+}
+
+/// A weather choice: a bundled name or a path to an EPW.
+pub fn weather(choice: &str, root: &Path) -> (PathBuf, String) {
+    match WEATHER.iter().find(|(name, _, _)| *name == choice) {
+        Some((_, file, label)) => (root.join(file), (*label).to_owned()),
+        None => {
+            let path = PathBuf::from(choice);
+            let label = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| choice.to_owned());
+            (path, label)
+        }
+    }
+}
+
+/// A run period: a month's name (`january`), or `M/D-M/D`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Period {
+    pub name: String,
+    pub begin: NaiveDate,
+    pub end: NaiveDate,
+}
+
+pub fn parse_period(text: &str) -> Result<Period> {
+    const MONTHS: [&str; 12] = [
+        "january",
+        "february",
+        "march",
+        "april",
+        "may",
+        "june",
+        "july",
+        "august",
+        "september",
+        "october",
+        "november",
+        "december",
+    ];
+    let lower = text.to_ascii_lowercase();
+    if let Some(index) = MONTHS.iter().position(|m| *m == lower) {
+        let month = index as u32 + 1;
+        let begin = NaiveDate::from_ymd_opt(CALENDAR_YEAR, month, 1).expect("a month's first day");
+        let next = if month == 12 {
+            NaiveDate::from_ymd_opt(CALENDAR_YEAR + 1, 1, 1)
+        } else {
+            NaiveDate::from_ymd_opt(CALENDAR_YEAR, month + 1, 1)
+        };
+        let end = next.expect("the next month's first day").pred_opt().expect("a day before");
+        let mut name = lower.clone();
+        name[..1].make_ascii_uppercase();
+        return Ok(Period { name, begin, end });
+    }
+    let parse_day = |day: &str| -> Result<NaiveDate> {
+        let (month, day) = day.trim().split_once('/').with_context(|| format!("{day:?} is not M/D"))?;
+        NaiveDate::from_ymd_opt(CALENDAR_YEAR, month.parse()?, day.parse()?)
+            .with_context(|| format!("{month}/{day} is not a date"))
+    };
+    let Some((begin, end)) = text.split_once('-') else {
+        bail!("run period {text:?}: give a month (january) or M/D-M/D (1/1-1/7)");
+    };
+    let (begin, end) = (parse_day(begin)?, parse_day(end)?);
+    ensure!(begin <= end, "run period {text:?} ends before it begins");
+    let whole_month =
+        begin.day() == 1 && end.month() == begin.month() && end.succ_opt().is_some_and(|next| next.day() == 1);
+    if whole_month {
+        return parse_period(MONTHS[begin.month0() as usize]);
+    }
+    Ok(Period { name: format!("{}-{}", begin.format("%m%d"), end.format("%m%d")), begin, end })
 }
 
 pub fn seconds(value: f64, what: &str) -> Result<Duration> {
@@ -175,27 +388,65 @@ pub fn session_options(first_message_s: Option<f64>, read_s: Option<f64>) -> Res
 mod tests {
     use super::*;
 
-    #[test]
-    fn the_bundled_model_loads_with_its_wire_order() {
-        let model = load_model(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(DEFAULT_MODEL)).unwrap();
-        assert_eq!(model.spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>(), ["HtgSP", "ClgSP"]);
-        assert_eq!(model.spec.outputs.len(), 4);
-        assert!(model.idf.ends_with("test_zone.idf"));
+    fn root() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
     }
 
     #[test]
-    fn a_misspelt_key_is_an_error_that_names_it() {
+    fn the_bundled_models_load_in_role_order() {
+        let office = load_model(&root().join(DEFAULT_MODEL)).unwrap();
+        assert_eq!(office.roles.actuators.len(), 5);
+        assert_eq!(office.roles.actuators[0].role, Actuator::HeatingSetpoint);
+        assert_eq!(office.roles.sensors.len(), 22);
+        assert_eq!(office.roles.sensors[0].role, Sensor::OutdoorTemperature);
+        let zone = load_model(&root().join("energyplus_models/test_zone/test_zone.toml")).unwrap();
+        let spec = zone.session_spec();
+        assert_eq!(spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>(), ["HtgSP", "ClgSP"]);
+        assert_eq!(spec.outputs[1].name, "Zone Mean Air Temperature");
+    }
+
+    #[test]
+    fn unknown_roles_and_keys_are_errors_that_name_them() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("m.toml");
-        std::fs::write(&path, "idf = \"x.idf\"\n[[outputs]]\nkey = \"A\"\nvariabel = \"B\"\n").unwrap();
-        let error = format!("{:#}", load_model(&path).unwrap_err());
-        assert!(error.contains("variabel"), "{error}");
+        let cases = [
+            ("idf = \"x.idf\"\n[sensors]\nindoor_temp = { key = \"Z\", variable = \"V\" }\n", "unknown sensor role \"indoor_temp\""),
+            ("idf = \"x.idf\"\n[actuators]\nblinds = { schedule = \"S\", min = 0, max = 1 }\n[sensors]\nco2 = { key = \"Z\", variable = \"V\" }\n", "unknown actuator role \"blinds\""),
+            ("idf = \"x.idf\"\n[sensors]\nco2 = { key = \"Z\", varible = \"V\" }\n", "varible"),
+        ];
+        for (text, expected) in cases {
+            let path = dir.path().join("m.toml");
+            std::fs::write(&path, text).unwrap();
+            let error = format!("{:#}", load_model(&path).unwrap_err());
+            assert!(error.contains(expected), "{error}");
+        }
+    }
+
+    #[test]
+    fn periods_are_months_or_day_ranges_of_2017() {
+        let january = parse_period("january").unwrap();
+        assert_eq!((january.begin.to_string(), january.end.to_string()), ("2017-01-01".into(), "2017-01-31".into()));
+        assert_eq!(january.name, "January");
+        let july = parse_period("July").unwrap();
+        assert_eq!(july.end.to_string(), "2017-07-31");
+        let week = parse_period("1/9-1/13").unwrap();
+        assert_eq!((week.begin.to_string(), week.end.to_string()), ("2017-01-09".into(), "2017-01-13".into()));
+        assert_eq!(parse_period("7/1-7/31").unwrap().name, "July");
+        assert!(parse_period("2/30-3/1").is_err());
+        assert!(parse_period("someday").is_err());
     }
 
     #[test]
     fn controller_entries_parse_by_kind() {
-        let config: ConfigFile = toml::from_str("[controller]\nkind = \"fixed\"\nvalues = [20.0, 25.0]\n").unwrap();
-        assert!(matches!(config.controller, Some(ControllerEntry::Fixed { ref values }) if values == &[20.0, 25.0]));
+        let config: ConfigFile =
+            toml::from_str("[controller]\nkind = \"fixed\"\nheating_setpoint = 20.0\ndimming = 0.5\n").unwrap();
+        let Some(ControllerEntry::Fixed { values }) = config.controller else { panic!() };
+        let actuation = fixed_actuation(&values).unwrap();
+        assert_eq!(
+            (actuation.heating_setpoint, actuation.dimming, actuation.slat_angle),
+            (Some(20.0), Some(0.5), None)
+        );
         assert!(toml::from_str::<ConfigFile>("[controller]\nkind = \"magic\"\n").is_err());
+        let error = fixed_actuation(&BTreeMap::from([("dimmer".to_string(), 1.0)])).unwrap_err().to_string();
+        assert!(error.contains("unknown actuator \"dimmer\""), "{error}");
     }
 }

@@ -2,16 +2,24 @@
 //! plain runtime types to the library crates.
 
 pub mod config;
+pub mod report;
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{SystemTime, UNIX_EPOCH};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
+use octopus_building::{BuildingController, BuildingSetup, FixedPolicy, InWireOrder, Policy, RuleBased};
+use octopus_control::Setback;
 use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prepared};
-use octopus_cosim::{EnergyPlus, RunPlan, SessionSummary, Wiring};
+use octopus_cosim::{EnergyPlus, ModelInput, RunPlan, Wiring};
 
-use crate::config::{load_config, load_model, seconds, session_options, ConfigFile, ControllerEntry};
+use crate::config::{
+    fixed_actuation, load_config, load_model, parse_period, seconds, session_options, ConfigFile, ControllerEntry,
+    Model, Period, CALENDAR_YEAR,
+};
+use crate::report::RunInfo;
 
 #[derive(Debug, Parser)]
 #[command(name = "octopus", version, about = "Co-simulation controller for EnergyPlus buildings")]
@@ -34,15 +42,18 @@ pub struct Common {
     /// A run configuration (TOML); command-line flags override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// The model description (TOML naming the IDF and its exchanged variables).
+    /// The model description: the IDF and what each exchanged value means.
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Controller: `setback` (default) or `fixed` (with --values).
-    #[arg(long, value_parser = ["setback", "fixed"])]
+    /// The run period: a month (january) or M/D-M/D (1/9-1/13); default the IDF's own.
+    #[arg(long)]
+    pub period: Option<String>,
+    /// Controller: rule-based (default), fixed (with --set), or setback (two setpoints).
+    #[arg(long, value_parser = ["rule-based", "fixed", "setback"])]
     pub controller: Option<String>,
-    /// Values for the fixed controller, one per input, comma-separated.
-    #[arg(long, value_delimiter = ',', num_args = 1..)]
-    pub values: Option<Vec<f64>>,
+    /// A fixed actuator value, ROLE=VALUE (heating_setpoint=21.5); repeat for more.
+    #[arg(long = "set", value_name = "ROLE=VALUE")]
+    pub set: Vec<String>,
     /// The EnergyPlus binary (else $ENERGYPLUS, the project venv, PATH).
     #[arg(long)]
     pub energyplus: Option<PathBuf>,
@@ -67,9 +78,9 @@ pub struct Common {
 pub struct RunArgs {
     #[command(flatten)]
     pub common: Common,
-    /// The weather file (EPW).
+    /// Weather: chicago (default), tucson (the hot-dry stand-in), or an EPW file.
     #[arg(long)]
-    pub weather: Option<PathBuf>,
+    pub weather: Option<String>,
     /// The run's output folder (new or empty); default runs/<model>-<time>.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -99,7 +110,7 @@ pub async fn run(cli: Cli) -> Result<()> {
 
 struct Resolved {
     config: ConfigFile,
-    model: config::Model,
+    model: Model,
     controller: ControllerEntry,
 }
 
@@ -111,19 +122,29 @@ fn resolve(common: &Common) -> Result<Resolved> {
     let model_path =
         common.model.clone().or_else(|| config.model.clone()).unwrap_or_else(|| config::DEFAULT_MODEL.into());
     let model = load_model(&model_path)?;
-    let controller = match (common.controller.as_deref(), &common.values) {
-        (Some("fixed"), Some(values)) | (None, Some(values)) => ControllerEntry::Fixed { values: values.clone() },
-        (Some("fixed"), None) => {
-            anyhow::bail!("--controller fixed needs --values (one per input: {})", input_names(&model))
+    let controller = match common.controller.as_deref() {
+        Some("rule-based") => ControllerEntry::RuleBased,
+        Some("setback") => {
+            let Setback { occupied, unoccupied, occupied_hours: (start, end) } = Setback::office_default();
+            ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] }
         }
-        (Some("setback"), _) => ControllerEntry::default_setback(),
-        _ => config.controller.clone().unwrap_or_else(ControllerEntry::default_setback),
+        Some("fixed") | None if !common.set.is_empty() => ControllerEntry::Fixed { values: parse_set(&common.set)? },
+        Some("fixed") => bail!("--controller fixed needs --set ROLE=VALUE for the actuators to fix"),
+        _ => config.controller.clone().unwrap_or(ControllerEntry::RuleBased),
     };
     Ok(Resolved { config, model, controller })
 }
 
-fn input_names(model: &config::Model) -> String {
-    model.spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>().join(", ")
+fn parse_set(pairs: &[String]) -> Result<BTreeMap<String, f64>> {
+    pairs
+        .iter()
+        .map(|pair| {
+            let (role, value) = pair.split_once('=').with_context(|| format!("--set {pair:?}: expected ROLE=VALUE"))?;
+            let value: f64 =
+                value.trim().parse().with_context(|| format!("--set {pair:?}: {value:?} is not a number"))?;
+            Ok((role.trim().to_owned(), value))
+        })
+        .collect()
 }
 
 async fn locate(common: &Common, config: &ConfigFile) -> Result<EnergyPlus> {
@@ -133,66 +154,190 @@ async fn locate(common: &Common, config: &ConfigFile) -> Result<EnergyPlus> {
     Ok(energyplus)
 }
 
-fn wiring(model: &config::Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
+fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
     let schedule_suffix = config
         .energyplus
         .schedule_suffix
         .clone()
         .unwrap_or_else(|| version.map(|v| v.schedule_suffix()).unwrap_or("_xi_dy_").to_owned());
-    Wiring { spec: model.spec.clone(), schedule_suffix }
+    Wiring { spec: model.session_spec(), schedule_suffix }
+}
+
+/// The run period: the one asked for, else the IDF's first `RunPeriod`,
+/// placed in [`CALENDAR_YEAR`].
+fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
+    if let Some(asked) = asked {
+        return parse_period(asked);
+    }
+    let objects = octopus_idf::objects(idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    let period = objects
+        .iter()
+        .find(|o| o.is("RunPeriod"))
+        .with_context(|| format!("{} has no RunPeriod; choose one with --period", model.idf.display()))?;
+    let number = |index: usize| -> Result<u32> {
+        let field = period
+            .field(index)
+            .with_context(|| format!("RunPeriod {} lacks field {}", period.name().unwrap_or(""), index + 1))?;
+        field.parse().with_context(|| format!("RunPeriod field {field:?} is not a number"))
+    };
+    parse_period(&format!("{}/{}-{}/{}", number(1)?, number(2)?, number(4)?, number(5)?))
+}
+
+/// The model's controllable copy (see `octopus_idf::controllable_copy`).
+fn controllable_model(
+    model: &Model,
+    period: Option<&str>,
+    energyplus: Option<&EnergyPlus>,
+) -> Result<(String, Period)> {
+    let text =
+        std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
+    let period = run_period(model, &text, period)?;
+    let dictionary = match energyplus {
+        Some(energyplus) if model.check_variable_names => {
+            let csv = energyplus
+                .binary
+                .canonicalize()
+                .ok()
+                .and_then(|b| b.parent().map(|d| d.join("SetupOutputVariables.csv")));
+            match csv.and_then(|path| std::fs::read_to_string(path).ok()) {
+                Some(csv) => Some(
+                    octopus_idf::VariableDictionary::from_setup_csv(&csv)
+                        .context("cannot read SetupOutputVariables.csv")?,
+                ),
+                None => {
+                    tracing::warn!(
+                        "no SetupOutputVariables.csv beside EnergyPlus; sensor variable names are not checked"
+                    );
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
+    let actuators: Vec<_> = model
+        .roles
+        .actuators
+        .iter()
+        .map(|a| octopus_idf::Actuator { role: a.role.name().into(), schedule: a.schedule.clone(), initial: a.initial })
+        .collect();
+    let observed: Vec<_> = model
+        .roles
+        .sensors
+        .iter()
+        .map(|s| octopus_idf::Observed { role: s.role.name().into(), key: s.key.clone(), variable: s.variable.clone() })
+        .collect();
+    let changes = octopus_idf::Changes {
+        run_period: Some(octopus_idf::RunPeriod {
+            name: period.name.clone(),
+            begin: (chrono::Datelike::month(&period.begin), chrono::Datelike::day(&period.begin)),
+            end: (chrono::Datelike::month(&period.end), chrono::Datelike::day(&period.end)),
+            year: CALENDAR_YEAR,
+        }),
+        north_axis_deg: model.north_axis_deg,
+    };
+    let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
+        .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
+    Ok((copy, period))
+}
+
+fn building_controller(resolved: &Resolved, period: &Period) -> Result<(BuildingController<Box<dyn Policy>>, String)> {
+    let model = &resolved.model;
+    let (policy, label): (Box<dyn Policy>, String) = match &resolved.controller {
+        ControllerEntry::RuleBased => (Box::new(RuleBased::default()), "rule-based".into()),
+        ControllerEntry::Fixed { values } => {
+            let label = values.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(",");
+            (Box::new(FixedPolicy(fixed_actuation(values)?)), format!("fixed ({label})"))
+        }
+        ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] } => {
+            let setback =
+                Setback { occupied: occupied.clone(), unoccupied: unoccupied.clone(), occupied_hours: (*start, *end) };
+            let layout = model.session_spec().layout();
+            (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
+        }
+    };
+    let setup = BuildingSetup {
+        roles: model.roles.clone(),
+        reward: resolved.config.reward.build()?,
+        design_illuminance_lux: model.design_illuminance_lux,
+        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+    };
+    Ok((BuildingController::new(setup, policy), label))
 }
 
 async fn run_spawned(args: RunArgs) -> Result<()> {
-    let Resolved { config, model, controller } = resolve(&args.common)?;
-    let weather =
-        args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| config::DEFAULT_WEATHER.into());
-    let energyplus = locate(&args.common, &config).await?;
+    let resolved = resolve(&args.common)?;
+    let Resolved { config, model, .. } = &resolved;
+    let choice = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let (weather, weather_label) = config::weather(&choice, Path::new("."));
+    let energyplus = locate(&args.common, config).await?;
     let python = locate_validator_python().await?;
+    let period_choice = args.common.period.clone().or_else(|| config.period.clone());
+    let (copy, period) = controllable_model(model, period_choice.as_deref(), Some(&energyplus))?;
+    let (mut controller, label) = building_controller(&resolved, &period)?;
     let dir = args.out.clone().unwrap_or_else(|| default_run_dir(&model.name));
     let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
     let plan = RunPlan {
-        idf: model.idf.clone(),
+        idf: ModelInput::Copy(copy),
         weather,
         dir,
-        wiring: wiring(&model, &config, Some(energyplus.version)),
+        wiring: wiring(model, config, Some(energyplus.version)),
         connect_timeout: seconds(connect, "the connect timeout")?,
         session: session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?,
         record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
     };
-    let mut controller = controller.build()?;
-    let report = octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut *controller)
+    let report = octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut controller)
         .await
         .with_context(|| format!("run of {} in {}", model.name, plan.dir.display()))?;
-    let summary = Summary {
+    let period_label = format!("{} {CALENDAR_YEAR}", period.name);
+    let info = RunInfo {
         model: &model.name,
+        weather: &weather_label,
+        period: &period_label,
+        controller: &label,
         mode: "run",
         energyplus: Some(energyplus.version.to_string()),
         dir: &report.dir,
-        session: &report.summary,
-        energyplus_wall: Some(report.wall),
-        warnings: Some(report.warnings),
     };
-    summary.write(&report.dir)?;
-    summary.print(args.common.json);
+    finish(&info, &controller, &report.summary, args.common.json)
+}
+
+fn finish(
+    info: &RunInfo<'_>,
+    controller: &BuildingController<Box<dyn Policy>>,
+    session: &octopus_cosim::SessionSummary,
+    json: bool,
+) -> Result<()> {
+    let summary = controller.summary();
+    report::write(info.dir, info, &summary, session, &controller.setup().roles, controller.records())?;
+    if json {
+        println!("{}", report::summary_json(info, &summary, session));
+    } else {
+        print!("{}", report::table(info, &summary, session));
+    }
     Ok(())
 }
 
 async fn serve(args: ServeArgs) -> Result<()> {
-    let Resolved { config, model, controller } = resolve(&args.common)?;
+    let resolved = resolve(&args.common)?;
+    let Resolved { config, model, .. } = &resolved;
     // The version decides the schedule-name suffix; without a findable
     // EnergyPlus the 25.x rule applies (and the config can override it).
-    let version = match locate(&args.common, &config).await {
-        Ok(energyplus) => Some(energyplus.version),
+    let energyplus = match locate(&args.common, config).await {
+        Ok(energyplus) => Some(energyplus),
         Err(error) => {
             tracing::warn!(%error, "EnergyPlus version unknown; assuming 25.x schedule names");
             None
         }
     };
     let python = locate_validator_python().await?;
-    let wiring = wiring(&model, &config, version);
+    let period_choice = args.common.period.clone().or_else(|| config.period.clone());
+    let (copy, period) = controllable_model(model, period_choice.as_deref(), energyplus.as_ref())?;
+    let (mut controller, label) = building_controller(&resolved, &period)?;
+    let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
-    let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let dir = prepared.dir.clone();
+    let idf = dir.join("in.idf");
+    std::fs::write(&idf, copy).with_context(|| format!("cannot write {}", idf.display()))?;
     let env_file = dir.join("energyplus-env.sh");
     std::fs::write(
         &env_file,
@@ -207,83 +352,37 @@ async fn serve(args: ServeArgs) -> Result<()> {
     println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
     println!(
-        "octopus: start EnergyPlus in {dir}:\n  cd '{dir}' && . ./energyplus-env.sh && energyplus -w WEATHER.epw -d out '{idf}'",
+        "octopus: start EnergyPlus in {dir}:\n  cd '{dir}' && . ./energyplus-env.sh && energyplus -w WEATHER.epw -d out in.idf",
         dir = dir.display(),
-        idf = model.idf.canonicalize().unwrap_or(model.idf.clone()).display()
     );
+    let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let options =
         session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?;
-    let mut controller = controller.build()?;
     let record = args.common.record.clone().map(|path| (path, args.common.record_timestamps));
-    let started = std::time::Instant::now();
     let served = serve_prepared(
         prepared,
         &wiring.spec,
         seconds(connect, "the connect timeout")?,
         &options,
         record,
-        &mut *controller,
+        &mut controller,
     )
     .await
     .with_context(|| format!("serving {} in {}", model.name, dir.display()))?;
-    let summary = Summary {
+    let period_label = format!("{} {CALENDAR_YEAR}", period.name);
+    let info = RunInfo {
         model: &model.name,
+        weather: "chosen by the user",
+        period: &period_label,
+        controller: &label,
         mode: "serve",
-        energyplus: version.map(|v| v.to_string()),
+        energyplus: energyplus.map(|e| e.version.to_string()),
         dir: &dir,
-        session: &served.summary,
-        energyplus_wall: Some(started.elapsed()),
-        warnings: None,
     };
-    summary.write(&dir)?;
-    summary.print(args.common.json);
-    Ok(())
+    finish(&info, &controller, &served.summary, args.common.json)
 }
 
 fn default_run_dir(model: &str) -> PathBuf {
     let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
     PathBuf::from("runs").join(format!("{model}-{}-{}", now.as_secs(), std::process::id()))
-}
-
-/// The end-of-run summary, printed and written as `summary.json`.
-struct Summary<'a> {
-    model: &'a str,
-    mode: &'static str,
-    energyplus: Option<String>,
-    dir: &'a Path,
-    session: &'a SessionSummary,
-    energyplus_wall: Option<Duration>,
-    warnings: Option<usize>,
-}
-
-impl Summary<'_> {
-    fn json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "model": self.model,
-            "mode": self.mode,
-            "energyplus_version": self.energyplus,
-            "dir": self.dir,
-            "exchanges": self.session.exchanges,
-            "steps": self.session.steps,
-            "simulated_days": self.session.last_time / 86400.0,
-            "clamped": self.session.clamped,
-            "session_wall_s": self.session.wall.as_secs_f64(),
-            "energyplus_wall_s": self.energyplus_wall.map(|d| d.as_secs_f64()),
-            "energyplus_warnings": self.warnings,
-        })
-    }
-
-    fn write(&self, dir: &Path) -> Result<()> {
-        let path = dir.join("summary.json");
-        std::fs::write(&path, serde_json::to_string_pretty(&self.json())? + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))
-    }
-
-    fn print(&self, json: bool) {
-        if json {
-            println!("{}", self.json());
-        } else {
-            println!("octopus {}: {}: {} (output in {})", self.mode, self.model, self.session, self.dir.display());
-        }
-    }
 }
