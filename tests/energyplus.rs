@@ -189,7 +189,7 @@ async fn the_java_stand_in_really_validates_variables_cfg_against_the_dtd() {
     };
     let spec = test_zone_spec();
     let good = octopus_bcvtb::config::variables_cfg(&octopus_bcvtb::config::Variables {
-        inputs: spec.inputs.iter().map(|i| i.schedule.clone()).collect(),
+        inputs: spec.inputs.iter().map(|i| i.input.clone()).collect(),
         outputs: spec.outputs.clone(),
     });
     assert!(validate(&good).status.success());

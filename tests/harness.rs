@@ -5,7 +5,7 @@
 use std::net::{Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 
-use octopus_bcvtb::config::OutputVariable;
+use octopus_bcvtb::config::{Input, OutputVariable};
 use octopus_control::Controller;
 use octopus_cosim::connection::Connection;
 use octopus_cosim::session::run_session;
@@ -27,7 +27,7 @@ pub fn trace(name: &str) -> Vec<TraceLine> {
 
 /// What the bundled test zone exchanges (energyplus_models/test_zone/test_zone.toml).
 pub fn test_zone_spec() -> SessionSpec {
-    let input = |schedule: &str, min, max| InputSpec { schedule: schedule.into(), min, max };
+    let input = |schedule: &str, min, max| InputSpec { input: Input::Schedule(schedule.into()), min, max };
     let output = |key: &str, name: &str| OutputVariable { key: key.into(), name: name.into() };
     SessionSpec {
         inputs: vec![input("HtgSP", 10.0, 30.0), input("ClgSP", 18.0, 40.0)],

@@ -14,13 +14,31 @@ pub struct OutputVariable {
     pub name: String,
 }
 
+/// What a value sent to EnergyPlus drives.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub enum Input {
+    /// An `ExternalInterface:Schedule`.
+    Schedule(String),
+    /// An `ExternalInterface:Variable`: an EMS variable, for what a schedule
+    /// cannot reach (EnergyPlus reads a scheduled slat angle's range once,
+    /// so daylighting ignores changes made through a schedule).
+    Variable(String),
+}
+
+impl Input {
+    pub fn name(&self) -> &str {
+        match self {
+            Input::Schedule(name) | Input::Variable(name) => name,
+        }
+    }
+}
+
 /// What crosses the socket, in wire order.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Variables {
-    /// Schedules EnergyPlus reads from us (`ExternalInterface:Schedule`),
-    /// named as EnergyPlus looks them up (see the runner for the 25.x
-    /// `_xi_dy_` suffix).
-    pub inputs: Vec<String>,
+    /// What EnergyPlus reads from us, named as EnergyPlus looks it up (see
+    /// the runner for the 25.x `_xi_dy_` suffix of schedules).
+    pub inputs: Vec<Input>,
     /// Values EnergyPlus sends us.
     pub outputs: Vec<OutputVariable>,
 }
@@ -47,10 +65,14 @@ pub fn variables_cfg(variables: &Variables) -> String {
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n\
          <!DOCTYPE BCVTB-variables SYSTEM \"{VARIABLES_DTD_FILE}\">\n<BCVTB-variables>\n"
     );
-    for schedule in &variables.inputs {
+    for input in &variables.inputs {
+        let (attribute, name) = match input {
+            Input::Schedule(name) => ("schedule", name),
+            Input::Variable(name) => ("variable", name),
+        };
         text.push_str(&format!(
-            "  <variable source=\"Ptolemy\">\n    <EnergyPlus schedule=\"{}\"/>\n  </variable>\n",
-            escape(schedule.as_str())
+            "  <variable source=\"Ptolemy\">\n    <EnergyPlus {attribute}=\"{}\"/>\n  </variable>\n",
+            escape(name.as_str())
         ));
     }
     for output in &variables.outputs {
@@ -78,14 +100,19 @@ mod tests {
     #[test]
     fn variables_cfg_lists_inputs_then_outputs_escaped() {
         let variables = Variables {
-            inputs: vec!["HtgSP_xi_dy_".into(), "A&B".into()],
+            inputs: vec![
+                Input::Schedule("HtgSP_xi_dy_".into()),
+                Input::Schedule("A&B".into()),
+                Input::Variable("Slat".into()),
+            ],
             outputs: vec![OutputVariable { key: "ZONE <1>".into(), name: "Zone Mean Air Temperature".into() }],
         };
         let text = variables_cfg(&variables);
         let htg = text.find("schedule=\"HtgSP_xi_dy_\"").unwrap();
         let amp = text.find("schedule=\"A&amp;B\"").unwrap();
         let out = text.find("name=\"ZONE &lt;1&gt;\" type=\"Zone Mean Air Temperature\"").unwrap();
-        assert!(htg < amp && amp < out, "{text}");
+        let slat = text.find("<EnergyPlus variable=\"Slat\"/>").unwrap();
+        assert!(htg < amp && amp < slat && slat < out, "{text}");
         assert!(text.contains("<!DOCTYPE BCVTB-variables SYSTEM \"variables.dtd\">"));
     }
 }

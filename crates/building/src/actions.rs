@@ -184,7 +184,13 @@ mod tests {
         RoleMap {
             actuators: actuators
                 .iter()
-                .map(|&role| ActuatorWire { role, schedule: role.name().into(), min: 0.0, max: 200.0, initial: 0.0 })
+                .map(|&role| ActuatorWire {
+                    role,
+                    input: crate::roles::Input::Schedule(role.name().into()),
+                    min: 0.0,
+                    max: 200.0,
+                    initial: 0.0,
+                })
                 .collect(),
             sensors: vec![],
         }

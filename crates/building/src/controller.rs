@@ -149,7 +149,7 @@ mod tests {
     use super::*;
     use crate::actions::Actuation;
     use crate::policy::FixedPolicy;
-    use crate::roles::{ActuatorWire, SensorWire};
+    use crate::roles::{ActuatorWire, Input, SensorWire};
     use chrono::NaiveDate;
 
     fn setup() -> BuildingSetup {
@@ -159,14 +159,14 @@ mod tests {
                 actuators: vec![
                     ActuatorWire {
                         role: Actuator::Dimming,
-                        schedule: "Dimming".into(),
+                        input: Input::Schedule("Dimming".into()),
                         min: 0.0,
                         max: 1.0,
                         initial: 1.0,
                     },
                     ActuatorWire {
                         role: Actuator::HeatingSetpoint,
-                        schedule: "HtgSP".into(),
+                        input: Input::Schedule("HtgSP".into()),
                         min: 10.0,
                         max: 30.0,
                         initial: 20.0,
@@ -189,7 +189,7 @@ mod tests {
 
     fn layout(setup: &BuildingSetup) -> Layout {
         Layout {
-            inputs: setup.roles.actuators.iter().map(|a| a.schedule.clone()).collect(),
+            inputs: setup.roles.actuators.iter().map(|a| a.input.name().to_owned()).collect(),
             outputs: setup.roles.sensors.iter().map(|s| s.role.name().into()).collect(),
         }
     }

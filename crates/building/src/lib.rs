@@ -25,4 +25,4 @@ pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{Observation, StateBounds, StateEncoder};
 pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
-pub use roles::{Actuator, ActuatorWire, RoleMap, Sensor, SensorWire};
+pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};

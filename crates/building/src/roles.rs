@@ -3,6 +3,8 @@
 
 use std::fmt;
 
+pub use octopus_bcvtb::config::Input;
+
 /// A value the controller sets.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Actuator {
@@ -164,8 +166,8 @@ impl fmt::Display for Sensor {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActuatorWire {
     pub role: Actuator,
-    /// The IDF schedule it drives.
-    pub schedule: String,
+    /// The IDF schedule or EMS variable it drives.
+    pub input: Input,
     pub min: f64,
     pub max: f64,
     /// Before the first exchange.

@@ -6,7 +6,7 @@
 use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use octopus_bcvtb::config::OutputVariable;
+use octopus_bcvtb::config::{Input, OutputVariable};
 use octopus_control::{Controller, Fixed};
 use octopus_cosim::connection::Connection;
 use octopus_cosim::session::run_session;
@@ -17,7 +17,7 @@ const OUTPUTS: usize = 24;
 
 fn spec() -> SessionSpec {
     SessionSpec {
-        inputs: (0..5).map(|i| InputSpec { schedule: format!("In{i}"), min: -1e9, max: 1e9 }).collect(),
+        inputs: (0..5).map(|i| InputSpec { input: Input::Schedule(format!("In{i}")), min: -1e9, max: 1e9 }).collect(),
         outputs: (0..OUTPUTS).map(|i| OutputVariable { key: "K".into(), name: format!("V{i}") }).collect(),
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::{ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use octopus_bcvtb::config::{socket_cfg, variables_cfg, Variables};
+use octopus_bcvtb::config::{socket_cfg, variables_cfg, Input, Variables};
 use octopus_control::Controller;
 use tokio::net::TcpListener;
 use tokio::process::{Child, Command};
@@ -239,8 +239,8 @@ pub struct PreparedDir {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Wiring {
     pub spec: SessionSpec,
-    /// Appended to each schedule name in `variables.cfg` (see
-    /// [`Version::schedule_suffix`]).
+    /// Appended to each schedule name (not EMS variable names) in
+    /// `variables.cfg` (see [`Version::schedule_suffix`]).
     pub schedule_suffix: String,
 }
 
@@ -261,7 +261,15 @@ pub async fn prepare_dir(dir: &Path, wiring: &Wiring, python: &Path) -> Result<P
     let address = listener.local_addr().map_err(io_error("cannot read the listening port for", &dir))?;
 
     let variables = Variables {
-        inputs: wiring.spec.inputs.iter().map(|i| format!("{}{}", i.schedule, wiring.schedule_suffix)).collect(),
+        inputs: wiring
+            .spec
+            .inputs
+            .iter()
+            .map(|i| match &i.input {
+                Input::Schedule(name) => Input::Schedule(format!("{name}{}", wiring.schedule_suffix)),
+                variable @ Input::Variable(_) => variable.clone(),
+            })
+            .collect(),
         outputs: wiring.spec.outputs.clone(),
     };
     let socket = dir.join("socket.cfg");
@@ -464,7 +472,7 @@ fn error_chain(error: &dyn std::error::Error) -> String {
 fn new_recorder(path: &Path, timestamps: bool, prepared: &PreparedDir) -> Result<Recorder, RunError> {
     let io_error = |source| RunError::Io { what: "cannot write the trace", path: path.to_owned(), source };
     let mut recorder = Recorder::create(path, timestamps).map_err(io_error)?;
-    let inputs = prepared.variables.inputs.join(", ");
+    let inputs = prepared.variables.inputs.iter().map(Input::name).collect::<Vec<_>>().join(", ");
     let outputs =
         prepared.variables.outputs.iter().map(|o| format!("{}:{}", o.key, o.name)).collect::<Vec<_>>().join(", ");
     recorder.comment(&format!("inputs: {inputs}\noutputs: {outputs}")).map_err(io_error)?;

@@ -6,7 +6,7 @@ use std::io;
 use std::time::{Duration, Instant};
 
 use bytes::BytesMut;
-use octopus_bcvtb::config::OutputVariable;
+use octopus_bcvtb::config::{Input, OutputVariable};
 use octopus_bcvtb::{decode_line, encode, DecodeError, ErrorCode, Message, Values};
 use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
 use tokio::io::{AsyncRead, AsyncWrite};
@@ -19,8 +19,8 @@ use crate::trace::{Direction, Recorder};
 /// controller may set it to.
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputSpec {
-    /// The `ExternalInterface:Schedule` it drives, as EnergyPlus looks it up.
-    pub schedule: String,
+    /// The `ExternalInterface:Schedule` or `:Variable` it drives, as named in the IDF.
+    pub input: Input,
     pub min: f64,
     pub max: f64,
 }
@@ -36,7 +36,7 @@ impl SessionSpec {
     /// The names a controller sees.
     pub fn layout(&self) -> Layout {
         Layout {
-            inputs: self.inputs.iter().map(|i| i.schedule.clone()).collect(),
+            inputs: self.inputs.iter().map(|i| i.input.name().to_owned()).collect(),
             outputs: self.outputs.iter().map(|o| format!("{}:{}", o.key, o.name)).collect(),
         }
     }
@@ -227,12 +227,12 @@ where
         controller.decide(&step, &mut inputs).map_err(SessionErrorKind::Controller)?;
         for ((value, input), warned) in inputs.iter_mut().zip(&spec.inputs).zip(&mut clamped_inputs) {
             if !value.is_finite() {
-                return Err(SessionErrorKind::NonFiniteInput { input: input.schedule.clone(), value: *value });
+                return Err(SessionErrorKind::NonFiniteInput { input: input.input.name().to_owned(), value: *value });
             }
             if *value < input.min || *value > input.max {
                 if !*warned {
                     tracing::warn!(
-                        input = %input.schedule, value = *value, min = input.min, max = input.max,
+                        input = %input.input.name(), value = *value, min = input.min, max = input.max,
                         "controller value out of range; clamping (warned once per input and session)"
                     );
                     *warned = true;

@@ -15,6 +15,7 @@ mod parse;
 use std::fmt::Write as _;
 
 pub use dictionary::VariableDictionary;
+pub use octopus_bcvtb::config::Input;
 pub use parse::{objects, Object, SyntaxError};
 
 const EXTERNAL_INTERFACE: &str = include_str!("../../../idf/external_interface.idf");
@@ -38,8 +39,9 @@ const SCHEDULE_CLASSES: &[&str] = &[
 pub struct Actuator {
     /// What it is for, for messages (`heating_setpoint`).
     pub role: String,
-    /// The schedule's name in the IDF.
-    pub schedule: String,
+    /// The schedule (made an `ExternalInterface:Schedule`) or the
+    /// `ExternalInterface:Variable` (which must exist) it drives.
+    pub input: Input,
     /// Its value before the first exchange (warm-up and sizing).
     pub initial: f64,
 }
@@ -78,6 +80,8 @@ pub enum IdfError {
     Syntax(#[from] SyntaxError),
     #[error("{role}: no schedule named {name:?} in the IDF{}", did_you_mean(.suggestions))]
     UnknownSchedule { role: String, name: String, suggestions: Vec<String> },
+    #[error("{role}: no ExternalInterface:Variable named {name:?} in the IDF{}", did_you_mean(.suggestions))]
+    UnknownInputVariable { role: String, name: String, suggestions: Vec<String> },
     #[error("{role}: no object named {key:?} in the IDF to report {variable:?} for{}", did_you_mean(.suggestions))]
     UnknownKey { role: String, key: String, variable: String, suggestions: Vec<String> },
     #[error("{role}: EnergyPlus has no output variable {variable:?}{}", did_you_mean(.suggestions))]
@@ -118,31 +122,41 @@ pub fn controllable_copy(
     }
 
     for actuator in actuators {
+        let wanted = match &actuator.input {
+            Input::Schedule(name) => name,
+            Input::Variable(name) => {
+                let variables =
+                    || objects.iter().filter(|o| o.is("ExternalInterface:Variable")).filter_map(Object::name);
+                if !variables().any(|n| n.eq_ignore_ascii_case(name)) {
+                    return Err(IdfError::UnknownInputVariable {
+                        role: actuator.role.clone(),
+                        name: name.clone(),
+                        suggestions: closest(name, variables()),
+                    });
+                }
+                continue;
+            }
+        };
         let schedule = objects
             .iter()
             .find(|o| {
-                SCHEDULE_CLASSES.iter().any(|c| o.is(c))
-                    && o.name().is_some_and(|n| n.eq_ignore_ascii_case(&actuator.schedule))
+                SCHEDULE_CLASSES.iter().any(|c| o.is(c)) && o.name().is_some_and(|n| n.eq_ignore_ascii_case(wanted))
             })
             .ok_or_else(|| IdfError::UnknownSchedule {
                 role: actuator.role.clone(),
-                name: actuator.schedule.clone(),
-                suggestions: closest(&actuator.schedule, schedule_names(&objects)),
+                name: wanted.clone(),
+                suggestions: closest(wanted, schedule_names(&objects)),
             })?;
-        if schedule.is("ExternalInterface:Schedule") {
-            continue;
-        }
+        // An existing ExternalInterface:Schedule is rewritten too, so that
+        // the warm-up runs at the mapping's initial value.
         let limits = schedule.field(1).unwrap_or("").to_owned();
-        removed.push((
-            schedule,
-            format!("! {} {} is set by Octopus (see the end of this file)", schedule.class, actuator.schedule),
-        ));
+        removed.push((schedule, format!("! {} {wanted} is set by Octopus (see the end of this file)", schedule.class)));
         added.push('\n');
         added.push_str(&fill(
             EXTERNAL_INTERFACE_SCHEDULE,
             &[
                 ("role", &actuator.role),
-                ("name", schedule.name().unwrap_or(&actuator.schedule)),
+                ("name", schedule.name().unwrap_or(wanted)),
                 ("limits", &limits),
                 ("initial", &actuator.initial.to_string()),
             ],
@@ -276,7 +290,7 @@ mod tests {
         Output:Variable, OFFICE, Zone Mean Air Temperature, Hourly;\n";
 
     fn actuator(role: &str, schedule: &str) -> Actuator {
-        Actuator { role: role.into(), schedule: schedule.into(), initial: 20.0 }
+        Actuator { role: role.into(), input: Input::Schedule(schedule.into()), initial: 20.0 }
     }
 
     fn observed(role: &str, key: &str, variable: &str) -> Observed {
@@ -306,6 +320,8 @@ mod tests {
         assert_eq!(count("Output:Variable"), 2, "hourly is not enough: a Timestep one is added");
         let htg = objects.iter().find(|o| o.is("ExternalInterface:Schedule") && o.name() == Some("HtgSP")).unwrap();
         assert_eq!(htg.fields, ["HtgSP", "Temperature", "20"]);
+        let clg = objects.iter().find(|o| o.is("ExternalInterface:Schedule") && o.name() == Some("ClgSP")).unwrap();
+        assert_eq!(clg.fields, ["ClgSP", "Temperature", "20"], "the mapping's initial value replaces the IDF's");
         let period = objects.iter().find(|o| o.is("RunPeriod")).unwrap();
         assert_eq!(&period.fields[..7], ["July", "7", "1", "2017", "7", "31", "2017"]);
         let building = objects.iter().find(|o| o.is("Building")).unwrap();
@@ -328,6 +344,19 @@ mod tests {
             let error = controllable_copy(MODEL, &actuators, &observed, &Changes::default(), None).unwrap_err();
             assert_eq!(error.to_string(), message);
         }
+    }
+
+    #[test]
+    fn an_ems_variable_input_must_exist() {
+        let model = format!("{MODEL}ExternalInterface:Variable, SlatIn, 45;\n");
+        let slat =
+            |name: &str| Actuator { role: "slat_angle".into(), input: Input::Variable(name.into()), initial: 45.0 };
+        assert!(controllable_copy(&model, &[slat("SlatIn")], &[], &Changes::default(), None).is_ok());
+        let error = controllable_copy(&model, &[slat("SlatInn")], &[], &Changes::default(), None).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "slat_angle: no ExternalInterface:Variable named \"SlatInn\" in the IDF (did you mean \"SlatIn\"?)"
+        );
     }
 
     #[test]

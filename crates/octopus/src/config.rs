@@ -9,7 +9,7 @@ use anyhow::{bail, ensure, Context, Result};
 use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, RewardConfig, RoleMap, Sensor, SensorWire,
+    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, Input, RewardConfig, RoleMap, Sensor, SensorWire,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -49,7 +49,10 @@ struct ModelFile {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ActuatorEntry {
-    schedule: String,
+    /// The schedule it drives...
+    schedule: Option<String>,
+    /// ...or the `ExternalInterface:Variable` (EMS variable).
+    variable: Option<String>,
     min: f64,
     max: f64,
     initial: Option<f64>,
@@ -81,7 +84,7 @@ impl Model {
                 .roles
                 .actuators
                 .iter()
-                .map(|a| InputSpec { schedule: a.schedule.clone(), min: a.min, max: a.max })
+                .map(|a| InputSpec { input: a.input.clone(), min: a.min, max: a.max })
                 .collect(),
             outputs: self
                 .roles
@@ -115,13 +118,12 @@ pub fn load_model(path: &Path) -> Result<Model> {
             entry.max
         );
         let initial = entry.initial.unwrap_or((entry.min + entry.max) / 2.0);
-        actuators.push(ActuatorWire {
-            role,
-            schedule: entry.schedule.clone(),
-            min: entry.min,
-            max: entry.max,
-            initial,
-        });
+        let input = match (&entry.schedule, &entry.variable) {
+            (Some(schedule), None) => Input::Schedule(schedule.clone()),
+            (None, Some(variable)) => Input::Variable(variable.clone()),
+            _ => bail!("{}: actuator {name} needs exactly one of `schedule` and `variable`", path.display()),
+        };
+        actuators.push(ActuatorWire { role, input, min: entry.min, max: entry.max, initial });
     }
     let mut sensors = Vec::new();
     for (name, entry) in &file.sensors {
@@ -181,10 +183,7 @@ pub enum ControllerEntry {
     RuleBased,
     /// The same values every step, by actuator role; roles left out keep
     /// their initial values.
-    Fixed {
-        #[serde(flatten)]
-        values: BTreeMap<String, f64>,
-    },
+    Fixed { values: BTreeMap<String, f64> },
     /// Wire-level night setback: one value per input, in wire order.
     Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
 }
@@ -401,7 +400,7 @@ mod tests {
         assert_eq!(office.roles.sensors[0].role, Sensor::OutdoorTemperature);
         let zone = load_model(&root().join("energyplus_models/test_zone/test_zone.toml")).unwrap();
         let spec = zone.session_spec();
-        assert_eq!(spec.inputs.iter().map(|i| i.schedule.as_str()).collect::<Vec<_>>(), ["HtgSP", "ClgSP"]);
+        assert_eq!(spec.inputs.iter().map(|i| i.input.name()).collect::<Vec<_>>(), ["HtgSP", "ClgSP"]);
         assert_eq!(spec.outputs[1].name, "Zone Mean Air Temperature");
     }
 
@@ -438,7 +437,8 @@ mod tests {
     #[test]
     fn controller_entries_parse_by_kind() {
         let config: ConfigFile =
-            toml::from_str("[controller]\nkind = \"fixed\"\nheating_setpoint = 20.0\ndimming = 0.5\n").unwrap();
+            toml::from_str("[controller]\nkind = \"fixed\"\nvalues = { heating_setpoint = 20.0, dimming = 0.5 }\n")
+                .unwrap();
         let Some(ControllerEntry::Fixed { values }) = config.controller else { panic!() };
         let actuation = fixed_actuation(&values).unwrap();
         assert_eq!(

@@ -218,7 +218,7 @@ fn controllable_model(
         .roles
         .actuators
         .iter()
-        .map(|a| octopus_idf::Actuator { role: a.role.name().into(), schedule: a.schedule.clone(), initial: a.initial })
+        .map(|a| octopus_idf::Actuator { role: a.role.name().into(), input: a.input.clone(), initial: a.initial })
         .collect();
     let observed: Vec<_> = model
         .roles
@@ -238,6 +238,21 @@ fn controllable_model(
     let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
         .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
     Ok((copy, period))
+}
+
+/// A fixed controller's values are also the warm-up values: EnergyPlus
+/// settles the building (and fixes the blind's daylighting) before the first
+/// exchange, and a what-if run should settle at the values it asks about.
+fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
+    if let ControllerEntry::Fixed { values } = controller {
+        let actuation = fixed_actuation(values)?;
+        for wire in &mut model.roles.actuators {
+            if let Some(value) = actuation.get(wire.role) {
+                wire.initial = value.clamp(wire.min, wire.max);
+            }
+        }
+    }
+    Ok(())
 }
 
 fn building_controller(resolved: &Resolved, period: &Period) -> Result<(BuildingController<Box<dyn Policy>>, String)> {
@@ -264,41 +279,110 @@ fn building_controller(resolved: &Resolved, period: &Period) -> Result<(Building
     Ok((BuildingController::new(setup, policy), label))
 }
 
-async fn run_spawned(args: RunArgs) -> Result<()> {
-    let resolved = resolve(&args.common)?;
-    let Resolved { config, model, .. } = &resolved;
-    let choice = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
-    let (weather, weather_label) = config::weather(&choice, Path::new("."));
-    let energyplus = locate(&args.common, config).await?;
+/// One co-simulation of a building, as `octopus run` does it.
+pub struct Simulation {
+    pub config: ConfigFile,
+    pub model: Model,
+    pub controller: ControllerEntry,
+    /// A bundled weather name or an EPW path.
+    pub weather: String,
+    pub period: Option<String>,
+    pub dir: PathBuf,
+    pub energyplus: Option<PathBuf>,
+    pub record: Option<(PathBuf, bool)>,
+    pub connect_timeout_s: Option<f64>,
+    pub read_timeout_s: Option<f64>,
+}
+
+/// What a simulation produced.
+pub struct Outcome {
+    pub controller: BuildingController<Box<dyn Policy>>,
+    pub session: octopus_cosim::SessionSummary,
+    pub dir: PathBuf,
+    pub weather_label: String,
+    pub controller_label: String,
+    pub period: Period,
+    pub energyplus: EnergyPlus,
+}
+
+/// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
+/// controller to the end of the run period.
+pub async fn simulate(simulation: Simulation) -> Result<Outcome> {
+    let Simulation {
+        config,
+        mut model,
+        controller,
+        weather,
+        period,
+        dir,
+        energyplus,
+        record,
+        connect_timeout_s,
+        read_timeout_s,
+    } = simulation;
+    warm_up_at_fixed_values(&mut model, &controller)?;
+    let (weather, weather_label) = config::weather(&weather, Path::new("."));
+    let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
+    let energyplus = EnergyPlus::locate(explicit).await?;
+    tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
     let python = locate_validator_python().await?;
-    let period_choice = args.common.period.clone().or_else(|| config.period.clone());
-    let (copy, period) = controllable_model(model, period_choice.as_deref(), Some(&energyplus))?;
-    let (mut controller, label) = building_controller(&resolved, &period)?;
-    let dir = args.out.clone().unwrap_or_else(|| default_run_dir(&model.name));
-    let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
+    let (copy, period) = controllable_model(&model, period.as_deref(), Some(&energyplus))?;
+    let resolved = Resolved { config, model, controller };
+    let (mut controller, controller_label) = building_controller(&resolved, &period)?;
+    let Resolved { config, model, .. } = resolved;
+    let connect = connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
     let plan = RunPlan {
         idf: ModelInput::Copy(copy),
         weather,
         dir,
-        wiring: wiring(model, config, Some(energyplus.version)),
+        wiring: wiring(&model, &config, Some(energyplus.version)),
         connect_timeout: seconds(connect, "the connect timeout")?,
-        session: session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?,
-        record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
+        session: session_options(config.timeouts.first_message_s, read_timeout_s.or(config.timeouts.read_s))?,
+        record,
     };
     let report = octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut controller)
         .await
         .with_context(|| format!("run of {} in {}", model.name, plan.dir.display()))?;
-    let period_label = format!("{} {CALENDAR_YEAR}", period.name);
+    Ok(Outcome {
+        controller,
+        session: report.summary,
+        dir: report.dir,
+        weather_label,
+        controller_label,
+        period,
+        energyplus,
+    })
+}
+
+async fn run_spawned(args: RunArgs) -> Result<()> {
+    let Resolved { config, model, controller } = resolve(&args.common)?;
+    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = args.common.period.clone().or_else(|| config.period.clone());
+    let model_name = model.name.clone();
+    let outcome = simulate(Simulation {
+        dir: args.out.clone().unwrap_or_else(|| default_run_dir(&model.name)),
+        config,
+        model,
+        controller,
+        weather,
+        period,
+        energyplus: args.common.energyplus.clone(),
+        record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
+        connect_timeout_s: args.common.connect_timeout,
+        read_timeout_s: args.common.read_timeout,
+    })
+    .await?;
+    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
     let info = RunInfo {
-        model: &model.name,
-        weather: &weather_label,
+        model: &model_name,
+        weather: &outcome.weather_label,
         period: &period_label,
-        controller: &label,
+        controller: &outcome.controller_label,
         mode: "run",
-        energyplus: Some(energyplus.version.to_string()),
-        dir: &report.dir,
+        energyplus: Some(outcome.energyplus.version.to_string()),
+        dir: &outcome.dir,
     };
-    finish(&info, &controller, &report.summary, args.common.json)
+    finish(&info, &outcome.controller, &outcome.session, args.common.json)
 }
 
 fn finish(

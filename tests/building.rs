@@ -1,0 +1,208 @@
+//! The OCTOPUS office in the real EnergyPlus: each actuator moves the
+//! building the way physics says it must, and a user's own IDF becomes
+//! controllable through a mapping file alone. These fail, never skip, when
+//! EnergyPlus is missing.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use harness::repo_root;
+use octopus::config::{load_model, ConfigFile, ControllerEntry};
+use octopus::{simulate, Outcome, Simulation};
+use octopus_building::Sensor;
+
+fn office() -> PathBuf {
+    repo_root().join("energyplus_models/octopus_office/octopus_office.toml")
+}
+
+/// Runs `model` with fixed actuator values over `period` (M/D-M/D of 2017).
+async fn run_fixed(model: &Path, period: &str, values: &[(&str, f64)], dir: &Path) -> Outcome {
+    let values: BTreeMap<String, f64> = values.iter().map(|(k, v)| (k.to_string(), *v)).collect();
+    run(model, period, ControllerEntry::Fixed { values }, dir).await
+}
+
+async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path) -> Outcome {
+    let simulation = Simulation {
+        config: ConfigFile::default(),
+        model: load_model(model).unwrap(),
+        controller,
+        weather: repo_root()
+            .join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")
+            .to_string_lossy()
+            .into_owned(),
+        period: Some(period.into()),
+        dir: dir.to_owned(),
+        energyplus: None,
+        record: None,
+        connect_timeout_s: None,
+        read_timeout_s: None,
+    };
+    match simulate(simulation).await {
+        Ok(outcome) => outcome,
+        Err(error) => panic!("the run in {} failed: {error:#}", dir.display()),
+    }
+}
+
+/// The sum of a sensor over the run's steps.
+fn total(outcome: &Outcome, sensor: Sensor) -> f64 {
+    let index = outcome.controller.setup().roles.sensor_index(sensor).expect("the office reports it");
+    outcome.controller.records().iter().map(|r| r.outputs[index]).sum()
+}
+
+fn mean(outcome: &Outcome, sensor: Sensor) -> f64 {
+    total(outcome, sensor) / outcome.controller.records().len() as f64
+}
+
+/// The rule-based setpoints and a closed building, for the variations.
+const BASE: [(&str, f64); 5] = [
+    ("heating_setpoint", 21.1),
+    ("cooling_setpoint", 23.3),
+    ("dimming", 1.0),
+    ("slat_angle", 180.0),
+    ("window_opening", 0.0),
+];
+
+fn with(changes: &[(&'static str, f64)]) -> Vec<(&'static str, f64)> {
+    BASE.iter()
+        .map(|&(role, value)| (role, changes.iter().find(|(r, _)| *r == role).map_or(value, |(_, v)| *v)))
+        .collect()
+}
+
+/// Three working days in January 2017, Monday 9 to Wednesday 11.
+const WINTER: &str = "1/9-1/11";
+/// Three working days in July 2017, Monday 10 to Wednesday 12.
+const SUMMER: &str = "7/10-7/12";
+
+#[tokio::test]
+async fn an_open_window_in_winter_lowers_co2_and_raises_heating_energy() {
+    let scratch = tempfile::tempdir().unwrap();
+    let closed = run_fixed(&office(), WINTER, &with(&[]), &scratch.path().join("closed")).await;
+    let open = run_fixed(&office(), WINTER, &with(&[("window_opening", 1.0)]), &scratch.path().join("open")).await;
+    assert_eq!(closed.controller.summary().steps, 3 * 96);
+    let (co2_closed, co2_open) = (closed.controller.summary().co2.mean, open.controller.summary().co2.mean);
+    assert!(co2_open < co2_closed, "CO2 {co2_open} ppm open vs {co2_closed} ppm closed");
+    let heat = |o: &Outcome| total(o, Sensor::HeatingCoilEnergy);
+    assert!(heat(&open) > heat(&closed), "heating {} J open vs {} J closed", heat(&open), heat(&closed));
+}
+
+#[tokio::test]
+async fn lights_at_zero_use_no_energy_and_give_less_light() {
+    let scratch = tempfile::tempdir().unwrap();
+    let on = run_fixed(&office(), WINTER, &with(&[]), &scratch.path().join("on")).await;
+    let off = run_fixed(&office(), WINTER, &with(&[("dimming", 0.0)]), &scratch.path().join("off")).await;
+    assert_eq!(off.controller.summary().lights_kwh, 0.0);
+    assert!(on.controller.summary().lights_kwh > 0.0);
+    let (lux_on, lux_off) = (on.controller.summary().illuminance.mean, off.controller.summary().illuminance.mean);
+    assert!(lux_off < lux_on, "illuminance {lux_off} lux off vs {lux_on} lux on");
+}
+
+#[tokio::test]
+async fn a_closed_blind_lets_in_less_daylight_than_one_at_120_degrees() {
+    let scratch = tempfile::tempdir().unwrap();
+    let closed = run_fixed(&office(), SUMMER, &with(&[]), &scratch.path().join("closed")).await;
+    let tilted = run_fixed(&office(), SUMMER, &with(&[("slat_angle", 120.0)]), &scratch.path().join("tilted")).await;
+    let (dark, light) = (mean(&closed, Sensor::DaylightIlluminance), mean(&tilted, Sensor::DaylightIlluminance));
+    assert!(dark < light, "daylight {dark} lux at 180° vs {light} lux at 120°");
+    assert_eq!(mean(&closed, Sensor::BlindAngle), 180.0, "EnergyPlus applied the slat angle");
+}
+
+#[tokio::test]
+async fn a_higher_winter_heating_setpoint_raises_heating_energy_and_pmv() {
+    let scratch = tempfile::tempdir().unwrap();
+    let cool = run_fixed(
+        &office(),
+        WINTER,
+        &with(&[("heating_setpoint", 19.0), ("cooling_setpoint", 26.0)]),
+        &scratch.path().join("19"),
+    )
+    .await;
+    let warm = run_fixed(
+        &office(),
+        WINTER,
+        &with(&[("heating_setpoint", 23.0), ("cooling_setpoint", 26.0)]),
+        &scratch.path().join("23"),
+    )
+    .await;
+    let heat = |o: &Outcome| total(o, Sensor::HeatingCoilEnergy);
+    assert!(heat(&warm) > heat(&cool), "heating {} J at 23 °C vs {} J at 19 °C", heat(&warm), heat(&cool));
+    let (pmv_cool, pmv_warm) = (cool.controller.summary().pmv.mean, warm.controller.summary().pmv.mean);
+    assert!(pmv_warm > pmv_cool, "PMV {pmv_warm} at 23 °C vs {pmv_cool} at 19 °C");
+}
+
+#[tokio::test]
+async fn the_rule_based_controller_runs_the_office_and_fills_every_output_file() {
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path().join("rule-based");
+    let outcome = run(&office(), WINTER, ControllerEntry::RuleBased, &dir).await;
+    let summary = outcome.controller.summary();
+    assert_eq!(summary.steps, 3 * 96);
+    // 8:00 to 18:00 on three weekdays.
+    assert_eq!(summary.occupied_steps, 3 * 40);
+    assert!(summary.hvac_kwh > 0.0 && summary.lights_kwh > 0.0);
+    // Lights at full output in office hours: 10 W/m² × 100 m² × 30 h.
+    assert!((summary.lights_kwh - 30.0).abs() < 0.5, "{} kWh of lights", summary.lights_kwh);
+    let records = outcome.controller.records();
+    assert!(records.iter().all(|r| r.applied[4] == 0.0 && r.applied[3] == 180.0), "window and blind closed");
+}
+
+#[tokio::test]
+async fn a_users_own_idf_runs_through_a_mapping_file_alone() {
+    let lab = repo_root().join("tests/models/lab.toml");
+    let original = std::fs::read(repo_root().join("tests/models/lab.idf")).unwrap();
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path().join("lab");
+    let outcome = run(&lab, "1/9-1/10", ControllerEntry::RuleBased, &dir).await;
+    assert_eq!(outcome.controller.summary().steps, 2 * 96);
+    assert!(outcome.controller.summary().hvac_kwh > 0.0);
+    assert_eq!(
+        std::fs::read(repo_root().join("tests/models/lab.idf")).unwrap(),
+        original,
+        "the user's file is untouched"
+    );
+    let copy = std::fs::read_to_string(dir.join("in.idf")).unwrap();
+    let objects = octopus_idf_objects(&copy);
+    assert!(objects
+        .iter()
+        .any(|(class, name)| class == "ExternalInterface:Schedule" && name == "Lab Heating Setpoint"));
+    assert!(objects.iter().any(|(class, name)| class == "ExternalInterface" && name == "PtolemyServer"));
+    // The indoor temperature followed the rule-based heating setpoint.
+    let indoor = outcome.controller.setup().roles.sensor_index(Sensor::IndoorTemperature).unwrap();
+    let coldest = outcome.controller.records().iter().map(|r| r.outputs[indoor]).fold(f64::INFINITY, f64::min);
+    assert!(coldest > 20.9, "coldest step {coldest} °C");
+}
+
+#[tokio::test]
+async fn a_misspelt_name_in_a_mapping_fails_before_energyplus_starts() {
+    let scratch = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo_root().join("tests/models/lab.toml"))
+        .unwrap()
+        .replace("idf = \"lab.idf\"", &format!("idf = {:?}", repo_root().join("tests/models/lab.idf")))
+        .replace("\"Lab Cooling SP\"", "\"Lab Cooling Setpoint\"");
+    let mapping = scratch.path().join("misspelt.toml");
+    std::fs::write(&mapping, text).unwrap();
+    let dir = scratch.path().join("never");
+    let simulation = Simulation {
+        config: ConfigFile::default(),
+        model: load_model(&mapping).unwrap(),
+        controller: ControllerEntry::RuleBased,
+        weather: "chicago".into(),
+        period: Some("1/9-1/10".into()),
+        dir: dir.clone(),
+        energyplus: None,
+        record: None,
+        connect_timeout_s: None,
+        read_timeout_s: None,
+    };
+    let error = format!("{:#}", simulate(simulation).await.err().expect("a misspelt schedule fails"));
+    assert!(error.contains("cooling_setpoint: no schedule named \"Lab Cooling Setpoint\""), "{error}");
+    assert!(error.contains("did you mean one of \"Lab Cooling SP\""), "{error}");
+    assert!(!dir.exists(), "nothing was run");
+}
+
+fn octopus_idf_objects(text: &str) -> Vec<(String, String)> {
+    octopus_idf::objects(text)
+        .unwrap()
+        .into_iter()
+        .map(|o| (o.class.clone(), o.name().unwrap_or("").to_owned()))
+        .collect()
+}
