@@ -32,13 +32,13 @@ for i in $(seq "$runs"); do
   (cd "$scratch" && "$energyplus" -w "$weather" -d "standalone-$i" standalone.idf > /dev/null)
   echo "$(now) - $start" | bc -l >> "$scratch/standalone.times"
   start=$(now)
-  target/release/octopus run --out "$scratch/cosim-$i" > /dev/null
+  target/release/octopus run --model energyplus_models/test_zone/test_zone.toml --controller setback --out "$scratch/cosim-$i" > /dev/null
   echo "$(now) - $start" | bc -l >> "$scratch/cosim.times"
 done
 # Where the co-simulated time goes: the time stamps of one recorded session
 # split each exchange into the server's turn (EnergyPlus's line in, reply
 # out) and EnergyPlus's turn (reply out, next line in).
-target/release/octopus run --out "$scratch/traced" --record "$scratch/month.trace" --record-timestamps > /dev/null
+target/release/octopus run --model energyplus_models/test_zone/test_zone.toml --controller setback --out "$scratch/traced" --record "$scratch/month.trace" --record-timestamps > /dev/null
 .venv/bin/python3 - "$scratch/month.trace" <<'PY'
 import statistics, sys
 stamps = [(line[0], float(line.split()[1][1:])) for line in open(sys.argv[1]) if line[:2] in ("E ", "S ")]
