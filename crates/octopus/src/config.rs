@@ -363,7 +363,7 @@ pub fn parse_period(text: &str) -> Result<Period> {
     if whole_month {
         return parse_period(MONTHS[begin.month0() as usize]);
     }
-    Ok(Period { name: format!("{}-{}", begin.format("%m%d"), end.format("%m%d")), begin, end })
+    Ok(Period { name: format!("{}-{}", begin.format("%-m/%-d"), end.format("%-m/%-d")), begin, end })
 }
 
 pub fn seconds(value: f64, what: &str) -> Result<Duration> {
