@@ -95,24 +95,8 @@ impl Sensor {
         Sensor::LightsEnergy,
     ];
 
-    /// The paper's fifteen state items, in its order.
-    pub const STATE: [Sensor; 15] = [
-        Sensor::OutdoorTemperature,
-        Sensor::OutdoorHumidity,
-        Sensor::IndoorTemperature,
-        Sensor::IndoorHumidity,
-        Sensor::DiffuseSolar,
-        Sensor::DirectSolar,
-        Sensor::SolarIncidenceCosine,
-        Sensor::WindSpeed,
-        Sensor::WindDirection,
-        Sensor::Pmv,
-        Sensor::HeatingSetpoint,
-        Sensor::CoolingSetpoint,
-        Sensor::Dimming,
-        Sensor::WindowOpening,
-        Sensor::BlindAngle,
-    ];
+    /// The paper's fifteen state items, in its order: the first fifteen roles.
+    pub const STATE: &'static [Sensor] = Sensor::ALL.split_at(15).0;
 
     /// The energy terms, all in joules per zone time step.
     pub const ENERGY: [Sensor; 4] =
@@ -240,5 +224,27 @@ impl RoleMap {
 
     pub fn has(&self, role: Actuator) -> bool {
         self.actuator_index(role).is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_state_items_are_the_papers_fifteen() {
+        assert_eq!(Sensor::STATE.len(), 15);
+        assert_eq!(Sensor::STATE.first(), Some(&Sensor::OutdoorTemperature));
+        assert_eq!(Sensor::STATE.last(), Some(&Sensor::BlindAngle));
+    }
+
+    #[test]
+    fn role_names_round_trip() {
+        for role in Actuator::ALL {
+            assert_eq!(Actuator::from_name(role.name()), Some(role));
+        }
+        for role in Sensor::ALL {
+            assert_eq!(Sensor::from_name(role.name()), Some(role));
+        }
     }
 }
