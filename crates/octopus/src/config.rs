@@ -9,7 +9,7 @@ use anyhow::{bail, ensure, Context, Result};
 use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, Input, RewardConfig, RoleMap, Sensor, SensorWire,
+    Actuation, Actuator, ActuatorWire, ComfortRanges, Input, RewardConfig, RoleMap, Sensor, SensorWire,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -168,8 +168,6 @@ pub struct ConfigFile {
     #[serde(default)]
     pub reward: RewardEntry,
     #[serde(default)]
-    pub actions: ActionsEntry,
-    #[serde(default)]
     pub timeouts: TimeoutsEntry,
     #[serde(default)]
     pub energyplus: EnergyPlusEntry,
@@ -230,37 +228,6 @@ impl RewardEntry {
         };
         ensure!(config.scale.iter().all(|s| s.is_finite() && *s > 0.0), "[reward] scale must be positive");
         ensure!(config.weights.iter().all(|w| w.is_finite() && *w >= 0.0), "[reward] weights must be non-negative");
-        Ok(config)
-    }
-}
-
-/// `[actions]`: which branches the agent controls (the paper's ablation).
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ActionsEntry {
-    /// Any of "hvac", "lighting", "blind", "window".
-    pub branches: Option<Vec<String>>,
-    pub deadband: Option<f64>,
-}
-
-impl ActionsEntry {
-    pub fn build(&self) -> Result<ActionConfig> {
-        let mut config = ActionConfig::default();
-        if let Some(branches) = &self.branches {
-            let names = ["hvac", "lighting", "blind", "window"];
-            config.branches = [false; 4];
-            for branch in branches {
-                let index = names
-                    .iter()
-                    .position(|n| n == branch)
-                    .with_context(|| format!("[actions] unknown branch {branch:?} (known: {})", names.join(", ")))?;
-                config.branches[index] = true;
-            }
-        }
-        if let Some(deadband) = self.deadband {
-            ensure!(deadband.is_finite() && deadband >= 0.0, "[actions] deadband must be ≥ 0");
-            config.deadband = deadband;
-        }
         Ok(config)
     }
 }
