@@ -1,0 +1,524 @@
+//! Branching Dueling Q-Network (Tavakoli, Pardo and Kormushev, "Action
+//! Branching Architectures for Deep Reinforcement Learning", AAAI 2018,
+//! arXiv 1711.08946), as the OCTOPUS paper uses it (Ding, Du and Cerpa,
+//! BuildSys 2019, §IV-C), with prioritized replay (Schaul et al., ICLR 2016).
+//!
+//! Read top to bottom: the hyperparameters, the network, the target, the
+//! loss, one learning step, and action selection.
+//!
+//! - **Network.** A shared trunk (two ReLU layers, 512 and 256 units) feeds a
+//!   state-value head and one advantage branch per action dimension (one
+//!   ReLU layer of 128 units each, then a linear output sized by the branch).
+//!   Each branch's Q-values are `Q_d(s, a) = V(s) + A_d(s, a) − mean_a' A_d(s, a')`.
+//! - **Target.** Double Q per branch, averaged over branches, the same for
+//!   every branch: `y = r + γ · (1 − terminated) · (1/N) Σ_d Q⁻_d(s', argmax_a Q_d(s', a))`.
+//!   The end of a run period is a truncation: `terminated` stays 0 and the
+//!   target bootstraps.
+//! - **Loss.** The mean over branches of the importance-weighted squared TD
+//!   error; priorities are the summed absolute TD errors over branches.
+//! - **Exploration.** Per branch, a Gaussian around the greedy action on the
+//!   normalised action scale (σ = 0.2 in training, 0 in evaluation); the
+//!   DDQN baseline uses ε-greedy instead.
+//!
+//! The dueling double DQN baseline (one output per joint action) is this
+//! network with a single branch.
+
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+use tch::nn::{self, Module, OptimizerConfig};
+use tch::{Device, Kind, Tensor};
+
+use octopus_replay::{BetaSchedule, PrioritizedReplay};
+
+/// Every hyperparameter of the agent, with the paper's values as defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Hyperparameters {
+    /// Units of the shared trunk's two hidden layers.
+    pub trunk: [i64; 2],
+    /// Units of the hidden layer of the value head and of each branch.
+    pub branch_hidden: i64,
+    /// Adam's learning rate and moment decays.
+    pub learning_rate: f64,
+    pub adam_betas: [f64; 2],
+    pub batch_size: usize,
+    /// Discount per 15-minute step.
+    pub gamma: f64,
+    /// Learner steps between copies of the online network into the target.
+    pub target_update_every: u64,
+    /// Gradients are clipped to this global L2 norm (the paper leaves it
+    /// open; 10 is Tavakoli et al.'s choice).
+    pub grad_clip_norm: f64,
+    pub buffer_capacity: usize,
+    /// Prioritized replay: α, and β annealed from 0.4 to 1 over 2·10⁶ steps.
+    pub priority_alpha: f64,
+    pub priority_beta_start: f64,
+    pub priority_beta_steps: u64,
+    /// Transitions gathered before learning starts.
+    pub learning_starts: usize,
+    /// Gaussian exploration σ on the normalised action scale (BDQ).
+    pub exploration_sigma: f64,
+    /// ε-greedy from `epsilon_start` to `epsilon_end` over `epsilon_steps` (DDQN).
+    pub epsilon_start: f64,
+    pub epsilon_end: f64,
+    pub epsilon_steps: u64,
+    pub seed: u64,
+}
+
+impl Default for Hyperparameters {
+    fn default() -> Hyperparameters {
+        Hyperparameters {
+            trunk: [512, 256],
+            branch_hidden: 128,
+            learning_rate: 1e-4,
+            adam_betas: [0.9, 0.999],
+            batch_size: 64,
+            gamma: 0.99,
+            target_update_every: 1000,
+            grad_clip_norm: 10.0,
+            buffer_capacity: 1_000_000,
+            priority_alpha: 0.6,
+            priority_beta_start: 0.4,
+            priority_beta_steps: 2_000_000,
+            learning_starts: 1000,
+            exploration_sigma: 0.2,
+            epsilon_start: 1.0,
+            epsilon_end: 0.05,
+            epsilon_steps: 50_000,
+            seed: 0,
+        }
+    }
+}
+
+/// How the agent explores while training.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Exploration {
+    /// BDQ: a Gaussian around the greedy action in each branch.
+    Gaussian,
+    /// DDQN: a uniformly random action with probability ε.
+    EpsilonGreedy,
+}
+
+/// `Q_d = V + A_d − mean(A_d)`: the dueling aggregation of one branch.
+pub fn dueling(value: &Tensor, advantages: &Tensor) -> Tensor {
+    value + advantages - advantages.mean_dim(1, true, Kind::Float)
+}
+
+/// The averaged double-Q target, for every branch alike:
+/// `y = r + γ (1 − terminated) (1/N) Σ_d Q⁻_d(s', argmax_a Q_d(s', a))`.
+/// `online_next[d]` and `target_next[d]` are `[batch, n_d]`.
+pub fn averaged_double_q_target(
+    rewards: &Tensor,
+    terminated: &Tensor,
+    gamma: f64,
+    online_next: &[Tensor],
+    target_next: &[Tensor],
+) -> Tensor {
+    let evaluated: Vec<Tensor> = online_next
+        .iter()
+        .zip(target_next)
+        .map(|(online, target)| target.gather(1, &online.argmax(1, true), false).squeeze_dim(1))
+        .collect();
+    let mean = Tensor::stack(&evaluated, 0).mean_dim(0, false, Kind::Float);
+    rewards + gamma * (1.0 - terminated) * mean
+}
+
+/// Xavier (Glorot) uniform weights and zero biases.
+fn layer(path: nn::Path<'_>, inputs: i64, outputs: i64) -> nn::Linear {
+    let bound = (6.0 / (inputs + outputs) as f64).sqrt();
+    let config = nn::LinearConfig {
+        ws_init: nn::Init::Uniform { lo: -bound, up: bound },
+        bs_init: Some(nn::Init::Const(0.0)),
+        bias: true,
+    };
+    nn::linear(path, inputs, outputs, config)
+}
+
+/// The branching dueling network.
+#[derive(Debug)]
+pub struct Network {
+    trunk: nn::Sequential,
+    value: nn::Sequential,
+    branches: Vec<nn::Sequential>,
+}
+
+impl Network {
+    pub fn new(path: &nn::Path<'_>, state_size: i64, branch_sizes: &[i64], hp: &Hyperparameters) -> Network {
+        let [first, second] = hp.trunk;
+        let trunk = nn::seq()
+            .add(layer(path / "trunk1", state_size, first))
+            .add_fn(|x| x.relu())
+            .add(layer(path / "trunk2", first, second))
+            .add_fn(|x| x.relu());
+        let head = |name: String, outputs: i64| {
+            nn::seq()
+                .add(layer(path / format!("{name}_hidden"), second, hp.branch_hidden))
+                .add_fn(|x| x.relu())
+                .add(layer(path / format!("{name}_out"), hp.branch_hidden, outputs))
+        };
+        let value = head("value".into(), 1);
+        let branches = branch_sizes.iter().enumerate().map(|(d, &n)| head(format!("branch{d}"), n)).collect();
+        Network { trunk, value, branches }
+    }
+
+    /// Q-values per branch, each `[batch, n_d]`.
+    pub fn forward(&self, states: &Tensor) -> Vec<Tensor> {
+        let shared = self.trunk.forward(states);
+        let value = self.value.forward(&shared);
+        self.branches.iter().map(|branch| dueling(&value, &branch.forward(&shared))).collect()
+    }
+}
+
+/// One stored experience.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Transition {
+    pub state: Vec<f32>,
+    pub actions: Vec<i64>,
+    pub reward: f32,
+    pub next_state: Vec<f32>,
+    /// True only for a real end of the task; a run period's end is a truncation.
+    pub terminated: bool,
+}
+
+/// What one learning step did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearnStats {
+    pub loss: f64,
+    pub mean_abs_td: f64,
+}
+
+/// The learner: online and target networks, optimiser, replay, counters.
+pub struct Agent {
+    pub hp: Hyperparameters,
+    pub exploration: Exploration,
+    pub branch_sizes: Vec<i64>,
+    pub state_size: i64,
+    online_store: nn::VarStore,
+    target_store: nn::VarStore,
+    online: Network,
+    target: Network,
+    optimizer: nn::Optimizer,
+    pub replay: PrioritizedReplay<Transition>,
+    /// Transitions observed and learning steps taken, over all episodes.
+    pub env_steps: u64,
+    pub learn_steps: u64,
+    device: Device,
+}
+
+impl std::fmt::Debug for Agent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Agent")
+            .field("branch_sizes", &self.branch_sizes)
+            .field("state_size", &self.state_size)
+            .field("env_steps", &self.env_steps)
+            .field("learn_steps", &self.learn_steps)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Agent {
+    pub fn new(
+        state_size: usize,
+        branch_sizes: &[usize],
+        exploration: Exploration,
+        hp: Hyperparameters,
+    ) -> Result<Agent, tch::TchError> {
+        let device = Device::Cpu;
+        tch::manual_seed(hp.seed as i64);
+        let branch_sizes: Vec<i64> = branch_sizes.iter().map(|&n| n as i64).collect();
+        let state_size = state_size as i64;
+        let online_store = nn::VarStore::new(device);
+        let online = Network::new(&online_store.root(), state_size, &branch_sizes, &hp);
+        let mut target_store = nn::VarStore::new(device);
+        let target = Network::new(&target_store.root(), state_size, &branch_sizes, &hp);
+        target_store.copy(&online_store)?;
+        target_store.freeze();
+        let [beta1, beta2] = hp.adam_betas;
+        let optimizer =
+            nn::Adam { beta1, beta2, wd: 0.0, eps: 1e-8, amsgrad: false }.build(&online_store, hp.learning_rate)?;
+        let replay = PrioritizedReplay::new(hp.buffer_capacity, hp.priority_alpha);
+        Ok(Agent {
+            hp,
+            exploration,
+            branch_sizes,
+            state_size,
+            online_store,
+            target_store,
+            online,
+            target,
+            optimizer,
+            replay,
+            env_steps: 0,
+            learn_steps: 0,
+            device,
+        })
+    }
+
+    fn states(&self, rows: &[&[f32]]) -> Tensor {
+        let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+        Tensor::from_slice(&flat).view([rows.len() as i64, self.state_size]).to(self.device)
+    }
+
+    /// The greedy action index of each branch, without gradients.
+    pub fn greedy(&self, state: &[f32]) -> Vec<usize> {
+        tch::no_grad(|| {
+            let q = self.online.forward(&self.states(&[state]));
+            q.iter().map(|branch| branch.argmax(1, false).int64_value(&[0]) as usize).collect()
+        })
+    }
+
+    /// Greedy Q-values of each branch for one state (tests, diagnostics).
+    pub fn q_values(&self, state: &[f32]) -> Vec<Vec<f32>> {
+        tch::no_grad(|| {
+            self.online
+                .forward(&self.states(&[state]))
+                .iter()
+                .map(|branch| Vec::<f32>::try_from(branch.squeeze_dim(0)).expect("a float vector"))
+                .collect()
+        })
+    }
+
+    /// ε of the DDQN baseline after `env_steps` steps.
+    pub fn epsilon(&self) -> f64 {
+        let progress = (self.env_steps as f64 / self.hp.epsilon_steps.max(1) as f64).min(1.0);
+        self.hp.epsilon_start + (self.hp.epsilon_end - self.hp.epsilon_start) * progress
+    }
+
+    /// The training-time action: the greedy one, perturbed.
+    pub fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
+        let greedy = self.greedy(state);
+        match self.exploration {
+            Exploration::Gaussian => greedy
+                .iter()
+                .zip(&self.branch_sizes)
+                .map(|(&index, &n)| {
+                    if n == 1 {
+                        return 0;
+                    }
+                    let scale = (n - 1) as f64;
+                    let noise: f64 = rng.sample::<f64, _>(StandardNormal) * self.hp.exploration_sigma;
+                    ((index as f64 / scale + noise).clamp(0.0, 1.0) * scale).round() as usize
+                })
+                .collect(),
+            Exploration::EpsilonGreedy => {
+                if rng.random::<f64>() < self.epsilon() {
+                    self.branch_sizes.iter().map(|&n| rng.random_range(0..n as usize)).collect()
+                } else {
+                    greedy
+                }
+            }
+        }
+    }
+
+    /// Stores a transition and, once enough are stored, takes one learning step.
+    pub fn observe(&mut self, transition: Transition) -> Option<LearnStats> {
+        self.replay.push(transition);
+        self.env_steps += 1;
+        if self.replay.len() < self.hp.learning_starts.max(self.hp.batch_size) {
+            return None;
+        }
+        Some(self.learn())
+    }
+
+    /// One gradient step on a prioritized minibatch.
+    pub fn learn(&mut self) -> LearnStats {
+        let beta = BetaSchedule { start: self.hp.priority_beta_start, end: 1.0, steps: self.hp.priority_beta_steps }
+            .value(self.learn_steps);
+        let mut rng = rand::rngs::StdRng::seed_from_u64_mix(self.hp.seed, self.learn_steps);
+        let batch = self.replay.sample(self.hp.batch_size, beta, &mut rng).expect("enough transitions were stored");
+        let size = batch.items.len() as i64;
+        let states = self.states(&batch.items.iter().map(|t| t.state.as_slice()).collect::<Vec<_>>());
+        let next_states = self.states(&batch.items.iter().map(|t| t.next_state.as_slice()).collect::<Vec<_>>());
+        let actions: Vec<i64> = batch.items.iter().flat_map(|t| t.actions.iter().copied()).collect();
+        let actions = Tensor::from_slice(&actions).view([size, self.branch_sizes.len() as i64]).to(self.device);
+        let rewards = Tensor::from_slice(&batch.items.iter().map(|t| t.reward).collect::<Vec<_>>()).to(self.device);
+        let terminated =
+            Tensor::from_slice(&batch.items.iter().map(|t| f32::from(u8::from(t.terminated))).collect::<Vec<_>>())
+                .to(self.device);
+        let weights = Tensor::from_slice(&batch.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to(self.device);
+
+        let targets = tch::no_grad(|| {
+            let online_next = self.online.forward(&next_states);
+            let target_next = self.target.forward(&next_states);
+            averaged_double_q_target(&rewards, &terminated, self.hp.gamma, &online_next, &target_next)
+        });
+
+        let q = self.online.forward(&states);
+        let mut branch_losses = Vec::with_capacity(q.len());
+        let mut abs_td = Tensor::zeros([size], (Kind::Float, self.device));
+        for (d, branch) in q.iter().enumerate() {
+            let taken = branch.gather(1, &actions.narrow(1, d as i64, 1), false).squeeze_dim(1);
+            let td = &targets - taken;
+            abs_td += td.abs().detach();
+            branch_losses.push((&weights * td.square()).mean(Kind::Float));
+        }
+        let loss = Tensor::stack(&branch_losses, 0).mean(Kind::Float);
+        self.optimizer.zero_grad();
+        loss.backward();
+        self.optimizer.clip_grad_norm(self.hp.grad_clip_norm);
+        self.optimizer.step();
+
+        let priorities = Vec::<f64>::try_from(abs_td.to_kind(Kind::Double)).expect("a float vector");
+        self.replay.update(&batch.indices, &priorities).expect("priorities of sampled positions are finite");
+        self.learn_steps += 1;
+        if self.learn_steps % self.hp.target_update_every == 0 {
+            self.sync_target();
+        }
+        LearnStats {
+            loss: loss.double_value(&[]),
+            mean_abs_td: priorities.iter().sum::<f64>() / priorities.len() as f64,
+        }
+    }
+
+    /// Copies the online network into the target network.
+    pub fn sync_target(&mut self) {
+        self.target_store.copy(&self.online_store).expect("both networks have the same layout");
+    }
+
+    pub fn online_store(&self) -> &nn::VarStore {
+        &self.online_store
+    }
+
+    pub fn stores_mut(&mut self) -> (&mut nn::VarStore, &mut nn::VarStore) {
+        (&mut self.online_store, &mut self.target_store)
+    }
+}
+
+/// A seeded generator per (seed, counter), so that runs and resumed runs draw alike.
+trait SeedMix {
+    fn seed_from_u64_mix(seed: u64, counter: u64) -> Self;
+}
+
+impl SeedMix for rand::rngs::StdRng {
+    fn seed_from_u64_mix(seed: u64, counter: u64) -> Self {
+        use rand::SeedableRng;
+        rand::rngs::StdRng::seed_from_u64(seed ^ counter.wrapping_mul(0x9E37_79B9_7F4A_7C15))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn tensor(rows: &[&[f32]]) -> Tensor {
+        let flat: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
+        Tensor::from_slice(&flat).view([rows.len() as i64, rows[0].len() as i64])
+    }
+
+    fn values(t: &Tensor) -> Vec<f32> {
+        Vec::<f32>::try_from(t.flatten(0, -1)).unwrap()
+    }
+
+    #[test]
+    fn dueling_aggregation_subtracts_the_mean_advantage() {
+        // V = 2, A = (1, 2, 6): mean 3, so Q = 2 + A − 3 = (0, 1, 5).
+        let q = dueling(&tensor(&[&[2.0], &[-1.0]]), &tensor(&[&[1.0, 2.0, 6.0], &[0.0, 0.0, 3.0]]));
+        assert_eq!(values(&q), [0.0, 1.0, 5.0, -2.0, -2.0, 1.0]);
+    }
+
+    #[test]
+    fn the_target_averages_double_q_values_over_branches() {
+        // Two branches, one transition. The online network picks action 2
+        // in branch 0 and action 0 in branch 1; the target network values
+        // those at 4 and 1: y = 1 + 0.5 · (4 + 1) / 2 = 2.25.
+        let online = [tensor(&[&[0.0, 1.0, 9.0]]), tensor(&[&[5.0, 3.0]])];
+        let target = [tensor(&[&[7.0, 7.0, 4.0]]), tensor(&[&[1.0, 8.0]])];
+        let y = averaged_double_q_target(
+            &Tensor::from_slice(&[1.0f32]),
+            &Tensor::from_slice(&[0.0f32]),
+            0.5,
+            &online,
+            &target,
+        );
+        assert_eq!(values(&y), [2.25]);
+    }
+
+    #[test]
+    fn a_terminated_transition_does_not_bootstrap_and_a_truncated_one_does() {
+        let online = [tensor(&[&[0.0, 1.0], &[0.0, 1.0]])];
+        let target = [tensor(&[&[3.0, 10.0], &[3.0, 10.0]])];
+        let rewards = Tensor::from_slice(&[-1.0f32, -1.0]);
+        // Row 0 terminated, row 1 truncated (the end of a run period).
+        let y = averaged_double_q_target(&rewards, &Tensor::from_slice(&[1.0f32, 0.0]), 0.9, &online, &target);
+        assert_eq!(values(&y), [-1.0, -1.0 + 0.9 * 10.0]);
+    }
+
+    #[test]
+    fn weights_are_xavier_uniform_and_biases_zero() {
+        let hp = Hyperparameters { trunk: [32, 16], branch_hidden: 8, ..Hyperparameters::default() };
+        let agent = Agent::new(10, &[5, 3], Exploration::Gaussian, hp).unwrap();
+        let variables = agent.online_store().variables();
+        let trunk = &variables["trunk1.weight"];
+        let bound = (6.0_f64 / (10.0 + 32.0)).sqrt();
+        assert!(trunk.abs().max().double_value(&[]) <= bound);
+        assert!(trunk.abs().max().double_value(&[]) > bound * 0.5, "spread over the range");
+        assert_eq!(variables["trunk1.bias"].abs().sum(Kind::Float).double_value(&[]), 0.0);
+        assert_eq!(agent.q_values(&[0.5; 10]).iter().map(Vec::len).collect::<Vec<_>>(), [5, 3]);
+    }
+
+    /// A bandit with several branches: every step is a whole episode
+    /// (terminated), and the reward is minus the mean normalised distance of
+    /// each branch's action from its best one, so the best return is 0.
+    fn learn_bandit(branch_sizes: &[usize], best: &[usize], exploration: Exploration, steps: usize) -> (Agent, f64) {
+        let hp = Hyperparameters {
+            trunk: [64, 64],
+            branch_hidden: 32,
+            learning_rate: 1e-3,
+            batch_size: 32,
+            learning_starts: 64,
+            target_update_every: 50,
+            buffer_capacity: 10_000,
+            epsilon_steps: (steps / 2) as u64,
+            seed: 11,
+            ..Hyperparameters::default()
+        };
+        let mut agent = Agent::new(4, branch_sizes, exploration, hp).unwrap();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let reward = |actions: &[usize]| -> f64 {
+            let distance: f64 = actions
+                .iter()
+                .zip(best)
+                .zip(branch_sizes)
+                .map(|((&a, &b), &n)| (a as f64 - b as f64).abs() / (n - 1) as f64)
+                .sum();
+            -distance / best.len() as f64
+        };
+        let state = [0.2f32, 0.4, 0.6, 0.8];
+        for _ in 0..steps {
+            let actions = agent.explore(&state, &mut rng);
+            agent.observe(Transition {
+                state: state.to_vec(),
+                actions: actions.iter().map(|&a| a as i64).collect(),
+                reward: reward(&actions) as f32,
+                next_state: state.to_vec(),
+                terminated: true,
+            });
+        }
+        let greedy = agent.greedy(&state);
+        let greedy_return = reward(&greedy);
+        (agent, greedy_return)
+    }
+
+    #[test]
+    fn bdq_finds_the_best_joint_action_of_a_branched_bandit() {
+        // 11 × 9 × 7 = 693 joint actions; BDQ learns each branch on its own.
+        let (agent, greedy_return) = learn_bandit(&[11, 9, 7], &[7, 2, 5], Exploration::Gaussian, 1500);
+        assert!(
+            greedy_return >= -0.05,
+            "greedy return {greedy_return} (optimum 0), greedy {:?}",
+            agent.greedy(&[0.2, 0.4, 0.6, 0.8])
+        );
+    }
+
+    #[test]
+    fn ddqn_finds_the_best_action_of_a_single_branch() {
+        let (agent, greedy_return) = learn_bandit(&[11], &[3], Exploration::EpsilonGreedy, 1500);
+        assert!(
+            greedy_return >= -0.05,
+            "greedy return {greedy_return} (optimum 0), greedy {:?}",
+            agent.greedy(&[0.2, 0.4, 0.6, 0.8])
+        );
+    }
+}
