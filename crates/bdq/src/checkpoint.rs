@@ -1,0 +1,189 @@
+//! Checkpoints: both networks' weights, the counters, the hyperparameters and
+//! the shapes, written atomically (a new folder renamed over the old one),
+//! and optionally the replay buffer.
+//!
+//! Adam's moment estimates are not saved: tch does not expose them, so a
+//! resumed run restarts the optimiser's moments (its weights, counters and
+//! exploration schedule continue).
+
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::bdq::{Agent, Exploration, Hyperparameters, Transition};
+
+/// What a checkpoint records besides the weights.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointState {
+    pub kind: String,
+    pub hyperparameters: Hyperparameters,
+    pub exploration: Exploration,
+    pub state_size: usize,
+    pub branch_sizes: Vec<usize>,
+    pub history: usize,
+    pub env_steps: u64,
+    pub learn_steps: u64,
+    /// Episodes completed when the checkpoint was written.
+    pub episodes: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{what} {}", path.display())]
+    Io { what: &'static str, path: PathBuf, source: io::Error },
+    #[error("{} is not a checkpoint: {reason}", path.display())]
+    Invalid { path: PathBuf, reason: String },
+    #[error("libtorch failed on {}", path.display())]
+    Torch { path: PathBuf, source: tch::TchError },
+}
+
+const STATE: &str = "state.json";
+const ONLINE: &str = "online.ot";
+const TARGET: &str = "target.ot";
+const REPLAY: &str = "replay.jsonl";
+
+/// Writes `dir` (replacing it whole, never half): the weights, `state`, and
+/// the replay buffer when `with_replay`.
+fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(io::Error) -> CheckpointError + 'a {
+    move |source| CheckpointError::Io { what, path: path.to_owned(), source }
+}
+
+pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay: bool) -> Result<(), CheckpointError> {
+    let staging = dir.with_extension("partial");
+    if staging.exists() {
+        fs::remove_dir_all(&staging).map_err(io("cannot clear", &staging))?;
+    }
+    fs::create_dir_all(&staging).map_err(io("cannot create", &staging))?;
+    let (online, target) = agent.stores_mut();
+    for (store, file) in [(&*online, ONLINE), (&*target, TARGET)] {
+        let path = staging.join(file);
+        store.save(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
+    }
+    let path = staging.join(STATE);
+    let text = serde_json::to_string_pretty(state).expect("the checkpoint state serialises");
+    fs::write(&path, text).map_err(io("cannot write", &path))?;
+    if with_replay {
+        let path = staging.join(REPLAY);
+        let mut text = String::new();
+        for transition in agent.replay.items() {
+            text.push_str(&serde_json::to_string(transition).expect("a transition serialises"));
+            text.push('\n');
+        }
+        fs::write(&path, text).map_err(io("cannot write", &path))?;
+    }
+    let old = dir.with_extension("old");
+    if dir.exists() {
+        if old.exists() {
+            fs::remove_dir_all(&old).map_err(io("cannot clear", &old))?;
+        }
+        fs::rename(dir, &old).map_err(io("cannot move aside", dir))?;
+    }
+    fs::rename(&staging, dir).map_err(io("cannot move into place", dir))?;
+    if old.exists() {
+        fs::remove_dir_all(&old).map_err(io("cannot remove", &old))?;
+    }
+    Ok(())
+}
+
+/// Reads a checkpoint back into a new agent, replay buffer included when saved.
+pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
+    let path = dir.join(STATE);
+    let text = fs::read_to_string(&path).map_err(|source| CheckpointError::Io {
+        what: "cannot read",
+        path: path.clone(),
+        source,
+    })?;
+    let state: CheckpointState = serde_json::from_str(&text)
+        .map_err(|e| CheckpointError::Invalid { path: path.clone(), reason: e.to_string() })?;
+    let mut agent = Agent::new(state.state_size, &state.branch_sizes, state.exploration, state.hyperparameters.clone())
+        .map_err(|source| CheckpointError::Torch { path: dir.to_owned(), source })?;
+    let (online, target) = agent.stores_mut();
+    for (store, file) in [(online, ONLINE), (target, TARGET)] {
+        let path = dir.join(file);
+        store.load(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
+    }
+    agent.env_steps = state.env_steps;
+    agent.learn_steps = state.learn_steps;
+    let path = dir.join(REPLAY);
+    if path.exists() {
+        let text = fs::read_to_string(&path).map_err(|source| CheckpointError::Io {
+            what: "cannot read",
+            path: path.clone(),
+            source,
+        })?;
+        for (line, row) in text.lines().enumerate() {
+            let transition: Transition = serde_json::from_str(row).map_err(|e| CheckpointError::Invalid {
+                path: path.clone(),
+                reason: format!("line {}: {e}", line + 1),
+            })?;
+            agent.replay.push(transition);
+        }
+    }
+    Ok((agent, state))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small() -> Hyperparameters {
+        Hyperparameters {
+            trunk: [16, 8],
+            branch_hidden: 8,
+            batch_size: 4,
+            learning_starts: 4,
+            ..Hyperparameters::default()
+        }
+    }
+
+    #[test]
+    fn greedy_actions_and_counters_survive_a_round_trip() {
+        let mut agent = Agent::new(3, &[5, 4], Exploration::Gaussian, small()).unwrap();
+        for i in 0..12 {
+            agent.observe(Transition {
+                state: vec![i as f32 / 12.0, 0.5, 0.1],
+                actions: vec![i % 5, i % 4],
+                reward: -(i as f32) / 10.0,
+                next_state: vec![0.3, 0.2, 0.1],
+                terminated: false,
+            });
+        }
+        let probes: Vec<Vec<f32>> = (0..8).map(|i| vec![i as f32 / 8.0, 1.0 - i as f32 / 8.0, 0.5]).collect();
+        let before: Vec<Vec<usize>> = probes.iter().map(|p| agent.greedy(p)).collect();
+        let q_before = agent.q_values(&probes[3]);
+        let state = CheckpointState {
+            kind: "bdq".into(),
+            hyperparameters: agent.hp.clone(),
+            exploration: agent.exploration,
+            state_size: 3,
+            branch_sizes: vec![5, 4],
+            history: 0,
+            env_steps: agent.env_steps,
+            learn_steps: agent.learn_steps,
+            episodes: 2,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("checkpoint");
+        save(&path, &mut agent, &state, true).unwrap();
+        // A second save replaces the first whole.
+        save(&path, &mut agent, &state, true).unwrap();
+        assert!(!path.with_extension("partial").exists() && !path.with_extension("old").exists());
+
+        let (loaded, loaded_state) = load(&path).unwrap();
+        assert_eq!(loaded_state, state);
+        assert_eq!((loaded.env_steps, loaded.learn_steps), (12, 9));
+        assert_eq!(loaded.replay.len(), 12);
+        let after: Vec<Vec<usize>> = probes.iter().map(|p| loaded.greedy(p)).collect();
+        assert_eq!(after, before);
+        assert_eq!(loaded.q_values(&probes[3]), q_before);
+    }
+
+    #[test]
+    fn a_folder_without_a_checkpoint_is_a_clear_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let error = load(dir.path()).unwrap_err().to_string();
+        assert!(error.starts_with("cannot read") && error.contains("state.json"), "{error}");
+    }
+}
