@@ -162,6 +162,16 @@ impl Network {
         Network { trunk, value, branches }
     }
 
+    /// Each branch's advantages, side by side in one `[batch, Σ n_d]` tensor.
+    /// The greedy action of a branch maximises its advantage as well as its
+    /// Q-value (V and the mean are the same for all its actions), so the
+    /// greedy path skips the value head.
+    pub fn advantages(&self, states: &Tensor) -> Tensor {
+        let shared = self.trunk.forward(states);
+        let branches: Vec<Tensor> = self.branches.iter().map(|branch| branch.forward(&shared)).collect();
+        Tensor::cat(&branches, 1)
+    }
+
     /// Q-values per branch, each `[batch, n_d]`.
     pub fn forward(&self, states: &Tensor) -> Vec<Tensor> {
         let shared = self.trunk.forward(states);
@@ -262,10 +272,17 @@ impl Agent {
 
     /// The greedy action index of each branch, without gradients.
     pub fn greedy(&self, state: &[f32]) -> Vec<usize> {
-        tch::no_grad(|| {
-            let q = self.online.forward(&self.states(&[state]));
-            q.iter().map(|branch| branch.argmax(1, false).int64_value(&[0]) as usize).collect()
-        })
+        let advantages = tch::no_grad(|| self.online.advantages(&self.states(&[state])));
+        let flat = Vec::<f32>::try_from(advantages.squeeze_dim(0)).expect("a float vector");
+        let mut start = 0;
+        self.branch_sizes
+            .iter()
+            .map(|&n| {
+                let branch = &flat[start..start + n as usize];
+                start += n as usize;
+                branch.iter().enumerate().fold(0, |best, (i, &v)| if v > branch[best] { i } else { best })
+            })
+            .collect()
     }
 
     /// Greedy Q-values of each branch for one state (tests, diagnostics).
