@@ -22,6 +22,8 @@ pub struct CheckpointState {
     pub exploration: Exploration,
     pub state_size: usize,
     pub branch_sizes: Vec<usize>,
+    /// The building-level branches (hvac, lighting, blind, window) controlled.
+    pub branches: Vec<String>,
     pub history: usize,
     pub env_steps: u64,
     pub learn_steps: u64,
@@ -159,6 +161,7 @@ mod tests {
             exploration: agent.exploration,
             state_size: 3,
             branch_sizes: vec![5, 4],
+            branches: vec!["hvac".into(), "lighting".into()],
             history: 0,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,

@@ -64,6 +64,11 @@ impl<P: Policy> BuildingController<P> {
     pub fn setup(&self) -> &BuildingSetup {
         &self.setup
     }
+
+    /// The policy back, for the next run (an agent carries on learning).
+    pub fn into_policy(self) -> P {
+        self.policy
+    }
 }
 
 /// What the step that ended in `observation` measured, with the inputs that

@@ -158,7 +158,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
 
 /// The run configuration file (`--config`); every field is optional and the
 /// command line overrides it.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ConfigFile {
     pub model: Option<PathBuf>,
@@ -171,6 +171,10 @@ pub struct ConfigFile {
     pub timeouts: TimeoutsEntry,
     #[serde(default)]
     pub energyplus: EnergyPlusEntry,
+    /// `[agent]`: the agents' hyperparameters (see `octopus_bdq::Hyperparameters`).
+    pub agent: Option<octopus_bdq::Hyperparameters>,
+    #[serde(default)]
+    pub training: crate::agent::TrainingEntry,
 }
 
 /// `[controller]`: which policy drives the building.
@@ -184,6 +188,8 @@ pub enum ControllerEntry {
     Fixed { values: BTreeMap<String, f64> },
     /// Wire-level night setback: one value per input, in wire order.
     Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
+    /// A trained agent (BDQ or DDQN-HVAC), acting greedily.
+    Agent { checkpoint: PathBuf },
 }
 
 /// Fixed values by role name, checked.
@@ -203,7 +209,7 @@ pub fn fixed_actuation(values: &BTreeMap<String, f64>) -> Result<Actuation> {
 }
 
 /// `[reward]`: the comfort ranges and the reward's weights and scales.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardEntry {
     pub weights: Option<[f64; 4]>,
@@ -233,7 +239,7 @@ impl RewardEntry {
 }
 
 /// `[timeouts]`, in seconds.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimeoutsEntry {
     pub connect_s: Option<f64>,
@@ -242,7 +248,7 @@ pub struct TimeoutsEntry {
 }
 
 /// `[energyplus]`.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnergyPlusEntry {
     /// The EnergyPlus binary (else `$ENERGYPLUS`, the venv, `PATH`).
@@ -284,6 +290,17 @@ pub struct Period {
     pub name: String,
     pub begin: NaiveDate,
     pub end: NaiveDate,
+}
+
+impl Period {
+    pub fn days(&self) -> u64 {
+        (self.end - self.begin).num_days() as u64 + 1
+    }
+
+    /// Zone steps at four a hour, as the bundled models run.
+    pub fn steps(&self) -> u64 {
+        self.days() * 96
+    }
 }
 
 pub fn parse_period(text: &str) -> Result<Period> {

@@ -1,6 +1,7 @@
 //! The `octopus` command: parses its arguments and configuration, then hands
 //! plain runtime types to the library crates.
 
+pub mod agent;
 pub mod config;
 pub mod report;
 
@@ -8,7 +9,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use octopus_building::{BuildingController, BuildingSetup, FixedPolicy, InWireOrder, Policy, RuleBased};
 use octopus_control::Setback;
@@ -34,6 +35,75 @@ pub enum Command {
     Run(RunArgs),
     /// Prepare DIR and wait for an EnergyPlus that you start in it yourself.
     Serve(ServeArgs),
+    /// Train an agent (bdq or ddqn-hvac) against EnergyPlus, episode after episode.
+    Train(TrainArgs),
+    /// Run a trained agent greedily and print the same table as `run`.
+    Eval(EvalArgs),
+    /// Run rule-based and trained agents on the same weather and period, side by side.
+    Compare(CompareArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// bdq (all four subsystems) or ddqn-hvac (the setpoint only).
+    #[arg(long, value_parser = ["bdq", "ddqn-hvac"])]
+    pub agent: String,
+    /// A TOML configuration: [agent] hyperparameters, [training] weathers and periods.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Episodes in all (a resumed run counts those already done).
+    #[arg(long)]
+    pub episodes: u64,
+    /// The run's folder: episodes.csv, checkpoint/, one folder per episode.
+    #[arg(long, conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in DIR from its last checkpoint.
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A checkpoint folder written by `octopus train`.
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[arg(long)]
+    pub weather: Option<String>,
+    #[arg(long)]
+    pub period: Option<String>,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The BDQ checkpoint.
+    #[arg(long)]
+    pub bdq: Option<PathBuf>,
+    /// The DDQN-HVAC checkpoint.
+    #[arg(long)]
+    pub ddqn: Option<PathBuf>,
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    #[arg(long)]
+    pub weather: Option<String>,
+    #[arg(long)]
+    pub period: Option<String>,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 /// What both modes share: the building, the controller, the limits.
@@ -48,9 +118,13 @@ pub struct Common {
     /// The run period: a month (january) or M/D-M/D (1/9-1/13); default the IDF's own.
     #[arg(long)]
     pub period: Option<String>,
-    /// Controller: rule-based (default), fixed (with --set), or setback (two setpoints).
-    #[arg(long, value_parser = ["rule-based", "fixed", "setback"])]
+    /// Controller: rule-based (default), fixed (with --set), setback (two
+    /// setpoints), or bdq / ddqn-hvac / agent (with --checkpoint).
+    #[arg(long, value_parser = ["rule-based", "fixed", "setback", "bdq", "ddqn-hvac", "agent"])]
     pub controller: Option<String>,
+    /// A trained agent's checkpoint folder, for --controller bdq.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
     /// A fixed actuator value, ROLE=VALUE (heating_setpoint=21.5); repeat for more.
     #[arg(long = "set", value_name = "ROLE=VALUE")]
     pub set: Vec<String>,
@@ -105,6 +179,9 @@ pub async fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Run(args) => run_spawned(args).await,
         Command::Serve(args) => serve(args).await,
+        Command::Train(args) => train(args).await,
+        Command::Eval(args) => eval(args).await,
+        Command::Compare(args) => compare(args).await,
     }
 }
 
@@ -130,6 +207,10 @@ fn resolve(common: &Common) -> Result<Resolved> {
         }
         Some("fixed") | None if !common.set.is_empty() => ControllerEntry::Fixed { values: parse_set(&common.set)? },
         Some("fixed") => bail!("--controller fixed needs --set ROLE=VALUE for the actuators to fix"),
+        Some("bdq" | "ddqn-hvac" | "agent") => match &common.checkpoint {
+            Some(checkpoint) => ControllerEntry::Agent { checkpoint: checkpoint.clone() },
+            None => bail!("--controller {} needs --checkpoint DIR", common.controller.as_deref().unwrap_or("")),
+        },
         _ => config.controller.clone().unwrap_or(ControllerEntry::RuleBased),
     };
     Ok(Resolved { config, model, controller })
@@ -255,9 +336,9 @@ fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> R
     Ok(())
 }
 
-fn building_controller(resolved: &Resolved, period: &Period) -> Result<(BuildingController<Box<dyn Policy>>, String)> {
-    let model = &resolved.model;
-    let (policy, label): (Box<dyn Policy>, String) = match &resolved.controller {
+/// The policy a controller entry names, with its label for reports.
+fn policy(entry: &ControllerEntry, model: &Model) -> Result<(Box<dyn Policy>, String)> {
+    Ok(match entry {
         ControllerEntry::RuleBased => (Box::new(RuleBased::default()), "rule-based".into()),
         ControllerEntry::Fixed { values } => {
             let label = values.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(",");
@@ -269,21 +350,17 @@ fn building_controller(resolved: &Resolved, period: &Period) -> Result<(Building
             let layout = model.session_spec().layout();
             (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
         }
-    };
-    let setup = BuildingSetup {
-        roles: model.roles.clone(),
-        reward: resolved.config.reward.build()?,
-        design_illuminance_lux: model.design_illuminance_lux,
-        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
-    };
-    Ok((BuildingController::new(setup, policy), label))
+        ControllerEntry::Agent { checkpoint } => {
+            let (policy, kind) = agent::greedy_policy(checkpoint, model)?;
+            (Box::new(policy), format!("{kind} ({})", checkpoint.display()))
+        }
+    })
 }
 
 /// One co-simulation of a building, as `octopus run` does it.
 pub struct Simulation {
     pub config: ConfigFile,
     pub model: Model,
-    pub controller: ControllerEntry,
     /// A bundled weather name or an EPW path.
     pub weather: String,
     pub period: Option<String>,
@@ -295,8 +372,8 @@ pub struct Simulation {
 }
 
 /// What a simulation produced.
-pub struct Outcome {
-    pub controller: BuildingController<Box<dyn Policy>>,
+pub struct Outcome<P> {
+    pub controller: BuildingController<P>,
     pub session: octopus_cosim::SessionSummary,
     pub dir: PathBuf,
     pub weather_label: String,
@@ -305,52 +382,102 @@ pub struct Outcome {
     pub energyplus: EnergyPlus,
 }
 
-/// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
-/// controller to the end of the run period.
-pub async fn simulate(simulation: Simulation) -> Result<Outcome> {
-    let Simulation {
-        config,
-        mut model,
-        controller,
-        weather,
-        period,
-        dir,
-        energyplus,
-        record,
-        connect_timeout_s,
-        read_timeout_s,
-    } = simulation;
-    warm_up_at_fixed_values(&mut model, &controller)?;
+/// A simulation made ready: EnergyPlus found, the controllable copy written
+/// in memory, the run period fixed.
+pub struct Prepared {
+    pub energyplus: EnergyPlus,
+    python: PathBuf,
+    copy: String,
+    pub period: Period,
+    weather: PathBuf,
+    pub weather_label: String,
+    pub model: Model,
+    pub config: ConfigFile,
+    dir: PathBuf,
+    record: Option<(PathBuf, bool)>,
+    connect_timeout_s: Option<f64>,
+    read_timeout_s: Option<f64>,
+}
+
+impl Prepared {
+    /// What a building controller needs for this run.
+    pub fn setup(&self) -> Result<BuildingSetup> {
+        Ok(BuildingSetup {
+            roles: self.model.roles.clone(),
+            reward: self.config.reward.build()?,
+            design_illuminance_lux: self.model.design_illuminance_lux,
+            start: self.period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+        })
+    }
+}
+
+/// Finds EnergyPlus and the validator and writes the model's controllable
+/// copy (in memory), with `warm_up` as the actuators' warm-up values.
+pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) -> Result<Prepared> {
+    let Simulation { config, mut model, weather, period, dir, energyplus, record, connect_timeout_s, read_timeout_s } =
+        simulation;
+    if let Some(controller) = warm_up {
+        warm_up_at_fixed_values(&mut model, controller)?;
+    }
     let (weather, weather_label) = config::weather(&weather, Path::new("."));
     let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
     let python = locate_validator_python().await?;
     let (copy, period) = controllable_model(&model, period.as_deref(), Some(&energyplus))?;
-    let resolved = Resolved { config, model, controller };
-    let (mut controller, controller_label) = building_controller(&resolved, &period)?;
-    let Resolved { config, model, .. } = resolved;
-    let connect = connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
-    let plan = RunPlan {
-        idf: ModelInput::Copy(copy),
+    Ok(Prepared {
+        energyplus,
+        python,
+        copy,
+        period,
         weather,
+        weather_label,
+        model,
+        config,
         dir,
-        wiring: wiring(&model, &config, Some(energyplus.version)),
-        connect_timeout: seconds(connect, "the connect timeout")?,
-        session: session_options(config.timeouts.first_message_s, read_timeout_s.or(config.timeouts.read_s))?,
         record,
+        connect_timeout_s,
+        read_timeout_s,
+    })
+}
+
+/// Spawns EnergyPlus on a prepared simulation and runs `controller` to the
+/// end of the run period. The controller stays the caller's, whatever happens.
+pub async fn execute<P: Policy>(
+    prepared: &Prepared,
+    controller: &mut BuildingController<P>,
+) -> Result<octopus_cosim::RunReport> {
+    let config = &prepared.config;
+    let connect = prepared.connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
+    let plan = RunPlan {
+        idf: ModelInput::Copy(prepared.copy.clone()),
+        weather: prepared.weather.clone(),
+        dir: prepared.dir.clone(),
+        wiring: wiring(&prepared.model, config, Some(prepared.energyplus.version)),
+        connect_timeout: seconds(connect, "the connect timeout")?,
+        session: session_options(config.timeouts.first_message_s, prepared.read_timeout_s.or(config.timeouts.read_s))?,
+        record: prepared.record.clone(),
     };
-    let report = octopus_cosim::energyplus::run_energyplus(&energyplus, &plan, &python, &mut controller)
+    octopus_cosim::energyplus::run_energyplus(&prepared.energyplus, &plan, &prepared.python, controller)
         .await
-        .with_context(|| format!("run of {} in {}", model.name, plan.dir.display()))?;
+        .with_context(|| format!("run of {} in {}", prepared.model.name, plan.dir.display()))
+}
+
+/// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
+/// controller to the end of the run period.
+pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Result<Outcome<Box<dyn Policy>>> {
+    let prepared = prepare(simulation, Some(&controller)).await?;
+    let (policy, controller_label) = policy(&controller, &prepared.model)?;
+    let mut controller = BuildingController::new(prepared.setup()?, policy);
+    let report = execute(&prepared, &mut controller).await?;
     Ok(Outcome {
         controller,
         session: report.summary,
         dir: report.dir,
-        weather_label,
+        weather_label: prepared.weather_label,
         controller_label,
-        period,
-        energyplus,
+        period: prepared.period,
+        energyplus: prepared.energyplus,
     })
 }
 
@@ -359,18 +486,20 @@ async fn run_spawned(args: RunArgs) -> Result<()> {
     let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
     let period = args.common.period.clone().or_else(|| config.period.clone());
     let model_name = model.name.clone();
-    let outcome = simulate(Simulation {
-        dir: args.out.clone().unwrap_or_else(|| default_run_dir(&model.name)),
-        config,
-        model,
+    let outcome = simulate(
+        Simulation {
+            dir: args.out.clone().unwrap_or_else(|| default_run_dir(&model.name)),
+            config,
+            model,
+            weather,
+            period,
+            energyplus: args.common.energyplus.clone(),
+            record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
+            connect_timeout_s: args.common.connect_timeout,
+            read_timeout_s: args.common.read_timeout,
+        },
         controller,
-        weather,
-        period,
-        energyplus: args.common.energyplus.clone(),
-        record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
-        connect_timeout_s: args.common.connect_timeout,
-        read_timeout_s: args.common.read_timeout,
-    })
+    )
     .await?;
     let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
     let info = RunInfo {
@@ -385,9 +514,9 @@ async fn run_spawned(args: RunArgs) -> Result<()> {
     finish(&info, &outcome.controller, &outcome.session, args.common.json)
 }
 
-fn finish(
+fn finish<P: Policy>(
     info: &RunInfo<'_>,
-    controller: &BuildingController<Box<dyn Policy>>,
+    controller: &BuildingController<P>,
     session: &octopus_cosim::SessionSummary,
     json: bool,
 ) -> Result<()> {
@@ -416,7 +545,14 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let python = locate_validator_python().await?;
     let period_choice = args.common.period.clone().or_else(|| config.period.clone());
     let (copy, period) = controllable_model(model, period_choice.as_deref(), energyplus.as_ref())?;
-    let (mut controller, label) = building_controller(&resolved, &period)?;
+    let (policy, label) = policy(&resolved.controller, model)?;
+    let setup = BuildingSetup {
+        roles: model.roles.clone(),
+        reward: config.reward.build()?,
+        design_illuminance_lux: model.design_illuminance_lux,
+        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+    };
+    let mut controller = BuildingController::new(setup, policy);
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
     let dir = prepared.dir.clone();
@@ -464,6 +600,101 @@ async fn serve(args: ServeArgs) -> Result<()> {
         dir: &dir,
     };
     finish(&info, &controller, &served.summary, args.common.json)
+}
+
+fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Result<(ConfigFile, Model)> {
+    let config = match config {
+        Some(path) => load_config(path)?,
+        None => ConfigFile::default(),
+    };
+    let model_path =
+        model.map(Path::to_owned).or_else(|| config.model.clone()).unwrap_or_else(|| config::DEFAULT_MODEL.into());
+    let model = load_model(&model_path)?;
+    Ok((config, model))
+}
+
+async fn train(args: TrainArgs) -> Result<()> {
+    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    let (out, resume) = match (&args.out, &args.resume) {
+        (Some(out), None) => (out.clone(), false),
+        (None, Some(dir)) => (dir.clone(), true),
+        _ => bail!("give --out DIR for a new run or --resume DIR to continue one"),
+    };
+    let kind = agent::Kind::parse(&args.agent)?;
+    let started = std::time::Instant::now();
+    let trained = agent::train(agent::TrainRequest {
+        kind,
+        config,
+        model,
+        episodes: args.episodes,
+        out: out.clone(),
+        resume,
+        progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    })
+    .await?;
+    println!(
+        "octopus train: {} episodes of {} ({} steps, {} learner steps) in {:.1} s; checkpoint in {}, episodes in {}",
+        trained.episodes,
+        kind.name(),
+        trained.env_steps,
+        trained.learn_steps,
+        started.elapsed().as_secs_f64(),
+        out.join("checkpoint").display(),
+        out.join("episodes.csv").display()
+    );
+    Ok(())
+}
+
+async fn eval(args: EvalArgs) -> Result<()> {
+    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = args.period.clone().or_else(|| config.period.clone());
+    let model_name = model.name.clone();
+    let outcome = simulate(
+        Simulation {
+            dir: args.out.clone().unwrap_or_else(|| default_run_dir(&format!("{model_name}-eval"))),
+            config,
+            model,
+            weather,
+            period,
+            energyplus: None,
+            record: None,
+            connect_timeout_s: None,
+            read_timeout_s: None,
+        },
+        ControllerEntry::Agent { checkpoint: args.checkpoint.clone() },
+    )
+    .await?;
+    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
+    let info = RunInfo {
+        model: &model_name,
+        weather: &outcome.weather_label,
+        period: &period_label,
+        controller: &outcome.controller_label,
+        mode: "eval",
+        energyplus: Some(outcome.energyplus.version.to_string()),
+        dir: &outcome.dir,
+    };
+    finish(&info, &outcome.controller, &outcome.session, args.json)
+}
+
+async fn compare(args: CompareArgs) -> Result<()> {
+    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = args.period.clone().or_else(|| config.period.clone());
+    let mut agents = Vec::new();
+    if let Some(ddqn) = &args.ddqn {
+        agents.push(("ddqn-hvac", ddqn.clone()));
+    }
+    if let Some(bdq) = &args.bdq {
+        agents.push(("bdq", bdq.clone()));
+    }
+    ensure!(!agents.is_empty(), "compare needs --bdq DIR and/or --ddqn DIR");
+    let out = args.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
+    let rows = agent::compare(&config, &model, &weather, period.as_deref(), &agents, &out).await?;
+    print!("{}", agent::comparison_table(&rows));
+    println!("runs in {}", out.display());
+    Ok(())
 }
 
 fn default_run_dir(model: &str) -> PathBuf {

@@ -1,0 +1,410 @@
+//! `octopus train`, `octopus eval` and `octopus compare`: the agents against
+//! real EnergyPlus, episode after episode.
+
+use std::fs::OpenOptions;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, ensure, Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use octopus_bdq::checkpoint::{self, CheckpointState};
+use octopus_bdq::policy::shapes;
+use octopus_bdq::{Agent, AgentPolicy, Exploration};
+use octopus_building::{ActionConfig, BuildingController, Policy, StateBounds, Summary};
+use serde::Deserialize;
+
+use crate::config::{ConfigFile, ControllerEntry, Model};
+use crate::{execute, prepare, simulate, Simulation};
+
+/// `[training]`: what the episodes run on.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainingEntry {
+    /// Weather per episode, cycled: bundled names or EPW paths.
+    pub weathers: Vec<String>,
+    /// Run period per episode, cycled: months or M/D-M/D.
+    pub periods: Vec<String>,
+    /// Write a checkpoint every this many episodes (and after the last).
+    pub checkpoint_every: u64,
+    /// Save the replay buffer with each checkpoint, so that a resumed run
+    /// learns from the same experience (large: about 1 kB a transition).
+    pub save_replay: bool,
+    /// Earlier steps in the state, besides the current one.
+    pub history: usize,
+    /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
+    pub branches: Vec<String>,
+}
+
+impl Default for TrainingEntry {
+    fn default() -> TrainingEntry {
+        TrainingEntry {
+            weathers: vec!["chicago".into()],
+            periods: vec!["january".into()],
+            checkpoint_every: 5,
+            save_replay: false,
+            history: 1,
+            branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
+        }
+    }
+}
+
+/// The two agents.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Bdq,
+    DdqnHvac,
+}
+
+impl Kind {
+    pub fn parse(name: &str) -> Result<Kind> {
+        match name {
+            "bdq" => Ok(Kind::Bdq),
+            "ddqn-hvac" => Ok(Kind::DdqnHvac),
+            other => bail!("unknown agent {other:?} (bdq or ddqn-hvac)"),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Bdq => "bdq",
+            Kind::DdqnHvac => "ddqn-hvac",
+        }
+    }
+
+    fn exploration(self) -> Exploration {
+        match self {
+            Kind::Bdq => Exploration::Gaussian,
+            Kind::DdqnHvac => Exploration::EpsilonGreedy,
+        }
+    }
+
+    /// DDQN-HVAC controls the setpoint alone; the rest follows the
+    /// rule-based baseline (lights on schedule, blind and window closed).
+    fn branches(self, training: &TrainingEntry) -> Vec<String> {
+        match self {
+            Kind::Bdq => training.branches.clone(),
+            Kind::DdqnHvac => vec!["hvac".into()],
+        }
+    }
+}
+
+fn action_config(branches: &[String]) -> Result<ActionConfig> {
+    let names = ["hvac", "lighting", "blind", "window"];
+    let mut config = ActionConfig { branches: [false; 4], ..ActionConfig::default() };
+    for branch in branches {
+        let index = names
+            .iter()
+            .position(|n| n == branch)
+            .with_context(|| format!("unknown branch {branch:?} (known: {})", names.join(", ")))?;
+        config.branches[index] = true;
+    }
+    Ok(config)
+}
+
+/// The greedy policy of a saved agent, for `run --controller agent` and `eval`.
+pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
+    let (agent, state) =
+        checkpoint::load(dir).with_context(|| format!("cannot load the agent in {}", dir.display()))?;
+    let (encoder, space) =
+        shapes(&model.roles, action_config(&state.branches)?, &StateBounds::default(), state.history);
+    ensure!(
+        encoder.len() == state.state_size && space.sizes() == state.branch_sizes,
+        "the agent in {} was trained on another building (state {} and branches {:?}; this one gives {} and {:?})",
+        dir.display(),
+        state.state_size,
+        state.branch_sizes,
+        encoder.len(),
+        space.sizes()
+    );
+    Ok((AgentPolicy::new(agent, encoder, space, false, 0), state.kind))
+}
+
+/// What `octopus train` is asked to do.
+pub struct TrainRequest {
+    pub kind: Kind,
+    pub config: ConfigFile,
+    pub model: Model,
+    pub episodes: u64,
+    /// The run's folder: episodes.csv, checkpoint/, episodes/NNNN/.
+    pub out: PathBuf,
+    /// Continue the run in `out` from its checkpoint.
+    pub resume: bool,
+    pub progress: bool,
+}
+
+/// What a training run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    pub episodes: u64,
+    pub env_steps: u64,
+    pub learn_steps: u64,
+}
+
+const EPISODE_HEADER: &str = "episode,weather,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
+
+pub async fn train(request: TrainRequest) -> Result<Trained> {
+    let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
+    let training = config.training.clone();
+    ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
+    let checkpoint_dir = out.join("checkpoint");
+    let csv_path = out.join("episodes.csv");
+    let branches = kind.branches(&training);
+    let (encoder, space) = shapes(&model.roles, action_config(&branches)?, &StateBounds::default(), training.history);
+    let (agent, mut done) = if resume {
+        let (agent, state) = checkpoint::load(&checkpoint_dir)
+            .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
+        ensure!(
+            state.kind == kind.name(),
+            "the checkpoint in {} is a {} agent, not {}",
+            out.display(),
+            state.kind,
+            kind.name()
+        );
+        tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
+        (agent, state.episodes)
+    } else {
+        ensure!(
+            !checkpoint_dir.exists(),
+            "{} already holds a training run; use --resume to continue it",
+            out.display()
+        );
+        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+        let hp = config.agent.clone().unwrap_or_default();
+        (Agent::new(encoder.len(), &space.sizes(), kind.exploration(), hp)?, 0)
+    };
+    truncate_csv_to(&csv_path, done)?;
+    tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
+    eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
+    eprintln!(
+        "octopus train: state of {} values, branches {:?} ({} joint actions)",
+        encoder.len(),
+        space.sizes(),
+        space.joint_size()
+    );
+
+    let bars = MultiProgress::new();
+    if !progress {
+        bars.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let overall = bars.add(ProgressBar::new(episodes));
+    overall.set_style(ProgressStyle::with_template("episodes {bar:30} {pos}/{len} {msg}").expect("a valid template"));
+    overall.set_position(done);
+
+    let seed = agent.hp.seed;
+    let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
+    while done < episodes {
+        let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
+        let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
+        let prepared = prepare(
+            Simulation {
+                config: ConfigFile { controller: None, ..config.clone() },
+                model: model.clone(),
+                weather: weather.clone(),
+                period: Some(period),
+                dir: out.join("episodes").join(format!("{done:04}")),
+                energyplus: None,
+                record: None,
+                connect_timeout_s: None,
+                read_timeout_s: None,
+            },
+            None,
+        )
+        .await?;
+        let steps_bar = bars.add(ProgressBar::new(prepared.period.steps()));
+        steps_bar.set_style(
+            ProgressStyle::with_template("  episode {prefix} {bar:30} {pos}/{len} steps").expect("a valid template"),
+        );
+        steps_bar.set_prefix(done.to_string());
+        let bar = steps_bar.clone();
+        policy.on_step(move |steps| bar.set_position(steps));
+        policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
+        let started = Instant::now();
+        let mut controller = BuildingController::new(prepared.setup()?, policy);
+        let result = execute(&prepared, &mut controller).await;
+        let summary = controller.summary();
+        policy = controller.into_policy();
+        policy.end_of_episode();
+        steps_bar.finish_and_clear();
+        let report = result.with_context(|| {
+            format!("episode {done} failed; the last checkpoint stays in {}", checkpoint_dir.display())
+        })?;
+        let stats = policy.take_stats();
+        let wall = started.elapsed().as_secs_f64();
+        let learner = stats.learner_time.as_secs_f64();
+        let row = episode_row(
+            done,
+            &prepared.weather_label,
+            &prepared.period.name,
+            &summary,
+            stats.total_reward,
+            wall,
+            learner,
+            report.summary.wall.as_secs_f64() - learner,
+            stats.mean_loss,
+        );
+        append_csv(&csv_path, &row)?;
+        done += 1;
+        overall.set_position(done);
+        overall.set_message(format!(
+            "reward {:.1}, {:.0} kWh, PMV violation {:.0} %",
+            stats.total_reward,
+            summary.energy_kwh,
+            100.0 * summary.pmv.violation_rate
+        ));
+        if done % training.checkpoint_every.max(1) == 0 || done == episodes {
+            save_checkpoint(
+                &checkpoint_dir,
+                &mut policy.agent,
+                kind,
+                &branches,
+                training.history,
+                done,
+                training.save_replay,
+            )?;
+        }
+    }
+    overall.finish();
+    Ok(Trained { episodes: done, env_steps: policy.agent.env_steps, learn_steps: policy.agent.learn_steps })
+}
+
+fn save_checkpoint(
+    dir: &Path,
+    agent: &mut Agent,
+    kind: Kind,
+    branches: &[String],
+    history: usize,
+    episodes: u64,
+    with_replay: bool,
+) -> Result<()> {
+    let state = CheckpointState {
+        kind: kind.name().into(),
+        hyperparameters: agent.hp.clone(),
+        exploration: agent.exploration,
+        state_size: agent.state_size as usize,
+        branch_sizes: agent.branch_sizes.iter().map(|&n| n as usize).collect(),
+        branches: branches.to_vec(),
+        history,
+        env_steps: agent.env_steps,
+        learn_steps: agent.learn_steps,
+        episodes,
+    };
+    checkpoint::save(dir, agent, &state, with_replay)
+        .with_context(|| format!("cannot write the checkpoint {}", dir.display()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn episode_row(
+    episode: u64,
+    weather: &str,
+    period: &str,
+    summary: &Summary,
+    total_reward: f64,
+    wall: f64,
+    learner: f64,
+    energyplus: f64,
+    mean_loss: f64,
+) -> String {
+    let quoted = |text: &str| format!("\"{}\"", text.replace('"', "\"\""));
+    format!(
+        "{episode},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss}",
+        quoted(weather),
+        quoted(period),
+        summary.steps,
+        summary.energy_kwh,
+        summary.hvac_kwh,
+        summary.lights_kwh,
+        summary.pmv.violation_rate,
+        summary.illuminance.violation_rate,
+        summary.co2.violation_rate,
+    )
+}
+
+fn append_csv(path: &Path, row: &str) -> Result<()> {
+    let new = !path.exists();
+    let mut file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    if new {
+        writeln!(file, "{EPISODE_HEADER}")?;
+    }
+    writeln!(file, "{row}")?;
+    file.sync_data()?;
+    Ok(())
+}
+
+/// A resumed run keeps the rows of the checkpointed episodes and drops those
+/// of episodes after it, which the run repeats.
+fn truncate_csv_to(path: &Path, episodes: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: Vec<&str> = text.lines().take(1 + episodes as usize).collect();
+    std::fs::write(path, kept.join("\n") + "\n").with_context(|| format!("cannot rewrite {}", path.display()))
+}
+
+/// One greedy evaluation run of each controller on the same weather and
+/// period, for `octopus compare`.
+pub async fn compare(
+    config: &ConfigFile,
+    model: &Model,
+    weather: &str,
+    period: Option<&str>,
+    agents: &[(&str, PathBuf)],
+    out: &Path,
+) -> Result<Vec<(String, Summary)>> {
+    let mut controllers = vec![("rule-based".to_owned(), ControllerEntry::RuleBased)];
+    for (name, checkpoint) in agents {
+        controllers.push(((*name).to_owned(), ControllerEntry::Agent { checkpoint: checkpoint.clone() }));
+    }
+    let mut rows = Vec::new();
+    for (name, controller) in controllers {
+        let outcome = simulate(
+            Simulation {
+                config: config.clone(),
+                model: model.clone(),
+                weather: weather.to_owned(),
+                period: period.map(str::to_owned),
+                dir: out.join(&name),
+                energyplus: None,
+                record: None,
+                connect_timeout_s: None,
+                read_timeout_s: None,
+            },
+            controller,
+        )
+        .await?;
+        rows.push((name, outcome.controller.summary()));
+    }
+    Ok(rows)
+}
+
+/// The comparison table, with energy saved against each baseline.
+pub fn comparison_table(rows: &[(String, Summary)]) -> String {
+    let mut text = format!(
+        "{:<12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9}\n",
+        "controller", "energy kWh", "HVAC kWh", "lights kWh", "PMV viol", "lux viol", "CO2 viol"
+    );
+    for (name, s) in rows {
+        text.push_str(&format!(
+            "{name:<12} {:>10.1} {:>10.1} {:>10.1} {:>8.1}% {:>8.1}% {:>8.1}%\n",
+            s.energy_kwh,
+            s.hvac_kwh,
+            s.lights_kwh,
+            100.0 * s.pmv.violation_rate,
+            100.0 * s.illuminance.violation_rate,
+            100.0 * s.co2.violation_rate
+        ));
+    }
+    for (name, s) in rows.iter().skip(1) {
+        for (baseline, b) in rows.iter().filter(|(other, _)| other != name) {
+            if b.energy_kwh > 0.0 {
+                text.push_str(&format!(
+                    "{name} saves {:.1} % energy vs {baseline}\n",
+                    100.0 * (b.energy_kwh - s.energy_kwh) / b.energy_kwh
+                ));
+            }
+        }
+    }
+    text
+}
