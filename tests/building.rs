@@ -9,23 +9,22 @@ use std::path::{Path, PathBuf};
 use harness::repo_root;
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
 use octopus::{simulate, Outcome, Simulation};
-use octopus_building::Sensor;
+use octopus_building::{Policy, Sensor};
 
 fn office() -> PathBuf {
     repo_root().join("energyplus_models/octopus_office/octopus_office.toml")
 }
 
 /// Runs `model` with fixed actuator values over `period` (M/D-M/D of 2017).
-async fn run_fixed(model: &Path, period: &str, values: &[(&str, f64)], dir: &Path) -> Outcome {
+async fn run_fixed(model: &Path, period: &str, values: &[(&str, f64)], dir: &Path) -> Outcome<Box<dyn Policy>> {
     let values: BTreeMap<String, f64> = values.iter().map(|(k, v)| (k.to_string(), *v)).collect();
     run(model, period, ControllerEntry::Fixed { values }, dir).await
 }
 
-async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path) -> Outcome {
+async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path) -> Outcome<Box<dyn Policy>> {
     let simulation = Simulation {
         config: ConfigFile::default(),
         model: load_model(model).unwrap(),
-        controller,
         weather: repo_root()
             .join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")
             .to_string_lossy()
@@ -37,19 +36,19 @@ async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path
         connect_timeout_s: None,
         read_timeout_s: None,
     };
-    match simulate(simulation).await {
+    match simulate(simulation, controller).await {
         Ok(outcome) => outcome,
         Err(error) => panic!("the run in {} failed: {error:#}", dir.display()),
     }
 }
 
 /// The sum of a sensor over the run's steps.
-fn total(outcome: &Outcome, sensor: Sensor) -> f64 {
+fn total(outcome: &Outcome<Box<dyn Policy>>, sensor: Sensor) -> f64 {
     let index = outcome.controller.setup().roles.sensor_index(sensor).expect("the office reports it");
     outcome.controller.records().iter().map(|r| r.outputs[index]).sum()
 }
 
-fn mean(outcome: &Outcome, sensor: Sensor) -> f64 {
+fn mean(outcome: &Outcome<Box<dyn Policy>>, sensor: Sensor) -> f64 {
     total(outcome, sensor) / outcome.controller.records().len() as f64
 }
 
@@ -81,7 +80,7 @@ async fn an_open_window_in_winter_lowers_co2_and_raises_heating_energy() {
     assert_eq!(closed.controller.summary().steps, 3 * 96);
     let (co2_closed, co2_open) = (closed.controller.summary().co2.mean, open.controller.summary().co2.mean);
     assert!(co2_open < co2_closed, "CO2 {co2_open} ppm open vs {co2_closed} ppm closed");
-    let heat = |o: &Outcome| total(o, Sensor::HeatingCoilEnergy);
+    let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
     assert!(heat(&open) > heat(&closed), "heating {} J open vs {} J closed", heat(&open), heat(&closed));
 }
 
@@ -123,7 +122,7 @@ async fn a_higher_winter_heating_setpoint_raises_heating_energy_and_pmv() {
         &scratch.path().join("23"),
     )
     .await;
-    let heat = |o: &Outcome| total(o, Sensor::HeatingCoilEnergy);
+    let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
     assert!(heat(&warm) > heat(&cool), "heating {} J at 23 °C vs {} J at 19 °C", heat(&warm), heat(&cool));
     let (pmv_cool, pmv_warm) = (cool.controller.summary().pmv.mean, warm.controller.summary().pmv.mean);
     assert!(pmv_warm > pmv_cool, "PMV {pmv_warm} at 23 °C vs {pmv_cool} at 19 °C");
@@ -184,7 +183,6 @@ async fn a_misspelt_name_in_a_mapping_fails_before_energyplus_starts() {
     let simulation = Simulation {
         config: ConfigFile::default(),
         model: load_model(&mapping).unwrap(),
-        controller: ControllerEntry::RuleBased,
         weather: "chicago".into(),
         period: Some("1/9-1/10".into()),
         dir: dir.clone(),
@@ -193,7 +191,10 @@ async fn a_misspelt_name_in_a_mapping_fails_before_energyplus_starts() {
         connect_timeout_s: None,
         read_timeout_s: None,
     };
-    let error = format!("{:#}", simulate(simulation).await.err().expect("a misspelt schedule fails"));
+    let error = format!(
+        "{:#}",
+        simulate(simulation, ControllerEntry::RuleBased).await.err().expect("a misspelt schedule fails")
+    );
     assert!(error.contains("cooling_setpoint: no schedule named \"Lab Cooling Setpoint\""), "{error}");
     assert!(error.contains("did you mean one of \"Lab Cooling SP\""), "{error}");
     assert!(!dir.exists(), "nothing was run");

@@ -272,6 +272,21 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
     Ok(config)
 }
 
+/// The checkout whose bundled models and weather the defaults name:
+/// `$OCTOPUS_HOME`, else the nearest folder holding `energyplus_models/`
+/// above the current directory or the executable, else the current directory.
+pub fn project_root() -> PathBuf {
+    if let Some(home) = std::env::var_os("OCTOPUS_HOME") {
+        return PathBuf::from(home);
+    }
+    let starts = [std::env::current_dir().ok(), std::env::current_exe().ok()];
+    starts
+        .into_iter()
+        .flatten()
+        .find_map(|start| start.ancestors().find(|dir| dir.join("energyplus_models").is_dir()).map(Path::to_owned))
+        .unwrap_or_else(|| PathBuf::from("."))
+}
+
 /// A weather choice: a bundled name or a path to an EPW.
 pub fn weather(choice: &str, root: &Path) -> (PathBuf, String) {
     match WEATHER.iter().find(|(name, _, _)| *name == choice) {

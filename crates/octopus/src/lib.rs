@@ -196,8 +196,11 @@ fn resolve(common: &Common) -> Result<Resolved> {
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
     };
-    let model_path =
-        common.model.clone().or_else(|| config.model.clone()).unwrap_or_else(|| config::DEFAULT_MODEL.into());
+    let model_path = common
+        .model
+        .clone()
+        .or_else(|| config.model.clone())
+        .unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
     let model = load_model(&model_path)?;
     let controller = match common.controller.as_deref() {
         Some("rule-based") => ControllerEntry::RuleBased,
@@ -419,7 +422,7 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     if let Some(controller) = warm_up {
         warm_up_at_fixed_values(&mut model, controller)?;
     }
-    let (weather, weather_label) = config::weather(&weather, Path::new("."));
+    let (weather, weather_label) = config::weather(&weather, &config::project_root());
     let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
@@ -607,8 +610,10 @@ fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Result<
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
     };
-    let model_path =
-        model.map(Path::to_owned).or_else(|| config.model.clone()).unwrap_or_else(|| config::DEFAULT_MODEL.into());
+    let model_path = model
+        .map(Path::to_owned)
+        .or_else(|| config.model.clone())
+        .unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
     let model = load_model(&model_path)?;
     Ok((config, model))
 }
