@@ -5,11 +5,11 @@
 use std::path::Path;
 use std::time::Duration;
 
-use harness::repo_root;
 use octopus::agent::{self, Kind, TrainRequest, TrainingEntry};
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
 use octopus::{simulate, Simulation};
 use octopus_bdq::checkpoint;
+use octopus_building_tests::repo_root;
 
 /// A network small enough for CI, learning from the first steps, on one
 /// January day per episode.

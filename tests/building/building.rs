@@ -6,10 +6,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use harness::repo_root;
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
 use octopus::{simulate, Outcome, Simulation};
 use octopus_building::{Policy, Sensor};
+use octopus_building_tests::repo_root;
 
 fn office() -> PathBuf {
     repo_root().join("energyplus_models/octopus_office/octopus_office.toml")
