@@ -26,7 +26,7 @@
 use rand::Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
-use tch::nn::{self, Module, OptimizerConfig};
+use tch::nn::{self, Module};
 use tch::{Device, Kind, Tensor};
 
 use octopus_replay::{BetaSchedule, PrioritizedReplay};
@@ -180,6 +180,75 @@ impl Network {
     }
 }
 
+/// Adam (Kingma and Ba, ICLR 2015), written out because tch's optimiser
+/// keeps its moment estimates out of reach, and a checkpoint must carry
+/// them: `m ← β1 m + (1 − β1) g`, `v ← β2 v + (1 − β2) g²`,
+/// `θ ← θ − lr · m̂ / (√v̂ + ε)` with the bias corrections `m̂ = m / (1 − β1^t)`,
+/// `v̂ = v / (1 − β2^t)`.
+struct Adam {
+    /// `m_<name>` and `v_<name>` for every trainable variable.
+    moments: nn::VarStore,
+    steps: i64,
+}
+
+const ADAM_EPSILON: f64 = 1e-8;
+
+impl Adam {
+    fn new(parameters: &nn::VarStore, device: Device) -> Adam {
+        let moments = nn::VarStore::new(device);
+        for (name, tensor) in parameters.variables() {
+            let key = name.replace('.', "_");
+            let _ = moments.root().zeros_no_train(&format!("m_{key}"), &tensor.size());
+            let _ = moments.root().zeros_no_train(&format!("v_{key}"), &tensor.size());
+        }
+        Adam { moments, steps: 0 }
+    }
+
+    fn zero_grad(&self, parameters: &nn::VarStore) {
+        for mut tensor in parameters.trainable_variables() {
+            tensor.zero_grad();
+        }
+    }
+
+    fn step(&mut self, parameters: &nn::VarStore, hp: &Hyperparameters) {
+        self.steps += 1;
+        let [beta1, beta2] = hp.adam_betas;
+        let correction1 = 1.0 - beta1.powi(self.steps as i32);
+        let correction2 = 1.0 - beta2.powi(self.steps as i32);
+        let moments = self.moments.variables();
+        tch::no_grad(|| {
+            for (name, mut parameter) in parameters.variables() {
+                let gradient = parameter.grad();
+                if !gradient.defined() {
+                    continue;
+                }
+                let key = name.replace('.', "_");
+                let (mut m, mut v) =
+                    (moments[&format!("m_{key}")].shallow_clone(), moments[&format!("v_{key}")].shallow_clone());
+                m.copy_(&(&m * beta1 + &gradient * (1.0 - beta1)));
+                v.copy_(&(&v * beta2 + gradient.square() * (1.0 - beta2)));
+                let update = (&m / correction1) / ((&v / correction2).sqrt() + ADAM_EPSILON) * hp.learning_rate;
+                parameter.copy_(&(&parameter - update));
+            }
+        });
+    }
+}
+
+/// Scales all gradients together so that their global L2 norm is at most `max`.
+fn clip_grad_norm(parameters: &nn::VarStore, max: f64) {
+    let gradients: Vec<Tensor> =
+        parameters.trainable_variables().iter().map(Tensor::grad).filter(Tensor::defined).collect();
+    let norm = gradients.iter().map(|g| g.square().sum(Kind::Float).double_value(&[])).sum::<f64>().sqrt();
+    if norm > max {
+        tch::no_grad(|| {
+            for mut gradient in gradients {
+                let scaled = &gradient * (max / (norm + 1e-6));
+                gradient.copy_(&scaled);
+            }
+        });
+    }
+}
+
 /// One stored experience.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Transition {
@@ -208,7 +277,7 @@ pub struct Agent {
     target_store: nn::VarStore,
     online: Network,
     target: Network,
-    optimizer: nn::Optimizer,
+    optimizer: Adam,
     pub replay: PrioritizedReplay<Transition>,
     /// Transitions observed and learning steps taken, over all episodes.
     pub env_steps: u64,
@@ -244,9 +313,7 @@ impl Agent {
         let target = Network::new(&target_store.root(), state_size, &branch_sizes, &hp);
         target_store.copy(&online_store)?;
         target_store.freeze();
-        let [beta1, beta2] = hp.adam_betas;
-        let optimizer =
-            nn::Adam { beta1, beta2, wd: 0.0, eps: 1e-8, amsgrad: false }.build(&online_store, hp.learning_rate)?;
+        let optimizer = Adam::new(&online_store, device);
         let replay = PrioritizedReplay::new(hp.buffer_capacity, hp.priority_alpha);
         Ok(Agent {
             hp,
@@ -371,10 +438,10 @@ impl Agent {
             branch_losses.push((&weights * td.square()).mean(Kind::Float));
         }
         let loss = Tensor::stack(&branch_losses, 0).mean(Kind::Float);
-        self.optimizer.zero_grad();
+        self.optimizer.zero_grad(&self.online_store);
         loss.backward();
-        self.optimizer.clip_grad_norm(self.hp.grad_clip_norm);
-        self.optimizer.step();
+        clip_grad_norm(&self.online_store, self.hp.grad_clip_norm);
+        self.optimizer.step(&self.online_store, &self.hp);
 
         let priorities = Vec::<f64>::try_from(abs_td.to_kind(Kind::Double)).expect("a float vector");
         self.replay.update(&batch.indices, &priorities).expect("priorities of sampled positions are finite");
@@ -397,8 +464,18 @@ impl Agent {
         &self.online_store
     }
 
-    pub fn stores_mut(&mut self) -> (&mut nn::VarStore, &mut nn::VarStore) {
-        (&mut self.online_store, &mut self.target_store)
+    /// The online and target networks' variables and Adam's moments, for checkpoints.
+    pub fn stores_mut(&mut self) -> (&mut nn::VarStore, &mut nn::VarStore, &mut nn::VarStore) {
+        (&mut self.online_store, &mut self.target_store, &mut self.optimizer.moments)
+    }
+
+    /// Adam's step count (its bias correction), for checkpoints.
+    pub fn optimizer_steps(&self) -> i64 {
+        self.optimizer.steps
+    }
+
+    pub fn set_optimizer_steps(&mut self, steps: i64) {
+        self.optimizer.steps = steps;
     }
 }
 
@@ -460,6 +537,35 @@ mod tests {
         // Row 0 terminated, row 1 truncated (the end of a run period).
         let y = averaged_double_q_target(&rewards, &Tensor::from_slice(&[1.0f32, 0.0]), 0.9, &online, &target);
         assert_eq!(values(&y), [-1.0, -1.0 + 0.9 * 10.0]);
+    }
+
+    #[test]
+    fn our_adam_steps_as_libtorchs_does() {
+        use tch::nn::OptimizerConfig;
+        let hp = Hyperparameters { learning_rate: 0.05, ..Hyperparameters::default() };
+        let ours = nn::VarStore::new(Device::Cpu);
+        let layer_a = layer(ours.root() / "l", 3, 2);
+        let mut theirs = nn::VarStore::new(Device::Cpu);
+        let layer_b = layer(theirs.root() / "l", 3, 2);
+        theirs.copy(&ours).unwrap();
+        let mut adam = Adam::new(&ours, Device::Cpu);
+        let mut reference = nn::Adam { beta1: 0.9, beta2: 0.999, wd: 0.0, eps: ADAM_EPSILON, amsgrad: false }
+            .build(&theirs, 0.05)
+            .unwrap();
+        let x = tensor(&[&[1.0, -2.0, 0.5], &[0.3, 0.1, -1.0]]);
+        let y = tensor(&[&[1.0, 0.0], &[-1.0, 2.0]]);
+        for _ in 0..5 {
+            adam.zero_grad(&ours);
+            (layer_a.forward(&x) - &y).square().mean(Kind::Float).backward();
+            adam.step(&ours, &hp);
+            reference.zero_grad();
+            (layer_b.forward(&x) - &y).square().mean(Kind::Float).backward();
+            reference.step();
+        }
+        for (name, a) in ours.variables() {
+            let b = &theirs.variables()[&name];
+            assert!((a - b).abs().max().double_value(&[]) < 1e-6, "{name} differs");
+        }
     }
 
     #[test]

@@ -2,9 +2,8 @@
 //! the shapes, written atomically (a new folder renamed over the old one),
 //! and optionally the replay buffer.
 //!
-//! Adam's moment estimates are not saved: tch does not expose them, so a
-//! resumed run restarts the optimiser's moments (its weights, counters and
-//! exploration schedule continue).
+//! Adam's moment estimates travel too (`adam.ot`, with its step count in
+//! `state.json`), so a resumed run continues the optimiser where it was.
 
 use std::fs;
 use std::io;
@@ -29,6 +28,8 @@ pub struct CheckpointState {
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
     pub episodes: u64,
+    /// Adam's step count (its bias correction).
+    pub optimizer_steps: i64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -44,6 +45,7 @@ pub enum CheckpointError {
 const STATE: &str = "state.json";
 const ONLINE: &str = "online.ot";
 const TARGET: &str = "target.ot";
+const ADAM: &str = "adam.ot";
 const REPLAY: &str = "replay.jsonl";
 
 /// Writes `dir` (replacing it whole, never half): the weights, `state`, and
@@ -58,8 +60,8 @@ pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay:
         fs::remove_dir_all(&staging).map_err(io("cannot clear", &staging))?;
     }
     fs::create_dir_all(&staging).map_err(io("cannot create", &staging))?;
-    let (online, target) = agent.stores_mut();
-    for (store, file) in [(&*online, ONLINE), (&*target, TARGET)] {
+    let (online, target, adam) = agent.stores_mut();
+    for (store, file) in [(&*online, ONLINE), (&*target, TARGET), (&*adam, ADAM)] {
         let path = staging.join(file);
         store.save(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
     }
@@ -101,13 +103,14 @@ pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
         .map_err(|e| CheckpointError::Invalid { path: path.clone(), reason: e.to_string() })?;
     let mut agent = Agent::new(state.state_size, &state.branch_sizes, state.exploration, state.hyperparameters.clone())
         .map_err(|source| CheckpointError::Torch { path: dir.to_owned(), source })?;
-    let (online, target) = agent.stores_mut();
-    for (store, file) in [(online, ONLINE), (target, TARGET)] {
+    let (online, target, adam) = agent.stores_mut();
+    for (store, file) in [(online, ONLINE), (target, TARGET), (adam, ADAM)] {
         let path = dir.join(file);
         store.load(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
     }
     agent.env_steps = state.env_steps;
     agent.learn_steps = state.learn_steps;
+    agent.set_optimizer_steps(state.optimizer_steps);
     let path = dir.join(REPLAY);
     if path.exists() {
         let text = fs::read_to_string(&path).map_err(|source| CheckpointError::Io {
@@ -166,6 +169,7 @@ mod tests {
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 2,
+            optimizer_steps: agent.optimizer_steps(),
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");
@@ -181,6 +185,21 @@ mod tests {
         let after: Vec<Vec<usize>> = probes.iter().map(|p| loaded.greedy(p)).collect();
         assert_eq!(after, before);
         assert_eq!(loaded.q_values(&probes[3]), q_before);
+        assert_eq!(loaded.optimizer_steps(), 9);
+        let mut loaded = loaded;
+        let moments = |agent: &mut Agent| {
+            let (_, _, adam) = agent.stores_mut();
+            let mut all: Vec<(String, Vec<f32>)> = adam
+                .variables()
+                .into_iter()
+                .map(|(name, t)| (name, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap()))
+                .collect();
+            all.sort_by(|a, b| a.0.cmp(&b.0));
+            all
+        };
+        let saved_moments = moments(&mut agent);
+        assert!(saved_moments.iter().any(|(_, m)| m.iter().any(|x| *x != 0.0)), "Adam has moved");
+        assert_eq!(moments(&mut loaded), saved_moments, "Adam's moments survive the round trip");
     }
 
     #[test]

@@ -288,6 +288,7 @@ fn save_checkpoint(
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,
+        optimizer_steps: agent.optimizer_steps(),
     };
     checkpoint::save(dir, agent, &state, with_replay)
         .with_context(|| format!("cannot write the checkpoint {}", dir.display()))
