@@ -28,7 +28,9 @@ pub struct CheckpointState {
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
     pub episodes: u64,
-    /// Adam's step count (its bias correction).
+    /// Adam's step count (its bias correction); 0 in checkpoints written
+    /// before Adam's state was saved.
+    #[serde(default)]
     pub optimizer_steps: i64,
 }
 
@@ -106,6 +108,10 @@ pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
     let (online, target, adam) = agent.stores_mut();
     for (store, file) in [(online, ONLINE), (target, TARGET), (adam, ADAM)] {
         let path = dir.join(file);
+        if file == ADAM && !path.exists() {
+            // An older checkpoint: the optimiser starts afresh.
+            continue;
+        }
         store.load(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
     }
     agent.env_steps = state.env_steps;
