@@ -375,7 +375,20 @@ pub async fn compare(
             controller,
         )
         .await?;
-        rows.push((name, outcome.controller.summary()));
+        let summary = outcome.controller.summary();
+        let period = format!("{} {}", outcome.period.name, crate::config::CALENDAR_YEAR);
+        let info = crate::report::RunInfo {
+            model: &model.name,
+            weather: &outcome.weather_label,
+            period: &period,
+            controller: &outcome.controller_label,
+            mode: "compare",
+            energyplus: Some(outcome.energyplus.version.to_string()),
+            dir: &outcome.dir,
+        };
+        let roles = &outcome.controller.setup().roles;
+        crate::report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;
+        rows.push((name, summary));
     }
     Ok(rows)
 }
