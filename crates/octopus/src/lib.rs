@@ -67,21 +67,34 @@ pub struct TrainArgs {
     pub quiet: bool,
 }
 
+/// The building, weather and period an evaluation runs on.
+#[derive(Debug, Args)]
+pub struct Scenario {
+    /// A TOML configuration (model, weather, period, [reward]).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The model description (default the office).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Weather: chicago (default), tucson, or an EPW file.
+    #[arg(long)]
+    pub weather: Option<String>,
+    /// The run period: a month or M/D-M/D; default the IDF's own.
+    #[arg(long)]
+    pub period: Option<String>,
+    /// The output folder; default under runs/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// A checkpoint folder written by `octopus train`.
     #[arg(long)]
     pub checkpoint: PathBuf,
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    #[arg(long)]
-    pub weather: Option<String>,
-    #[arg(long)]
-    pub period: Option<String>,
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub scenario: Scenario,
+    /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
 }
@@ -94,16 +107,8 @@ pub struct CompareArgs {
     /// The DDQN-HVAC checkpoint.
     #[arg(long)]
     pub ddqn: Option<PathBuf>,
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    #[arg(long)]
-    pub model: Option<PathBuf>,
-    #[arg(long)]
-    pub weather: Option<String>,
-    #[arg(long)]
-    pub period: Option<String>,
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub scenario: Scenario,
 }
 
 /// What both modes share: the building, the controller, the limits.
@@ -650,14 +655,20 @@ async fn train(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
+/// The scenario's configuration, model, weather and period, defaults filled in.
+fn scenario(scenario: &Scenario) -> Result<(ConfigFile, Model, String, Option<String>)> {
+    let (config, model) = load_config_and_model(scenario.config.as_deref(), scenario.model.as_deref())?;
+    let weather = scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = scenario.period.clone().or_else(|| config.period.clone());
+    Ok((config, model, weather, period))
+}
+
 async fn eval(args: EvalArgs) -> Result<()> {
-    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
-    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
-    let period = args.period.clone().or_else(|| config.period.clone());
+    let (config, model, weather, period) = scenario(&args.scenario)?;
     let model_name = model.name.clone();
     let outcome = simulate(
         Simulation {
-            dir: args.out.clone().unwrap_or_else(|| default_run_dir(&format!("{model_name}-eval"))),
+            dir: args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{model_name}-eval"))),
             config,
             model,
             weather,
@@ -684,9 +695,7 @@ async fn eval(args: EvalArgs) -> Result<()> {
 }
 
 async fn compare(args: CompareArgs) -> Result<()> {
-    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
-    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
-    let period = args.period.clone().or_else(|| config.period.clone());
+    let (config, model, weather, period) = scenario(&args.scenario)?;
     let mut agents = Vec::new();
     if let Some(ddqn) = &args.ddqn {
         agents.push(("ddqn-hvac", ddqn.clone()));
@@ -695,7 +704,7 @@ async fn compare(args: CompareArgs) -> Result<()> {
         agents.push(("bdq", bdq.clone()));
     }
     ensure!(!agents.is_empty(), "compare needs --bdq DIR and/or --ddqn DIR");
-    let out = args.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
+    let out = args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
     let rows = agent::compare(&config, &model, &weather, period.as_deref(), &agents, &out).await?;
     print!("{}", agent::comparison_table(&rows));
     println!("runs in {}", out.display());
