@@ -16,6 +16,8 @@
 //!   target bootstraps.
 //! - **Loss.** The mean over branches of the importance-weighted squared TD
 //!   error; priorities are the summed absolute TD errors over branches.
+//!   Adam (lr 1e-4, β 0.9/0.999), gradients clipped to a global norm of 10,
+//!   the target network copied every 1000 learning steps.
 //! - **Exploration.** Per branch, a Gaussian around the greedy action on the
 //!   normalised action scale (σ = 0.2 in training, 0 in evaluation); the
 //!   DDQN baseline uses ε-greedy instead.
