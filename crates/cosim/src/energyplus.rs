@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use octopus_bcvtb::config::{socket_cfg, variables_cfg, Input, Variables};
 use octopus_control::Controller;
-use tokio::net::TcpListener;
+use tokio::net::{TcpListener, TcpStream};
 use tokio::process::{Child, Command};
 use tokio::time::timeout;
 
@@ -385,7 +385,7 @@ pub async fn run_energyplus(
         source,
     })?;
 
-    let mut recorder = match &plan.record {
+    let recorder = match &plan.record {
         Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
         None => None,
     };
@@ -411,21 +411,9 @@ pub async fn run_energyplus(
             return Err(RunError::NeverConnected { within: plan.connect_timeout, errors: severe_and_fatal(&dir) });
         }
     };
-    let _ = stream.set_nodelay(true);
-    if let Some(recorder) = recorder.as_mut() {
-        recorder.restart_clock();
-    }
-
-    let mut connection = Connection::new(stream, plan.session.max_line);
-    let outcome = run_session(&mut connection, &plan.wiring.spec, controller, &plan.session, recorder.as_mut()).await;
-    if let Some(recorder) = recorder {
-        if let Err(source) = recorder.finish() {
-            tracing::warn!(error = %source, "could not finish the trace file");
-        }
-    }
+    let outcome = run_accepted(stream, &plan.wiring.spec, controller, &plan.session, recorder).await;
     match outcome {
         Ok(summary) => {
-            drop(connection);
             let status = match timeout(EXIT_TIMEOUT, child.wait()).await {
                 Ok(status) => status.map_err(|source| RunError::Io {
                     what: "cannot wait for EnergyPlus in",
@@ -445,7 +433,6 @@ pub async fn run_energyplus(
         }
         Err(source) => {
             tracing::error!(error = %error_chain(&source), "co-simulation failed; stopping EnergyPlus");
-            drop(connection);
             // Give EnergyPlus a moment to exit by itself (it does after an
             // error flag) before it is killed, so its own status is kept.
             let status = match timeout(Duration::from_secs(2), child.wait()).await {
@@ -455,6 +442,29 @@ pub async fn run_energyplus(
             Err(RunError::Session { source, status, errors: severe_and_fatal(&dir) })
         }
     }
+}
+
+/// The session on an accepted connection, traced when `recorder` is given.
+/// The connection is closed on return, so that EnergyPlus sees the end.
+async fn run_accepted(
+    stream: TcpStream,
+    spec: &SessionSpec,
+    controller: &mut (dyn Controller + '_),
+    options: &SessionOptions,
+    mut recorder: Option<Recorder>,
+) -> Result<SessionSummary, SessionError> {
+    let _ = stream.set_nodelay(true);
+    if let Some(recorder) = recorder.as_mut() {
+        recorder.restart_clock();
+    }
+    let mut connection = Connection::new(stream, options.max_line);
+    let outcome = run_session(&mut connection, spec, controller, options, recorder.as_mut()).await;
+    if let Some(recorder) = recorder {
+        if let Err(source) = recorder.finish() {
+            tracing::warn!(error = %source, "could not finish the trace file");
+        }
+    }
+    outcome
 }
 
 /// An error and its causes on one line, for logs.
@@ -560,7 +570,7 @@ pub async fn serve_prepared(
     controller: &mut (dyn Controller + '_),
 ) -> Result<Served, RunError> {
     controller.start(&spec.layout()).map_err(RunError::Controller)?;
-    let mut recorder = match &record {
+    let recorder = match &record {
         Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
         None => None,
     };
@@ -574,16 +584,7 @@ pub async fn serve_prepared(
         }
     };
     tracing::info!(%peer, "EnergyPlus connected");
-    let _ = stream.set_nodelay(true);
-    if let Some(recorder) = recorder.as_mut() {
-        recorder.restart_clock();
-    }
-    let mut connection = Connection::new(stream, options.max_line);
-    let outcome = run_session(&mut connection, spec, controller, options, recorder.as_mut()).await;
-    if let Some(recorder) = recorder {
-        let _ = recorder.finish();
-    }
-    match outcome {
+    match run_accepted(stream, spec, controller, options, recorder).await {
         Ok(summary) => Ok(Served { summary }),
         Err(source) => Err(RunError::Session { source, status: None, errors: severe_and_fatal(&prepared.dir) }),
     }

@@ -410,13 +410,18 @@ pub struct Prepared {
 impl Prepared {
     /// What a building controller needs for this run.
     pub fn setup(&self) -> Result<BuildingSetup> {
-        Ok(BuildingSetup {
-            roles: self.model.roles.clone(),
-            reward: self.config.reward.build()?,
-            design_illuminance_lux: self.model.design_illuminance_lux,
-            start: self.period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
-        })
+        building_setup(&self.model, &self.config, &self.period)
     }
+}
+
+/// What a building controller needs of the model, the reward and the period.
+fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Result<BuildingSetup> {
+    Ok(BuildingSetup {
+        roles: model.roles.clone(),
+        reward: config.reward.build()?,
+        design_illuminance_lux: model.design_illuminance_lux,
+        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+    })
 }
 
 /// Finds EnergyPlus and the validator and writes the model's controllable
@@ -554,13 +559,7 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let period_choice = args.common.period.clone().or_else(|| config.period.clone());
     let (copy, period) = controllable_model(model, period_choice.as_deref(), energyplus.as_ref())?;
     let (policy, label) = policy(&resolved.controller, model)?;
-    let setup = BuildingSetup {
-        roles: model.roles.clone(),
-        reward: config.reward.build()?,
-        design_illuminance_lux: model.design_illuminance_lux,
-        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
-    };
-    let mut controller = BuildingController::new(setup, policy);
+    let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
     let dir = prepared.dir.clone();
