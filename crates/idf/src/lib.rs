@@ -10,18 +10,22 @@
 //! naming it rather than an EnergyPlus run that fails later.
 
 mod dictionary;
+mod edit;
 mod parse;
 
 use std::fmt::Write as _;
 
 pub use dictionary::VariableDictionary;
+pub use edit::{field_index, idd_fields, with_field, FieldRef};
 pub use octopus_bcvtb::config::Input;
 pub use parse::{objects, Object, SyntaxError};
+
 
 const EXTERNAL_INTERFACE: &str = include_str!("../../../idf/external_interface.idf");
 const EXTERNAL_INTERFACE_SCHEDULE: &str = include_str!("../../../idf/external_interface_schedule.idf");
 const OUTPUT_VARIABLE: &str = include_str!("../../../idf/output_variable.idf");
 const RUN_PERIOD: &str = include_str!("../../../idf/run_period.idf");
+const SHADOW_CALCULATION: &str = include_str!("../../../idf/shadow_calculation.idf");
 
 /// The schedule classes an actuator may name; any of them is replaced by an
 /// `ExternalInterface:Schedule` of the same name.
@@ -71,6 +75,35 @@ pub struct Changes {
     /// `Building`'s North Axis: the azimuth, clockwise from true north, of
     /// the model's +y axis.
     pub north_axis_deg: Option<f64>,
+    /// Make EnergyPlus update shading every zone time step (see
+    /// [`shading_update`]); for a controller that moves a blind's slats.
+    pub shading_every_timestep: bool,
+}
+
+/// How often EnergyPlus recomputes shading, daylight factors through a
+/// blind included (`ShadowCalculation`'s update frequency method).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShadingUpdate {
+    Timestep,
+    /// Every `days` days, at the slat angle of that moment (EnergyPlus's
+    /// default: 20 days). `object` says whether the IDF has a
+    /// `ShadowCalculation` or relies on the default.
+    Periodic { days: u32, object: bool },
+}
+
+/// The model's shading update frequency. With `Periodic`, daylight through a
+/// blind answers to the slat angle of the last update only, while solar
+/// gains follow the angle every step (measured on the bundled office).
+pub fn shading_update(text: &str) -> Result<ShadingUpdate, IdfError> {
+    let objects = objects(text)?;
+    let Some(shadow) = objects.iter().find(|o| o.is("ShadowCalculation")) else {
+        return Ok(ShadingUpdate::Periodic { days: 20, object: false });
+    };
+    if shadow.field(1).is_some_and(|m| m.eq_ignore_ascii_case("Timestep")) {
+        return Ok(ShadingUpdate::Timestep);
+    }
+    let days = shadow.field(2).and_then(|d| d.trim().parse().ok()).unwrap_or(20);
+    Ok(ShadingUpdate::Periodic { days, object: true })
 }
 
 /// Why a model cannot be made controllable.
@@ -90,6 +123,10 @@ pub enum IdfError {
     OtherInterface { found: String },
     #[error("the IDF has no Building object to orient")]
     NoBuilding,
+    #[error("no {class} named {name:?} in the IDF{}", did_you_mean(.suggestions))]
+    UnknownObject { class: String, name: String, suggestions: Vec<String> },
+    #[error("{class} has no field {field:?}{}", did_you_mean(.known))]
+    NoSuchField { class: String, field: String, known: Vec<String> },
 }
 
 fn did_you_mean(suggestions: &[String]) -> String {
@@ -218,6 +255,20 @@ pub fn controllable_copy(
         fields[1] = north_axis.to_string();
         replaced.push((building, render(&building.class, &fields)));
     }
+    if changes.shading_every_timestep {
+        match objects.iter().find(|o| o.is("ShadowCalculation")) {
+            Some(shadow) => {
+                let mut fields = shadow.fields.clone();
+                fields.resize(fields.len().max(2), String::new());
+                if fields[0].trim().is_empty() {
+                    fields[0] = "PolygonClipping".into();
+                }
+                fields[1] = "Timestep".into();
+                replaced.push((shadow, render(&shadow.class, &fields)));
+            }
+            None => added.push_str(&format!("\n{SHADOW_CALCULATION}")),
+        }
+    }
 
     removed.extend(replaced);
     removed.sort_by_key(|(object, _)| object.span.start);
@@ -302,6 +353,7 @@ mod tests {
         let changes = Changes {
             run_period: Some(RunPeriod { name: "July".into(), begin: (7, 1), end: (7, 31), year: 2017 }),
             north_axis_deg: Some(180.0),
+            shading_every_timestep: false,
         };
         let copy = controllable_copy(
             MODEL,
@@ -357,6 +409,31 @@ mod tests {
             error.to_string(),
             "slat_angle: no ExternalInterface:Variable named \"SlatInn\" in the IDF (did you mean \"SlatIn\"?)"
         );
+    }
+
+    #[test]
+    fn shading_is_made_to_update_every_timestep() {
+        let every_step = Changes { shading_every_timestep: true, ..Changes::default() };
+        let periodic = format!("{MODEL}ShadowCalculation, PolygonClipping, Periodic, 20, 15000;\n");
+        let cases = [
+            (MODEL.to_owned(), ShadingUpdate::Periodic { days: 20, object: false }),
+            (periodic.clone(), ShadingUpdate::Periodic { days: 20, object: true }),
+            (format!("{MODEL}ShadowCalculation, , Periodic, 7;\n"), ShadingUpdate::Periodic { days: 7, object: true }),
+            (format!("{MODEL}ShadowCalculation, PolygonClipping, timestep;\n"), ShadingUpdate::Timestep),
+        ];
+        for (model, before) in cases {
+            assert_eq!(shading_update(&model).unwrap(), before, "{model}");
+            let copy = controllable_copy(&model, &[], &[], &every_step, None).unwrap();
+            assert_eq!(shading_update(&copy).unwrap(), ShadingUpdate::Timestep, "{copy}");
+            let shadows: Vec<_> = objects(&copy).unwrap().into_iter().filter(|o| o.is("ShadowCalculation")).collect();
+            assert_eq!(shadows.len(), 1);
+            assert_eq!(shadows[0].field(0), Some("PolygonClipping"));
+        }
+        let kept = objects(&controllable_copy(&periodic, &[], &[], &every_step, None).unwrap()).unwrap();
+        let shadow = kept.iter().find(|o| o.is("ShadowCalculation")).unwrap();
+        assert_eq!(shadow.fields, ["PolygonClipping", "Timestep", "20", "15000"], "the other fields stay");
+        let untouched = controllable_copy(&periodic, &[], &[], &Changes::default(), None).unwrap();
+        assert_eq!(shading_update(&untouched).unwrap(), ShadingUpdate::Periodic { days: 20, object: true });
     }
 
     #[test]

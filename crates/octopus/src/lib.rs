@@ -323,10 +323,34 @@ fn controllable_model(
             year: CALENDAR_YEAR,
         }),
         north_axis_deg: model.north_axis_deg,
+        shading_every_timestep: slat_needs_timestep_shading(model, &text)?,
     };
     let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
         .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
     Ok((copy, period))
+}
+
+/// Whether the copy must update shading every time step: the controller
+/// moves the slats, and with periodic updates EnergyPlus would recompute the
+/// daylight through the blind only every few days, at the angle of the day.
+fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
+    if !model.roles.has(octopus_building::Actuator::SlatAngle) {
+        return Ok(false);
+    }
+    let update = octopus_idf::shading_update(text).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    match update {
+        octopus_idf::ShadingUpdate::Timestep => Ok(false),
+        octopus_idf::ShadingUpdate::Periodic { days, object } => {
+            let which = if object { "its ShadowCalculation" } else { "EnergyPlus's default (no ShadowCalculation object)" };
+            tracing::warn!(
+                "{}: {which} updates shading every {days} days, so daylight through the blind would follow \
+                 slat_angle only at those updates; the copy sets ShadowCalculation's update frequency method to \
+                 Timestep (about 25 % slower)",
+                model.idf.display()
+            );
+            Ok(true)
+        }
+    }
 }
 
 /// A fixed controller's values are also the warm-up values: EnergyPlus
