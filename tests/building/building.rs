@@ -29,6 +29,7 @@ async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path
             .join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")
             .to_string_lossy()
             .into_owned(),
+        weather_variation: None,
         period: Some(period.into()),
         dir: dir.to_owned(),
         energyplus: None,
@@ -184,6 +185,7 @@ async fn a_misspelt_name_in_a_mapping_fails_before_energyplus_starts() {
         config: ConfigFile::default(),
         model: load_model(&mapping).unwrap(),
         weather: "chicago".into(),
+        weather_variation: None,
         period: Some("1/9-1/10".into()),
         dir: dir.clone(),
         energyplus: None,

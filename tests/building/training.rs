@@ -66,6 +66,7 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
                 config: ConfigFile::default(),
                 model: load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap(),
                 weather: "chicago".into(),
+                weather_variation: None,
                 period: Some("1/10-1/10".into()),
                 dir: scratch.path().join(format!("{}-eval", kind.name())),
                 energyplus: None,

@@ -24,6 +24,10 @@ pub struct CheckpointState {
     /// The building-level branches (hvac, lighting, blind, window) controlled.
     pub branches: Vec<String>,
     pub history: usize,
+    /// The state items, by name, in order; checkpoints written before the
+    /// state could be chosen hold the paper's fifteen.
+    #[serde(default = "paper_state_items")]
+    pub state_items: Vec<String>,
     pub env_steps: u64,
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
@@ -32,6 +36,10 @@ pub struct CheckpointState {
     /// before Adam's state was saved.
     #[serde(default)]
     pub optimizer_steps: i64,
+}
+
+fn paper_state_items() -> Vec<String> {
+    octopus_building::StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect()
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -172,6 +180,7 @@ mod tests {
             branch_sizes: vec![5, 4],
             branches: vec!["hvac".into(), "lighting".into()],
             history: 0,
+            state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 2,

@@ -4,7 +4,8 @@
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Actuator, Context, Policy, RoleMap, RuleBased, StateBounds, StateEncoder,
+    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased, StateEncoder,
+    StateError, StateItem,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -51,10 +52,10 @@ impl std::fmt::Debug for AgentPolicy {
 pub fn shapes(
     roles: &RoleMap,
     actions: ActionConfig,
-    bounds: &StateBounds,
+    items: &[StateItem],
     history: usize,
-) -> (StateEncoder, ActionSpace) {
-    (StateEncoder::new(roles, bounds, history), ActionSpace::new(actions, roles))
+) -> Result<(StateEncoder, ActionSpace), StateError> {
+    Ok((StateEncoder::new(roles, items, history)?, ActionSpace::new(actions, roles)))
 }
 
 impl AgentPolicy {
@@ -92,6 +93,15 @@ impl AgentPolicy {
         stats
     }
 
+    /// This episode's weather, for the one-hour-ahead state item.
+    pub fn set_forecast(&mut self, forecast: Option<HourlyTemperature>) {
+        self.encoder.set_forecast(forecast);
+    }
+
+    pub fn encoder(&self) -> &StateEncoder {
+        &self.encoder
+    }
+
     pub fn space(&self) -> &ActionSpace {
         &self.space
     }
@@ -99,7 +109,7 @@ impl AgentPolicy {
 
 impl Policy for AgentPolicy {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
-        let state: Vec<f32> = self.encoder.push(&context.observation).into_iter().map(|v| v as f32).collect();
+        let state: Vec<f32> = self.encoder.push(&context.observation, context.clock).into_iter().map(|v| v as f32).collect();
         if let Some(reward) = context.reward {
             self.stats.steps += 1;
             self.stats.total_reward += reward.reward;

@@ -98,7 +98,10 @@ pub struct ActionConfig {
     pub deadband: f64,
     /// L: 33 dimming levels from 0 to 1.
     pub lighting: Levels,
-    /// B: 33 slat angles from 0 to 180° (180° is closed).
+    /// B: 33 slat angles from 1 to 180° (180° is closed). Not from 0°: in
+    /// EnergyPlus 25.2 exactly 0° lets in as much daylight as 45° while 1°
+    /// lets in almost none (measured; see the office IDF), so the range
+    /// stops short of that odd point.
     pub blind: Levels,
     /// W: 33 window opening fractions from 0 to 1.
     pub window: Levels,
@@ -113,7 +116,7 @@ impl Default for ActionConfig {
             hvac: Levels { count: 66, low: 15.0, high: 31.25 },
             deadband: 2.0,
             lighting: Levels { count: 33, low: 0.0, high: 1.0 },
-            blind: Levels { count: 33, low: 0.0, high: 180.0 },
+            blind: Levels { count: 33, low: 1.0, high: 180.0 },
             window: Levels { count: 33, low: 0.0, high: 1.0 },
             branches: [true; 4],
         }
@@ -211,7 +214,8 @@ mod tests {
             (config.hvac, 65, 31.25),
             (config.hvac, 24, 21.0),
             (config.blind, 32, 180.0),
-            (config.blind, 8, 45.0),
+            (config.blind, 0, 1.0),
+            (config.blind, 16, 90.5),
         ];
         for (levels, index, value) in cases {
             assert_eq!(levels.value(index), value);

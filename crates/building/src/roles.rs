@@ -233,9 +233,30 @@ mod tests {
 
     #[test]
     fn the_state_items_are_the_papers_fifteen() {
-        assert_eq!(Sensor::STATE.len(), 15);
-        assert_eq!(Sensor::STATE.first(), Some(&Sensor::OutdoorTemperature));
-        assert_eq!(Sensor::STATE.last(), Some(&Sensor::BlindAngle));
+        // The paper's list (§IV-A): outdoor temperature and humidity, indoor
+        // temperature and humidity, diffuse and direct solar radiation, the
+        // solar incident angle, wind speed and direction, PMV, the heating
+        // and cooling setpoints, the dimming level, the window opening and
+        // the blind angle.
+        use Sensor::*;
+        let paper = [
+            OutdoorTemperature,
+            OutdoorHumidity,
+            IndoorTemperature,
+            IndoorHumidity,
+            DiffuseSolar,
+            DirectSolar,
+            SolarIncidenceCosine,
+            WindSpeed,
+            WindDirection,
+            Pmv,
+            HeatingSetpoint,
+            CoolingSetpoint,
+            Dimming,
+            WindowOpening,
+            BlindAngle,
+        ];
+        assert_eq!(Sensor::STATE, paper);
     }
 
     #[test]

@@ -24,9 +24,11 @@ pub struct Parameter {
     pub name: String,
     /// The IDF object type (`Material`).
     pub class: String,
-    /// The objects whose field takes the value (all of them, together).
+    /// The objects whose fields take the value (all of them, together).
     pub objects: Vec<String>,
-    pub field: FieldRef,
+    /// The fields of each object that take the value (a seasonal schedule's
+    /// winter months, say).
+    pub fields: Vec<FieldRef>,
     /// Candidate values, as IDF text.
     pub values: Vec<String>,
 }
@@ -55,11 +57,13 @@ pub fn grid(parameters: &[Parameter]) -> Vec<Point> {
 pub fn apply(text: &str, parameters: &[Parameter], point: &[usize], idd: Option<&str>) -> Result<String, CalibrateError> {
     let mut text = text.to_owned();
     for (parameter, &value) in parameters.iter().zip(point) {
-        let index = octopus_idf::field_index(&parameter.field, &parameter.class, idd)
-            .map_err(|source| CalibrateError::Parameter { name: parameter.name.clone(), source })?;
-        for object in &parameter.objects {
-            text = octopus_idf::with_field(&text, &parameter.class, object, index, &parameter.values[value])
-                .map_err(|source| CalibrateError::Parameter { name: parameter.name.clone(), source })?;
+        let error = |source| CalibrateError::Parameter { name: parameter.name.clone(), source };
+        for field in &parameter.fields {
+            let index = octopus_idf::field_index(field, &parameter.class, idd).map_err(error)?;
+            for object in &parameter.objects {
+                text = octopus_idf::with_field(&text, &parameter.class, object, index, &parameter.values[value])
+                    .map_err(error)?;
+            }
         }
     }
     Ok(text)
@@ -123,28 +127,38 @@ impl Fit {
 
 /// A summary statistic to calibrate to.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Target {
-    pub value: f64,
-    /// How far from `value` still counts as calibrated.
-    pub tolerance: f64,
+pub enum Target {
+    /// Within `tolerance` of `value`.
+    Near { value: f64, tolerance: f64 },
+    /// Within `[min, max]`.
+    Within { min: f64, max: f64 },
 }
 
 impl Target {
+    /// The distance from the target over its allowance: ≤ 1 meets it (for
+    /// a range, the distance from its middle over half its width).
     pub fn ratio(&self, simulated: f64) -> f64 {
-        (simulated - self.value).abs() / self.tolerance
+        match *self {
+            Target::Near { value, tolerance } => (simulated - value).abs() / tolerance,
+            Target::Within { min, max } => (simulated - (min + max) / 2.0).abs() / ((max - min) / 2.0),
+        }
     }
 }
 
 /// How one grid point did: one ratio per criterion (≤ 1 meets it).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Score {
     /// (criterion, simulated value, ratio to its tolerance or limit)
     pub criteria: Vec<(String, f64, f64)>,
+    /// Criteria that are aims, not musts: they add to the distance but a
+    /// miss is not counted.
+    pub aims: Vec<String>,
 }
 
 impl Score {
+    /// Must criteria missed (a NaN ratio, from a failed statistic, is a miss).
     pub fn misses(&self) -> usize {
-        self.criteria.iter().filter(|(_, _, ratio)| !(*ratio <= 1.0)).count()
+        self.criteria.iter().filter(|(name, _, ratio)| !(*ratio <= 1.0) && !self.aims.contains(name)).count()
     }
 
     /// Σ ratio²: how far off the point is overall.
@@ -265,7 +279,7 @@ mod tests {
             name: name.into(),
             class: "Material".into(),
             objects: vec!["Insulation".into()],
-            field: FieldRef::Position(3),
+            fields: vec![FieldRef::Position(3)],
             values: values.iter().map(|v| (*v).to_owned()).collect(),
         }
     }
@@ -306,8 +320,26 @@ mod tests {
     }
 
     #[test]
+    fn targets_and_aims() {
+        let near = Target::Near { value: -0.28, tolerance: 0.25 };
+        assert!((near.ratio(-0.38) - 0.4).abs() < 1e-12);
+        let within = Target::Within { min: 500.0, max: 700.0 };
+        let cases = [(600.0, 0.0), (500.0, 1.0), (450.0, 1.5), (700.0, 1.0)];
+        for (simulated, ratio) in cases {
+            assert!((within.ratio(simulated) - ratio).abs() < 1e-12, "{simulated}");
+        }
+        let score = Score {
+            criteria: vec![("PMV".into(), 0.0, 0.5), ("energy".into(), 0.0, 2.0), ("lux".into(), 0.0, f64::NAN)],
+            aims: vec!["energy".into()],
+        };
+        assert_eq!(score.misses(), 1, "the aim's miss is not counted; the NaN is");
+    }
+
+    #[test]
     fn ranking_puts_fewest_misses_first_and_failures_last() {
-        let score = |ratios: &[f64]| Ok(Score { criteria: ratios.iter().map(|&r| ("c".into(), 0.0, r)).collect() });
+        let score = |ratios: &[f64]| {
+            Ok(Score { criteria: ratios.iter().map(|&r| ("c".into(), 0.0, r)).collect(), aims: vec![] })
+        };
         let outcomes = vec![
             Outcome { point: vec![0], result: Err("EnergyPlus failed".into()) },
             Outcome { point: vec![1], result: score(&[0.2, 1.5]) },
@@ -323,7 +355,7 @@ mod tests {
     fn tables_show_values_ratios_and_failures() {
         let parameters = [parameter("clothing", &["0.5", "1.0"])];
         let ranked = vec![
-            Outcome { point: vec![1], result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)] }) },
+            Outcome { point: vec![1], result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![] }) },
             Outcome { point: vec![0], result: Err("EnergyPlus: ** Fatal ** x".into()) },
         ];
         let markdown = table_markdown(&parameters, &ranked);

@@ -11,7 +11,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy, Exploration};
-use octopus_building::{ActionConfig, BuildingController, Policy, StateBounds, Summary};
+use octopus_building::{ActionConfig, BuildingController, Policy, StateItem, Summary};
 use serde::Deserialize;
 
 use crate::config::{ConfigFile, ControllerEntry, Model};
@@ -34,6 +34,64 @@ pub struct TrainingEntry {
     pub history: usize,
     /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
     pub branches: Vec<String>,
+    /// The state items, by name: the paper's fifteen sensor roles, and any
+    /// of occupants, occupied, hour_sin, hour_cos, weekday,
+    /// outdoor_temperature_next_hour.
+    pub state: Vec<String>,
+    /// `[training.weather_variation]`: each episode's weather is the file's
+    /// with Ornstein–Uhlenbeck noise on the dry bulb, seeded by the episode
+    /// number (`weather_seed` in episodes.csv). Set `sigma = 0` to train on
+    /// the files as they are.
+    pub weather_variation: VariationEntry,
+}
+
+/// Training uses weather seeds below this; evaluation on seeds from here on
+/// is on weather the agent never saw.
+pub const HELD_OUT_SEEDS_FROM: u64 = 1_000_000;
+
+/// `[training.weather_variation]`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct VariationEntry {
+    /// Stationary standard deviation of the added noise, °C.
+    pub sigma: f64,
+    /// Its mean, °C (a warmer or colder year).
+    pub mu: f64,
+    /// Its time constant, hours: how long a warm or cold spell lasts.
+    pub tau_hours: f64,
+    /// Solar radiation scaled by one factor per episode in [1 − s, 1 + s].
+    pub solar_spread: f64,
+}
+
+impl Default for VariationEntry {
+    /// Weather-to-weather spells of a day or so, ±1.5 °C: about the spread
+    /// of January means between years in Chicago is larger (several °C),
+    /// so this is a modest variation, not a new climate.
+    fn default() -> VariationEntry {
+        VariationEntry { sigma: 1.5, mu: 0.0, tau_hours: 24.0, solar_spread: 0.0 }
+    }
+}
+
+impl VariationEntry {
+    /// None when it changes nothing.
+    pub fn variation(&self) -> Result<Option<octopus_weather::Variation>> {
+        ensure!(
+            self.sigma >= 0.0 && self.tau_hours > 0.0 && (0.0..1.0).contains(&self.solar_spread) && self.mu.is_finite(),
+            "[training.weather_variation] needs sigma >= 0, tau_hours > 0 and 0 <= solar_spread < 1"
+        );
+        if self.sigma == 0.0 && self.mu == 0.0 && self.solar_spread == 0.0 {
+            return Ok(None);
+        }
+        Ok(Some(octopus_weather::Variation {
+            temperature: octopus_weather::OrnsteinUhlenbeck { sigma: self.sigma, mu: self.mu, tau_hours: self.tau_hours },
+            solar_spread: self.solar_spread,
+        }))
+    }
+}
+
+/// The state items a `[training] state` list names.
+pub fn state_items(names: &[String]) -> Result<Vec<StateItem>> {
+    octopus_building::state_items(names).context("[training] state")
 }
 
 impl Default for TrainingEntry {
@@ -45,6 +103,8 @@ impl Default for TrainingEntry {
             save_replay: false,
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
+            state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
+            weather_variation: VariationEntry::default(),
         }
     }
 }
@@ -106,14 +166,22 @@ fn action_config(branches: &[String]) -> Result<ActionConfig> {
 pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
     let (agent, state) =
         checkpoint::load(dir).with_context(|| format!("cannot load the agent in {}", dir.display()))?;
-    let (encoder, space) =
-        shapes(&model.roles, action_config(&state.branches)?, &StateBounds::default(), state.history);
+    let items = state_items(&state.state_items)
+        .with_context(|| format!("the agent in {} names a state item this version does not know", dir.display()))?;
+    let (encoder, space) = shapes(&model.roles, action_config(&state.branches)?, &items, state.history)
+        .with_context(|| format!("the agent in {} does not fit {}", dir.display(), model.name))?;
+    let names: Vec<&str> = encoder.items().iter().map(|item| item.name()).collect();
     ensure!(
-        encoder.len() == state.state_size && space.sizes() == state.branch_sizes,
-        "the agent in {} was trained on another building (state {} and branches {:?}; this one gives {} and {:?})",
+        names == state.state_items && encoder.len() == state.state_size && space.sizes() == state.branch_sizes,
+        "the agent in {} was trained on another building or state layout: state items [{}] ({} values with \
+         history {}) and branches {:?}; {} gives [{}] ({} values) and branches {:?}",
         dir.display(),
+        state.state_items.join(", "),
         state.state_size,
+        state.history,
         state.branch_sizes,
+        model.name,
+        names.join(", "),
         encoder.len(),
         space.sizes()
     );
@@ -141,7 +209,7 @@ pub struct Trained {
     pub learn_steps: u64,
 }
 
-const EPISODE_HEADER: &str = "episode,weather,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
+const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
 
 pub async fn train(request: TrainRequest) -> Result<Trained> {
     let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
@@ -150,7 +218,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let checkpoint_dir = out.join("checkpoint");
     let csv_path = out.join("episodes.csv");
     let branches = kind.branches(&training);
-    let (encoder, space) = shapes(&model.roles, action_config(&branches)?, &StateBounds::default(), training.history);
+    let items = state_items(&training.state)?;
+    let (encoder, space) = shapes(&model.roles, action_config(&branches)?, &items, training.history)
+        .with_context(|| format!("[training] state does not fit {}", model.name))?;
+    let state_names: Vec<String> = encoder.items().iter().map(|item| item.name().to_owned()).collect();
+    let variation = training.weather_variation.variation()?;
     let (agent, mut done) = if resume {
         let (agent, state) = checkpoint::load(&checkpoint_dir)
             .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
@@ -160,6 +232,22 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             out.display(),
             state.kind,
             kind.name()
+        );
+        ensure!(
+            state.state_items == state_names && state.history == training.history && state.branches == branches,
+            "the checkpoint in {} has state [{}] with history {} and branches {:?}; the configuration asks for [{}] \
+             with history {} and branches {:?}",
+            out.display(),
+            state.state_items.join(", "),
+            state.history,
+            state.branches,
+            state_names.join(", "),
+            training.history,
+            branches
+        );
+        ensure!(
+            variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
+            "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
         );
         tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
         (agent, state.episodes)
@@ -177,7 +265,9 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
     eprintln!(
-        "octopus train: state of {} values, branches {:?} ({} joint actions)",
+        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions)",
+        state_names.join(", "),
+        training.history + 1,
         encoder.len(),
         space.sizes(),
         space.joint_size()
@@ -196,11 +286,14 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     while done < episodes {
         let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
+        // Seeds below HELD_OUT_SEEDS_FROM: the episode number is the seed.
+        let weather_seed = variation.map(|_| done);
         let prepared = prepare(
             Simulation {
                 config: ConfigFile { controller: None, ..config.clone() },
                 model: model.clone(),
                 weather: weather.clone(),
+                weather_variation: variation.map(|v| (v, done)),
                 period: Some(period),
                 dir: out.join("episodes").join(format!("{done:04}")),
                 energyplus: None,
@@ -219,6 +312,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         let bar = steps_bar.clone();
         policy.on_step(move |steps| bar.set_position(steps));
         policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
+        policy.set_forecast(Some(prepared.forecast.clone()));
         let started = Instant::now();
         let mut controller = BuildingController::new(prepared.setup()?, policy);
         let result = execute(&prepared, &mut controller).await;
@@ -226,6 +320,9 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         policy = controller.into_policy();
         policy.end_of_episode();
         steps_bar.finish_and_clear();
+        if weather_seed.is_some() {
+            let _ = std::fs::remove_file(&prepared.weather);
+        }
         let report = result.with_context(|| {
             format!("episode {done} failed; the last checkpoint stays in {}", checkpoint_dir.display())
         })?;
@@ -235,6 +332,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         let row = episode_row(
             done,
             &prepared.weather_label,
+            weather_seed,
             &prepared.period.name,
             &summary,
             stats.total_reward,
@@ -259,6 +357,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 kind,
                 &branches,
                 training.history,
+                &state_names,
                 done,
                 training.save_replay,
             )?;
@@ -274,6 +373,7 @@ fn save_checkpoint(
     kind: Kind,
     branches: &[String],
     history: usize,
+    state_items: &[String],
     episodes: u64,
     with_replay: bool,
 ) -> Result<()> {
@@ -285,6 +385,7 @@ fn save_checkpoint(
         branch_sizes: agent.branch_sizes.iter().map(|&n| n as usize).collect(),
         branches: branches.to_vec(),
         history,
+        state_items: state_items.to_vec(),
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,
@@ -298,6 +399,7 @@ fn save_checkpoint(
 fn episode_row(
     episode: u64,
     weather: &str,
+    weather_seed: Option<u64>,
     period: &str,
     summary: &Summary,
     total_reward: f64,
@@ -308,8 +410,9 @@ fn episode_row(
 ) -> String {
     let quoted = |text: &str| format!("\"{}\"", text.replace('"', "\"\""));
     format!(
-        "{episode},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss}",
+        "{episode},{},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss}",
         quoted(weather),
+        weather_seed.map(|s| s.to_string()).unwrap_or_default(),
         quoted(period),
         summary.steps,
         summary.energy_kwh,
@@ -350,6 +453,7 @@ pub async fn compare(
     config: &ConfigFile,
     model: &Model,
     weather: &str,
+    weather_variation: Option<(octopus_weather::Variation, u64)>,
     period: Option<&str>,
     agents: &[(&str, PathBuf)],
     out: &Path,
@@ -365,6 +469,7 @@ pub async fn compare(
                 config: config.clone(),
                 model: model.clone(),
                 weather: weather.to_owned(),
+                weather_variation,
                 period: period.map(str::to_owned),
                 dir: out.join(&name),
                 energyplus: None,

@@ -2,6 +2,7 @@
 //! plain runtime types to the library crates.
 
 pub mod agent;
+pub mod calibrate;
 pub mod config;
 pub mod report;
 
@@ -11,7 +12,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 
 use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, Parser, Subcommand};
-use octopus_building::{BuildingController, BuildingSetup, FixedPolicy, InWireOrder, Policy, RuleBased};
+use octopus_building::{BuildingController, BuildingSetup, FixedPolicy, HourlyTemperature, InWireOrder, Policy, RuleBased};
 use octopus_control::Setback;
 use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prepared};
 use octopus_cosim::{EnergyPlus, ModelInput, RunPlan, Wiring};
@@ -41,6 +42,23 @@ pub enum Command {
     Eval(EvalArgs),
     /// Run rule-based and trained agents on the same weather and period, side by side.
     Compare(CompareArgs),
+    /// Calibrate a model: run a grid of parameter values and rank them against a target.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The calibration file (TOML): the model, [[parameter]]s, and [[case]] targets or [measured] data.
+    pub file: PathBuf,
+    /// The output folder (new or empty): ranking.csv, ranking.md, best.idf, points/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// EnergyPlus processes at once (default one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(Debug, Args)]
@@ -82,6 +100,10 @@ pub struct Scenario {
     /// The run period: a month or M/D-M/D; default the IDF's own.
     #[arg(long)]
     pub period: Option<String>,
+    /// Vary the weather as training does ([training.weather_variation]),
+    /// with this seed; seeds from 1000000 on are never used in training.
+    #[arg(long)]
+    pub weather_seed: Option<u64>,
     /// The output folder; default under runs/.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -187,6 +209,7 @@ pub async fn run(cli: Cli) -> Result<()> {
         Command::Train(args) => train(args).await,
         Command::Eval(args) => eval(args).await,
         Command::Compare(args) => compare(args).await,
+        Command::Calibrate(args) => run_calibrate(args).await,
     }
 }
 
@@ -369,7 +392,11 @@ fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> R
 }
 
 /// The policy a controller entry names, with its label for reports.
-fn policy(entry: &ControllerEntry, model: &Model) -> Result<(Box<dyn Policy>, String)> {
+fn policy(
+    entry: &ControllerEntry,
+    model: &Model,
+    forecast: Option<&HourlyTemperature>,
+) -> Result<(Box<dyn Policy>, String)> {
     Ok(match entry {
         ControllerEntry::RuleBased => (Box::new(RuleBased::default()), "rule-based".into()),
         ControllerEntry::Fixed { values } => {
@@ -383,7 +410,8 @@ fn policy(entry: &ControllerEntry, model: &Model) -> Result<(Box<dyn Policy>, St
             (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
         }
         ControllerEntry::Agent { checkpoint } => {
-            let (policy, kind) = agent::greedy_policy(checkpoint, model)?;
+            let (mut policy, kind) = agent::greedy_policy(checkpoint, model)?;
+            policy.set_forecast(forecast.cloned());
             (Box::new(policy), format!("{kind} ({})", checkpoint.display()))
         }
     })
@@ -395,6 +423,9 @@ pub struct Simulation {
     pub model: Model,
     /// A bundled weather name or an EPW path.
     pub weather: String,
+    /// This run's variation of the weather file and its seed (training
+    /// episodes, held-out evaluation); None runs the file as it is.
+    pub weather_variation: Option<(octopus_weather::Variation, u64)>,
     pub period: Option<String>,
     pub dir: PathBuf,
     pub energyplus: Option<PathBuf>,
@@ -421,8 +452,12 @@ pub struct Prepared {
     python: PathBuf,
     copy: String,
     pub period: Period,
-    weather: PathBuf,
+    /// The EPW EnergyPlus runs on (a varied copy beside the run folder when
+    /// the weather is varied).
+    pub weather: PathBuf,
     pub weather_label: String,
+    /// The weather file's hourly dry bulb, for the one-hour-ahead state item.
+    pub forecast: HourlyTemperature,
     pub model: Model,
     pub config: ConfigFile,
     dir: PathBuf,
@@ -451,12 +486,35 @@ fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Result
 /// Finds EnergyPlus and the validator and writes the model's controllable
 /// copy (in memory), with `warm_up` as the actuators' warm-up values.
 pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) -> Result<Prepared> {
-    let Simulation { config, mut model, weather, period, dir, energyplus, record, connect_timeout_s, read_timeout_s } =
-        simulation;
+    let Simulation {
+        config,
+        mut model,
+        weather,
+        weather_variation,
+        period,
+        dir,
+        energyplus,
+        record,
+        connect_timeout_s,
+        read_timeout_s,
+    } = simulation;
     if let Some(controller) = warm_up {
         warm_up_at_fixed_values(&mut model, controller)?;
     }
-    let (weather, weather_label) = config::weather(&weather, &config::project_root());
+    let (mut weather, mut weather_label) = config::weather(&weather, &config::project_root());
+    let mut epw = octopus_weather::Epw::read(&weather)
+        .context("cannot read the weather file (choose one with --weather)")?;
+    if let Some((variation, seed)) = weather_variation {
+        epw = variation.apply(&epw, seed);
+        let varied = dir.with_extension("epw");
+        if let Some(parent) = varied.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        epw.write(&varied).context("cannot write the varied weather file")?;
+        weather = varied;
+        weather_label = format!("{weather_label}, varied (seed {seed})");
+    }
+    let forecast = HourlyTemperature(epw.dry_bulb());
     let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
@@ -469,6 +527,7 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
         period,
         weather,
         weather_label,
+        forecast,
         model,
         config,
         dir,
@@ -504,7 +563,7 @@ pub async fn execute<P: Policy>(
 /// controller to the end of the run period.
 pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Result<Outcome<Box<dyn Policy>>> {
     let prepared = prepare(simulation, Some(&controller)).await?;
-    let (policy, controller_label) = policy(&controller, &prepared.model)?;
+    let (policy, controller_label) = policy(&controller, &prepared.model, Some(&prepared.forecast))?;
     let mut controller = BuildingController::new(prepared.setup()?, policy);
     let report = execute(&prepared, &mut controller).await?;
     Ok(Outcome {
@@ -529,6 +588,7 @@ async fn run_spawned(args: RunArgs) -> Result<()> {
             config,
             model,
             weather,
+            weather_variation: None,
             period,
             energyplus: args.common.energyplus.clone(),
             record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
@@ -582,7 +642,7 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let python = locate_validator_python().await?;
     let period_choice = args.common.period.clone().or_else(|| config.period.clone());
     let (copy, period) = controllable_model(model, period_choice.as_deref(), energyplus.as_ref())?;
-    let (policy, label) = policy(&resolved.controller, model)?;
+    let (policy, label) = policy(&resolved.controller, model, None)?;
     let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
@@ -678,16 +738,40 @@ async fn train(args: TrainArgs) -> Result<()> {
     Ok(())
 }
 
-/// The scenario's configuration, model, weather and period, defaults filled in.
-fn scenario(scenario: &Scenario) -> Result<(ConfigFile, Model, String, Option<String>)> {
+/// A scenario with its defaults filled in.
+struct ScenarioChoice {
+    config: ConfigFile,
+    model: Model,
+    weather: String,
+    weather_variation: Option<(octopus_weather::Variation, u64)>,
+    period: Option<String>,
+}
+
+fn scenario(scenario: &Scenario) -> Result<ScenarioChoice> {
     let (config, model) = load_config_and_model(scenario.config.as_deref(), scenario.model.as_deref())?;
     let weather = scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
     let period = scenario.period.clone().or_else(|| config.period.clone());
-    Ok((config, model, weather, period))
+    let weather_variation = match scenario.weather_seed {
+        None => None,
+        Some(seed) => {
+            if seed < agent::HELD_OUT_SEEDS_FROM {
+                tracing::warn!(
+                    seed,
+                    "weather seeds below {} are training seeds: an agent may have trained on this weather",
+                    agent::HELD_OUT_SEEDS_FROM
+                );
+            }
+            let variation = config.training.weather_variation.variation()?.with_context(|| {
+                "--weather-seed: [training.weather_variation] varies nothing (sigma, mu and solar_spread are 0)"
+            })?;
+            Some((variation, seed))
+        }
+    };
+    Ok(ScenarioChoice { config, model, weather, weather_variation, period })
 }
 
 async fn eval(args: EvalArgs) -> Result<()> {
-    let (config, model, weather, period) = scenario(&args.scenario)?;
+    let ScenarioChoice { config, model, weather, weather_variation, period } = scenario(&args.scenario)?;
     let model_name = model.name.clone();
     let outcome = simulate(
         Simulation {
@@ -695,6 +779,7 @@ async fn eval(args: EvalArgs) -> Result<()> {
             config,
             model,
             weather,
+            weather_variation,
             period,
             energyplus: None,
             record: None,
@@ -718,7 +803,7 @@ async fn eval(args: EvalArgs) -> Result<()> {
 }
 
 async fn compare(args: CompareArgs) -> Result<()> {
-    let (config, model, weather, period) = scenario(&args.scenario)?;
+    let ScenarioChoice { config, model, weather, weather_variation, period } = scenario(&args.scenario)?;
     let mut agents = Vec::new();
     if let Some(ddqn) = &args.ddqn {
         agents.push(("ddqn-hvac", ddqn.clone()));
@@ -728,9 +813,31 @@ async fn compare(args: CompareArgs) -> Result<()> {
     }
     ensure!(!agents.is_empty(), "compare needs --bdq DIR and/or --ddqn DIR");
     let out = args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
-    let rows = agent::compare(&config, &model, &weather, period.as_deref(), &agents, &out).await?;
+    let rows = agent::compare(&config, &model, &weather, weather_variation, period.as_deref(), &agents, &out).await?;
     print!("{}", agent::comparison_table(&rows));
     println!("runs in {}", out.display());
+    Ok(())
+}
+
+async fn run_calibrate(args: CalibrateArgs) -> Result<()> {
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(usize::from).unwrap_or(1));
+    let started = std::time::Instant::now();
+    let calibrated = calibrate::calibrate(calibrate::CalibrateRequest {
+        file: args.file.clone(),
+        out: args.out.clone(),
+        jobs,
+        progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    })
+    .await?;
+    print!("{}", calibrated.markdown.lines().take(7).collect::<Vec<_>>().join("\n") + "\n");
+    println!(
+        "octopus calibrate: {} points ({} failed) in {:.1} s; best: {}; ranking and best.idf in {}",
+        calibrated.points,
+        calibrated.failed,
+        started.elapsed().as_secs_f64(),
+        calibrated.best.iter().map(|(name, value)| format!("{name} = {value}")).collect::<Vec<_>>().join(", "),
+        args.out.display()
+    );
     Ok(())
 }
 
