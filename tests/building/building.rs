@@ -209,3 +209,103 @@ fn octopus_idf_objects(text: &str) -> Vec<(String, String)> {
         .map(|o| (o.class.clone(), o.name().unwrap_or("").to_owned()))
         .collect()
 }
+
+/// Slats closed (180°) until `at`, then level (90°); the rest as [`BASE`].
+struct SlatSwitch {
+    at: chrono::NaiveDateTime,
+}
+
+impl Policy for SlatSwitch {
+    fn act(&mut self, context: &octopus_building::Context<'_>) -> Result<octopus_building::Actuation, octopus_control::ControlError> {
+        let mut actuation = octopus_building::Actuation::default();
+        for (role, value) in with(&[("slat_angle", if context.clock >= self.at { 90.0 } else { 180.0 })]) {
+            actuation.set(octopus_building::Actuator::from_name(role).unwrap(), value);
+        }
+        Ok(actuation)
+    }
+}
+
+/// The office's IDF without its ShadowCalculation (EnergyPlus's periodic
+/// default), mapped as the office is: a user's model whose slats Octopus moves.
+fn office_with_periodic_shading(dir: &Path) -> PathBuf {
+    let root = repo_root().join("energyplus_models/octopus_office");
+    let idf = std::fs::read_to_string(root.join("octopus_office.idf")).unwrap();
+    let shadow = octopus_idf::objects(&idf).unwrap().into_iter().find(|o| o.is("ShadowCalculation")).unwrap();
+    std::fs::write(dir.join("periodic.idf"), format!("{}{}", &idf[..shadow.span.start], &idf[shadow.span.end..])).unwrap();
+    let mapping = std::fs::read_to_string(root.join("octopus_office.toml"))
+        .unwrap()
+        .replace("idf = \"octopus_office.idf\"", "idf = \"periodic.idf\"");
+    std::fs::write(dir.join("periodic.toml"), mapping).unwrap();
+    dir.join("periodic.toml")
+}
+
+/// EnergyPlus 25.2's daylight through a blind answers to a slat change in
+/// steps (measured here, and the same with an EMS actuator set before the
+/// heat balance): the first step after the change still shows the old
+/// angle's daylight, and from the second step on EnergyPlus interpolates
+/// between the hour's daylight factors, the one at the hour's start still
+/// at the old angle, so the daylight reaches the new angle's value at the
+/// next full hour. Switched at 10:00: 1 % of the new value at 10:15, 52 % at
+/// 10:30, 77 % at 10:45, 100 % at 11:00.
+#[tokio::test]
+async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
+    let scratch = tempfile::tempdir().unwrap();
+    let level = run_fixed(&office(), WINTER, &with(&[("slat_angle", 90.0)]), &scratch.path().join("level")).await;
+    let series = |records: &[octopus_building::StepRecord], roles: &octopus_building::RoleMap, sensor| {
+        let index = roles.sensor_index(sensor).unwrap();
+        records.iter().map(|r| (r.clock, r.outputs[index])).collect::<BTreeMap<_, _>>()
+    };
+    let roles = level.controller.setup().roles.clone();
+    let reference = series(level.controller.records(), &roles, Sensor::DaylightIlluminance);
+    let step = chrono::Duration::minutes(15);
+    // The office as shipped, and a user's copy of it with periodic shading,
+    // which the controllable copy must switch to per-step updates; on the
+    // hour, and at a quarter to (the longest wait).
+    for model in [office(), office_with_periodic_shading(scratch.path())] {
+        for minute in [0, 45] {
+            let name = format!("{}-{minute}", model.file_stem().unwrap().to_string_lossy());
+            let switch_at = chrono::NaiveDate::from_ymd_opt(2017, 1, 10).unwrap().and_hms_opt(10, minute, 0).unwrap();
+            let prepared = octopus::prepare(
+                Simulation {
+                    config: ConfigFile::default(),
+                    model: load_model(&model).unwrap(),
+                    weather: "chicago".into(),
+                    weather_variation: None,
+                    period: Some(WINTER.into()),
+                    dir: scratch.path().join(&name),
+                    energyplus: None,
+                    record: None,
+                    connect_timeout_s: None,
+                    read_timeout_s: None,
+                },
+                None,
+            )
+            .await
+            .unwrap();
+            let setup = prepared.setup().unwrap();
+            let mut controller = octopus_building::BuildingController::new(setup, SlatSwitch { at: switch_at });
+            octopus::execute(&prepared, &mut controller).await.unwrap_or_else(|e| panic!("{name}: {e:#}"));
+            let daylight = series(controller.records(), &roles, Sensor::DaylightIlluminance);
+            let angle = series(controller.records(), &roles, Sensor::BlindAngle);
+            assert!(daylight[&switch_at] < 5.0, "{name}: {} lux before the switch", daylight[&switch_at]);
+            assert!(reference[&switch_at] > 20.0, "{name}: {} lux at 90°", reference[&switch_at]);
+            assert_eq!(angle[&switch_at], 180.0);
+            let second = switch_at + step * 2;
+            let full_hour = second + step * ((4 - chrono::Timelike::minute(&second) / 15) % 4) as i32;
+            let mut at = switch_at + step;
+            let mut previous = daylight[&switch_at];
+            while at <= switch_at + chrono::Duration::hours(2) {
+                assert_eq!(angle[&at], 90.0, "{name}: EnergyPlus applied the angle sent for the step to {at}");
+                let (got, want) = (daylight[&at], reference[&at]);
+                if at >= second {
+                    assert!(got > previous + 0.2 * (want - previous).max(0.0) || got >= 0.85 * want, "{name} at {at}: {got} lux, still at the old angle's {previous}");
+                }
+                if at >= full_hour {
+                    assert!((got - want).abs() <= 0.15 * want, "{name} at {at}: {got} lux after the switch vs {want} lux at 90°");
+                }
+                previous = got;
+                at += step;
+            }
+        }
+    }
+}

@@ -221,7 +221,8 @@ pub fn table_csv(parameters: &[Parameter], ranked: &[Outcome]) -> String {
             }
             Err(error) => {
                 row.extend(std::iter::repeat_n(String::new(), 2 * criteria.len() + 2));
-                row.push(quote(error));
+                // One line a point, whatever EnergyPlus quoted.
+                row.push(quote(&error.split_whitespace().collect::<Vec<_>>().join(" ")));
             }
         }
         text.push_str(&(row.join(",") + "\n"));
@@ -254,7 +255,8 @@ pub fn table_markdown(parameters: &[Parameter], ranked: &[Outcome]) -> String {
                 let _ = writeln!(text, " {} |", score.misses());
             }
             Err(error) => {
-                let _ = writeln!(text, " failed: {} |{}", error.replace('|', "/").replace('\n', " "), " |".repeat(criteria.len()));
+                let error = error.split_whitespace().collect::<Vec<_>>().join(" ").replace('|', "/");
+                let _ = writeln!(text, " failed: {error} |{}", " |".repeat(criteria.len()));
             }
         }
     }
@@ -356,7 +358,7 @@ mod tests {
         let parameters = [parameter("clothing", &["0.5", "1.0"])];
         let ranked = vec![
             Outcome { point: vec![1], result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![] }) },
-            Outcome { point: vec![0], result: Err("EnergyPlus: ** Fatal ** x".into()) },
+            Outcome { point: vec![0], result: Err("EnergyPlus:\n   ** Fatal ** x".into()) },
         ];
         let markdown = table_markdown(&parameters, &ranked);
         assert!(markdown.contains("| 1 | 1.0 | -0.310 (0.12) ✓ | 0 |"), "{markdown}");
@@ -364,6 +366,6 @@ mod tests {
         let csv = table_csv(&parameters, &ranked);
         assert_eq!(csv.lines().next().unwrap(), "rank,\"clothing\",\"PMV mean\",\"PMV mean ratio\",misses,distance,error");
         assert_eq!(csv.lines().nth(1).unwrap(), "1,\"1.0\",-0.31,0.12,0,0.0144,");
-        assert_eq!(csv.lines().nth(2).unwrap(), "2,\"0.5\",,,,,\"EnergyPlus: ** Fatal ** x\"");
+        assert_eq!(csv.lines().nth(2).unwrap(), "2,\"0.5\",,,,,\"EnergyPlus: ** Fatal ** x\"", "one line a point");
     }
 }
