@@ -108,3 +108,37 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let again = agent::train(request(Kind::Bdq, 4, &out, false)).await;
     assert!(again.is_err(), "a new run refuses a folder that holds one");
 }
+
+#[tokio::test]
+async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checked() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("ddqn");
+    let mut config = tiny();
+    let extra = ["occupied", "hour_sin", "hour_cos", "weekday", "outdoor_temperature_next_hour"];
+    config.training.state.extend(extra.map(String::from));
+    agent::train(TrainRequest { config, ..request(Kind::DdqnHvac, 2, &out, false) }).await.expect("training runs");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!(state.state_items.len(), 20);
+    assert_eq!(state.state_items[15..], extra);
+    assert_eq!(state.state_size, 2 * 20, "history 1: two frames");
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert!(lines.next().unwrap().starts_with("episode,weather,weather_seed,period,"));
+    for (episode, line) in lines.enumerate() {
+        // The label holds a comma: `"Chicago O'Hare TMY3, varied (seed N)"`.
+        let after_label = line.splitn(3, '"').nth(2).unwrap();
+        let seed = after_label.split(',').nth(1).unwrap();
+        assert_eq!(seed, episode.to_string(), "{line}");
+        assert!(line.contains(&format!("varied (seed {episode})")), "{line}");
+    }
+    assert!(!out.join("episodes").join("0000.epw").exists(), "a varied weather file is removed after its episode");
+
+    // The checkpoint refuses a building without the sensors its state reads.
+    let zone = load_model(&repo_root().join("energyplus_models/test_zone/test_zone.toml")).unwrap();
+    let error = format!("{:#}", agent::greedy_policy(&out.join("checkpoint"), &zone).unwrap_err());
+    assert!(error.contains("state item occupied needs the occupants sensor"), "{error}");
+    // ...and a resume whose configuration asks for another state.
+    let resumed = agent::train(request(Kind::DdqnHvac, 3, &out, true)).await;
+    let error = format!("{:#}", resumed.unwrap_err());
+    assert!(error.contains("the configuration asks for [outdoor_temperature"), "{error}");
+}

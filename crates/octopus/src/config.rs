@@ -23,7 +23,12 @@ pub const WEATHER: &[(&str, &str, &str)] = &[
     (
         "tucson",
         "weather/USA_AZ_Davis-Monthan.AFB.722745_TMY3.epw",
-        "Tucson Davis-Monthan AFB TMY3 (hot-dry stand-in for the paper's Merced)",
+        "Tucson Davis-Monthan AFB TMY3 (hot-dry, warmer than the paper's Merced)",
+    ),
+    (
+        "merced",
+        "weather/USA_CA_Travis.AFB.745160_TMY3.epw",
+        "Travis AFB TMY3, Fairfield CA (stand-in for the paper's Merced)",
     ),
 ];
 

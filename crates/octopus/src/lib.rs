@@ -94,7 +94,7 @@ pub struct Scenario {
     /// The model description (default the office).
     #[arg(long)]
     pub model: Option<PathBuf>,
-    /// Weather: chicago (default), tucson, or an EPW file.
+    /// Weather: chicago (default), merced, tucson, or an EPW file.
     #[arg(long)]
     pub weather: Option<String>,
     /// The run period: a month or M/D-M/D; default the IDF's own.
@@ -179,7 +179,7 @@ pub struct Common {
 pub struct RunArgs {
     #[command(flatten)]
     pub common: Common,
-    /// Weather: chicago (default), tucson (the hot-dry stand-in), or an EPW file.
+    /// Weather: chicago (default), merced (Travis AFB, the stand-in for the paper's Merced), tucson (hotter and drier), or an EPW file.
     #[arg(long)]
     pub weather: Option<String>,
     /// The run's output folder (new or empty); default runs/<model>-<time>.
