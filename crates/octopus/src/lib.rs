@@ -377,8 +377,8 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
 }
 
 /// A fixed controller's values are also the warm-up values: EnergyPlus
-/// settles the building (and fixes the blind's daylighting) before the first
-/// exchange, and a what-if run should settle at the values it asks about.
+/// settles the building before the first exchange, and a what-if run should
+/// settle at the values it asks about.
 fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
     if let ControllerEntry::Fixed { values } = controller {
         let actuation = fixed_actuation(values)?;
