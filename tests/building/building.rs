@@ -247,6 +247,9 @@ fn office_with_periodic_shading(dir: &Path) -> PathBuf {
 /// at the old angle, so the daylight reaches the new angle's value at the
 /// next full hour. Switched at 10:00: 1 % of the new value at 10:15, 52 % at
 /// 10:30, 77 % at 10:45, 100 % at 11:00.
+/// (The one-step lag is EnergyPlus's issue #4266, open.) The issue that
+/// asked for this test wanted the new value within one step; EnergyPlus
+/// cannot give it, so this pins down what it does give.
 #[tokio::test]
 async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
     let scratch = tempfile::tempdir().unwrap();

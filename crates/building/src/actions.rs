@@ -232,7 +232,7 @@ mod tests {
         assert_eq!(actuation.heating_setpoint, Some(20.0));
         assert_eq!(actuation.cooling_setpoint, Some(22.0));
         assert_eq!(actuation.dimming, Some(1.0));
-        assert_eq!(actuation.slat_angle, Some(0.0));
+        assert_eq!(actuation.slat_angle, Some(1.0), "the lowest slat level is 1°, not the odd 0°");
         assert_eq!(actuation.window_opening, Some(0.5));
     }
 
