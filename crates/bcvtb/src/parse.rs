@@ -115,9 +115,13 @@ pub fn decode_line(line: &[u8]) -> Result<Decoded, DecodeError> {
 /// line cost time quadratic in its length.
 fn resynchronise(line: &[u8]) -> Option<Decoded> {
     let first = line.len().saturating_sub(RESYNC_WINDOW).max(1);
-    (first..line.len()).filter(|&start| line[start] == b'2').find_map(|start| match message(&line[start..]) {
-        Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded { message, skipped: start }),
-        _ => None,
+    (first..line.len()).filter(|&start| line[start] == b'2').find_map(|start| {
+        #[cfg(test)]
+        tests::RESYNC_BYTES.with(|bytes| bytes.set(bytes.get() + line.len() - start));
+        match message(&line[start..]) {
+            Ok(message) if message.flag() != crate::Flag::Normal => Some(Decoded { message, skipped: start }),
+            _ => None,
+        }
     })
 }
 
@@ -382,10 +386,24 @@ mod tests {
         assert_eq!(decoded.skipped, 5);
     }
 
+    thread_local! {
+        /// Bytes handed to the message parser while resynchronising: the
+        /// work a malformed line costs.
+        pub(super) static RESYNC_BYTES: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    }
+
     #[test]
     fn regression_a_long_malformed_line_is_refused_in_linear_time() {
-        // Resynchronising at every "2" of a 64 KiB line of "2 2 2 ..." took
-        // time quadratic in its length; the search is now bounded.
+        // Resynchronising at every "2" of a long malformed line cost work
+        // quadratic in its length; the search is now bounded to the last
+        // RESYNC_WINDOW bytes. Every attempt on this line parses a normal
+        // header and reads on to the end of the line before it fails.
+        let line = b"2 0 0 0 0 0 ".repeat(5000);
+        RESYNC_BYTES.with(|bytes| bytes.set(0));
+        assert!(decode_line(&line).is_err());
+        let work = RESYNC_BYTES.with(|bytes| bytes.get());
+        assert!(work > 0, "the line was resynchronised");
+        assert!(work <= RESYNC_WINDOW * RESYNC_WINDOW, "{work} bytes parsed for a {}-byte line", line.len());
         let line = b"2 ".repeat(32 * 1024);
         assert!(decode_line(&line).is_err());
         let mut glued = b"x".repeat(10_000);
