@@ -300,10 +300,15 @@ mod tests {
         for i in 0..3 {
             replay.push(i);
         }
-        replay.update(&[0], &[9.0]).unwrap();
+        // The highest priority sits in another slot than the one the next
+        // push overwrites, so that keeping the old slot's priority fails.
+        replay.update(&[1], &[9.0]).unwrap();
+        let highest = (9.0_f64 + 1e-6).powf(0.6);
+        assert!(replay.tree.get(0) < highest);
         replay.push(3);
         assert_eq!(replay.items(), [3, 1, 2], "position 0 held the oldest");
-        assert!((replay.tree.get(0) - (9.0_f64 + 1e-6).powf(0.6)).abs() < 1e-9);
+        assert!((replay.tree.get(0) - highest).abs() < 1e-9, "the new transition has the highest priority");
+        assert!((replay.tree.get(1) - highest).abs() < 1e-9);
         assert_eq!(replay.len(), 3);
     }
 
