@@ -131,18 +131,51 @@ async fn a_higher_winter_heating_setpoint_raises_heating_energy_and_pmv() {
 
 #[tokio::test]
 async fn the_rule_based_controller_runs_the_office_and_fills_every_output_file() {
+    use clap::Parser;
     let scratch = tempfile::tempdir().unwrap();
     let dir = scratch.path().join("rule-based");
-    let outcome = run(&office(), WINTER, ControllerEntry::RuleBased, &dir).await;
-    let summary = outcome.controller.summary();
-    assert_eq!(summary.steps, 3 * 96);
+    // The command's own path, as `octopus run` takes it.
+    let args = ["octopus", "run", "--period", WINTER, "--out", dir.to_str().unwrap()];
+    octopus::run(octopus::Cli::parse_from(args)).await.unwrap_or_else(|e| panic!("{e:#}"));
+
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((json["steps"].as_u64(), json["exchanges"].as_u64()), (Some(3 * 96), Some(3 * 96 + 1)));
     // 8:00 to 18:00 on three weekdays.
-    assert_eq!(summary.occupied_steps, 3 * 40);
-    assert!(summary.hvac_kwh > 0.0 && summary.lights_kwh > 0.0);
+    assert_eq!(json["occupied_steps"].as_u64(), Some(3 * 40));
+    assert_eq!((json["controller"].as_str(), json["mode"].as_str()), (Some("rule-based"), Some("run")));
+    let number = |value: &serde_json::Value| value.as_f64().unwrap();
     // Lights at full output in office hours: 10 W/m² × 100 m² × 30 h.
-    assert!((summary.lights_kwh - 30.0).abs() < 0.5, "{} kWh of lights", summary.lights_kwh);
-    let records = outcome.controller.records();
-    assert!(records.iter().all(|r| r.applied[4] == 0.0 && r.applied[3] == 180.0), "window and blind closed");
+    assert!((number(&json["lights_kwh"]) - 30.0).abs() < 0.5, "{} kWh of lights", json["lights_kwh"]);
+    assert!(number(&json["hvac_kwh"]) > 0.0);
+
+    let mut summary = csv::Reader::from_path(dir.join("summary.csv")).unwrap();
+    let headers = summary.headers().unwrap().clone();
+    let row = summary.records().next().unwrap().unwrap();
+    let field = |name: &str| row[headers.iter().position(|h| h == name).unwrap()].parse::<f64>().unwrap();
+    for (column, json_value) in [
+        ("energy_kwh", &json["energy_kwh"]),
+        ("pmv_mean", &json["pmv"]["mean"]),
+        ("illuminance_violation_rate", &json["illuminance"]["violation_rate"]),
+        ("co2_mean", &json["co2"]["mean"]),
+    ] {
+        assert_eq!(field(column), number(json_value), "summary.csv {column} against summary.json");
+    }
+
+    // steps.csv: every step, the actions in effect, and the totals it adds up to.
+    let mut steps = csv::Reader::from_path(dir.join("steps.csv")).unwrap();
+    let headers = steps.headers().unwrap().clone();
+    let column = |name: &str| headers.iter().position(|h| h == name).unwrap_or_else(|| panic!("no column {name}"));
+    let rows: Vec<csv::StringRecord> = steps.records().map(Result::unwrap).collect();
+    assert_eq!(rows.len(), 3 * 96);
+    let value = |row: &csv::StringRecord, name: &str| row[column(name)].parse::<f64>().unwrap();
+    assert!(rows.iter().all(|r| value(r, "action_window_opening") == 0.0 && value(r, "action_slat_angle") == 180.0));
+    let energy: f64 = rows.iter().map(|r| value(r, "energy_kwh")).sum();
+    assert!((energy - number(&json["energy_kwh"])).abs() < 1e-6, "steps add to {energy} kWh");
+    let occupied: Vec<&csv::StringRecord> = rows.iter().filter(|r| value(r, "occupied") == 1.0).collect();
+    assert_eq!(occupied.len(), 120);
+    let pmv = occupied.iter().map(|r| value(r, "pmv")).sum::<f64>() / 120.0;
+    assert!((pmv - number(&json["pmv"]["mean"])).abs() < 1e-9, "occupied PMV {pmv} against the summary's");
+    assert_eq!(&rows[0][column("datetime")], "2017-01-09 00:15:00");
 }
 
 #[tokio::test]

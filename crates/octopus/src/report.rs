@@ -178,3 +178,101 @@ pub fn write(
     csv.flush()?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use chrono::NaiveDate;
+    use octopus_building::{RewardTerms, Sensor, SensorWire, StepMeasures};
+
+    fn stats(mean: f64, std: f64, violation_rate: f64) -> ComfortStats {
+        ComfortStats { mean, std, violation_rate, steps: 2 }
+    }
+
+    fn summary() -> Summary {
+        Summary {
+            steps: 3,
+            occupied_steps: 2,
+            energy_kwh: 1.5,
+            hvac_kwh: 1.25,
+            lights_kwh: 0.25,
+            pmv: stats(-0.25, 0.125, 0.5),
+            illuminance: stats(512.0, 3.0, 0.0),
+            co2: stats(640.0, 20.0, 0.0),
+            total_reward: -2.5,
+        }
+    }
+
+    fn info(dir: &Path) -> RunInfo<'_> {
+        RunInfo {
+            model: "office",
+            weather: "Chicago, IL",
+            period: "1/9-1/9 2017",
+            controller: "rule-based",
+            mode: "run",
+            energyplus: Some("25.2.0".into()),
+            dir,
+        }
+    }
+
+    fn session() -> SessionSummary {
+        SessionSummary { exchanges: 4, steps: 3, last_time: 2700.0, clamped: 1, wall: std::time::Duration::from_millis(250) }
+    }
+
+    #[test]
+    fn the_table_row_in_every_form() {
+        let dir = tempfile::tempdir().unwrap();
+        let roles = RoleMap {
+            actuators: vec![],
+            sensors: [Sensor::Occupants, Sensor::Pmv]
+                .map(|role| SensorWire { role, key: "K".into(), variable: "V".into() })
+                .into(),
+        };
+        let start = NaiveDate::from_ymd_opt(2017, 1, 9).unwrap().and_hms_opt(0, 0, 0).unwrap();
+        let records: Vec<StepRecord> = (1..=3)
+            .map(|i| StepRecord {
+                time: 900.0 * i as f64,
+                clock: start + chrono::Duration::minutes(15 * i),
+                outputs: vec![f64::from(i > 1), -0.25],
+                applied: vec![],
+                measures: StepMeasures { occupied: i > 1, hvac_kwh: 0.5, ..StepMeasures::default() },
+                terms: RewardTerms { energy_kwh: 0.5, reward: -0.5, ..RewardTerms::default() },
+            })
+            .collect();
+        write(dir.path(), &info(dir.path()), &summary(), &session(), &roles, &records).unwrap();
+
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("summary.json")).unwrap()).unwrap();
+        let cases = [
+            ("steps", json!(3)),
+            ("occupied_steps", json!(2)),
+            ("energy_kwh", json!(1.5)),
+            ("controller", json!("rule-based")),
+            ("energyplus_version", json!("25.2.0")),
+            ("exchanges", json!(4)),
+            ("clamped", json!(1)),
+            ("session_wall_s", json!(0.25)),
+        ];
+        for (key, value) in cases {
+            assert_eq!(json[key], value, "{key}");
+        }
+        assert_eq!(json["pmv"], json!({ "mean": -0.25, "std": 0.125, "violation_rate": 0.5, "occupied_steps": 2 }));
+
+        let csv = std::fs::read_to_string(dir.path().join("summary.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 2);
+        assert!(lines[0].starts_with("model,weather,period,controller,steps,occupied_steps,energy_kwh,"));
+        assert_eq!(lines[1], "office,\"Chicago, IL\",1/9-1/9 2017,rule-based,3,2,1.5,1.25,0.25,-0.25,0.125,0.5,512,3,0,640,20,0,-2.5");
+
+        let steps = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
+        let lines: Vec<&str> = steps.lines().collect();
+        assert_eq!(lines[0], "time_s,datetime,occupied,occupants,pmv,illuminance_lux,energy_kwh,hvac_kwh,lights_kwh,thermal_penalty,visual_penalty,air_penalty,reward");
+        assert_eq!(lines[1], "900,2017-01-09 00:15:00,0,0,-0.25,,0.5,0.5,0,0,0,0,-0.5");
+        assert_eq!(lines.len(), 4);
+
+        let table = table(&info(dir.path()), &summary(), &session());
+        assert!(table.starts_with("octopus run: office | Chicago, IL | 1/9-1/9 2017 | rule-based\n  steps 3 (2 occupied), 0.25 s co-simulated\n"), "{table}");
+        assert!(table.contains("  PMV          mean    -0.25      std    0.12   violation  50.0 %\n"), "{table}");
+        assert!(table.contains("  energy       1.5 kWh (HVAC 1.2, lights 0.2)\n"), "{table}");
+    }
+}
