@@ -85,13 +85,34 @@ async fn an_open_window_in_winter_lowers_co2_and_raises_heating_energy() {
     assert!(heat(&open) > heat(&closed), "heating {} J open vs {} J closed", heat(&open), heat(&closed));
 }
 
+/// The office with EnergyPlus reporting the visible light its lights give off.
+fn office_reporting_light(dir: &Path) -> PathBuf {
+    let root = repo_root().join("energyplus_models/octopus_office");
+    let idf = std::fs::read_to_string(root.join("octopus_office.idf")).unwrap()
+        + "\nOutput:Variable, Office Lights, Lights Visible Radiation Heating Energy, Timestep;\n";
+    std::fs::write(dir.join("lit.idf"), idf).unwrap();
+    let mapping = std::fs::read_to_string(root.join("octopus_office.toml")).unwrap().replace("octopus_office.idf", "lit.idf");
+    std::fs::write(dir.join("lit.toml"), mapping).unwrap();
+    dir.join("lit.toml")
+}
+
 #[tokio::test]
 async fn lights_at_zero_use_no_energy_and_give_less_light() {
     let scratch = tempfile::tempdir().unwrap();
-    let on = run_fixed(&office(), WINTER, &with(&[]), &scratch.path().join("on")).await;
-    let off = run_fixed(&office(), WINTER, &with(&[("dimming", 0.0)]), &scratch.path().join("off")).await;
+    let model = office_reporting_light(scratch.path());
+    let on = run_fixed(&model, WINTER, &with(&[]), &scratch.path().join("on")).await;
+    let off = run_fixed(&model, WINTER, &with(&[("dimming", 0.0)]), &scratch.path().join("off")).await;
     assert_eq!(off.controller.summary().lights_kwh, 0.0);
     assert!(on.controller.summary().lights_kwh > 0.0);
+    // What EnergyPlus itself says of the light: the lamps' visible output
+    // goes to zero, and the daylight at the desk does not depend on them.
+    let visible = |name: &str| -> f64 {
+        octopus_building_tests::eso_series(&scratch.path().join(name).join("eplusout.eso"), "Lights Visible Radiation Heating Energy").iter().sum()
+    };
+    assert_eq!(visible("off"), 0.0);
+    assert!(visible("on") > 1e6, "{} J of visible light with the lights on", visible("on"));
+    let (day_on, day_off) = (mean(&on, Sensor::DaylightIlluminance), mean(&off, Sensor::DaylightIlluminance));
+    assert!((day_on - day_off).abs() <= 0.01 * day_on.max(1e-9), "daylight {day_on} lux on vs {day_off} lux off");
     let (lux_on, lux_off) = (on.controller.summary().illuminance.mean, off.controller.summary().illuminance.mean);
     assert!(lux_off < lux_on, "illuminance {lux_off} lux off vs {lux_on} lux on");
 }
