@@ -2,7 +2,7 @@
 //! greedy evaluation from the checkpoint, and a killed run resumed with its
 //! counters intact. These fail, never skip, when EnergyPlus is missing.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use octopus::agent::{self, Kind, TrainRequest, TrainingEntry};
@@ -87,7 +87,13 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
     let state_file = out.join("checkpoint").join("state.json");
-    let run = tokio::spawn(agent::train(request(Kind::Bdq, 4, &out, false)));
+    // Episode folders are kept, so that a re-run episode would show.
+    let keeping = |resume| {
+        let mut request = request(Kind::Bdq, 4, &out, resume);
+        request.config.training.keep_episode_output = true;
+        request
+    };
+    let run = tokio::spawn(agent::train(keeping(false)));
     // Kill it (drop the task, EnergyPlus with it) once one episode is saved.
     let mut waited = Duration::ZERO;
     while !state_file.exists() {
@@ -99,11 +105,23 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let _ = run.await;
     let (_, saved) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert!(saved.episodes >= 1 && saved.episodes < 4, "killed after {} episodes", saved.episodes);
+    let kept = saved.episodes as usize;
+    let csv_before = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let rows_before: Vec<&str> = csv_before.lines().take(1 + kept).collect();
+    let finished = |episode: usize| {
+        std::fs::metadata(out.join("episodes").join(format!("{episode:04}")).join("eplusout.err")).unwrap().modified().unwrap()
+    };
+    let finished_before: Vec<_> = (0..kept).map(finished).collect();
 
-    let resumed = agent::train(request(Kind::Bdq, 4, &out, true)).await.expect("the run resumes");
+    let resumed = agent::train(keeping(true)).await.expect("the run resumes");
     assert_eq!(resumed.episodes, 4);
     assert_eq!(resumed.env_steps, 4 * 96, "the step counter went on from the checkpoint");
     assert_eq!(csv_episodes(&out), ["0", "1", "2", "3"], "one row per episode, none lost or doubled");
+    let csv_after = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let rows_after: Vec<&str> = csv_after.lines().take(1 + kept).collect();
+    assert_eq!(rows_after, rows_before, "the saved episodes' rows are byte for byte as they were");
+    let finished_after: Vec<_> = (0..kept).map(finished).collect();
+    assert_eq!(finished_after, finished_before, "the saved episodes did not run again");
 
     let again = agent::train(request(Kind::Bdq, 4, &out, false)).await;
     assert!(again.is_err(), "a new run refuses a folder that holds one");
@@ -141,4 +159,58 @@ async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checke
     let resumed = agent::train(request(Kind::DdqnHvac, 3, &out, true)).await;
     let error = format!("{:#}", resumed.unwrap_err());
     assert!(error.contains("the configuration asks for [outdoor_temperature"), "{error}");
+}
+
+/// Kills the EnergyPlus of `dir` (its command line names the folder) in
+/// the middle of a three-day episode: once its time-step output has grown to
+/// about half of the 94 kB the three days write.
+async fn kill_energyplus_midway(dir: PathBuf) {
+    let eso = dir.join("eplusout.eso");
+    let mut waited = Duration::ZERO;
+    while std::fs::metadata(&eso).map(|m| m.len()).unwrap_or(0) < 45_000 {
+        assert!(waited < Duration::from_secs(60), "episode 0 never got going");
+        tokio::time::sleep(Duration::from_millis(2)).await;
+        waited += Duration::from_millis(2);
+    }
+    let status = std::process::Command::new("pkill").args(["-KILL", "-f", dir.to_str().unwrap()]).status().unwrap();
+    assert!(status.success(), "pkill found the EnergyPlus of {}", dir.display());
+}
+
+#[tokio::test]
+async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("killed");
+    let mut request = request(Kind::DdqnHvac, 2, &out, false);
+    request.config.training.periods = vec!["1/9-1/11".into()];
+    request.config.training.save_replay = true;
+    let killer = tokio::spawn(kill_energyplus_midway(out.join("episodes").join("0000")));
+    let trained = agent::train(request).await.expect("training goes on after the kill");
+    killer.await.expect("EnergyPlus was killed mid-episode");
+    assert_eq!(trained.episodes, 2);
+    assert_eq!(csv_episodes(&out), ["0", "1"], "one row per finished episode");
+    let partial = trained.env_steps - 2 * 3 * 96;
+    assert!(partial > 0 && partial < 3 * 96, "the killed attempt's {partial} whole transitions are kept and counted");
+    let (agent, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!(state.env_steps, trained.env_steps);
+    assert_eq!(agent.replay.len() as u64, state.env_steps, "every counted transition is in the buffer, no other");
+    assert!(!out.join("episodes").join("0000").exists(), "episode output is not kept by default");
+}
+
+#[tokio::test]
+async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("fatal");
+    // A weather file EnergyPlus refuses: the first record's month is 13.
+    let text = std::fs::read_to_string(repo_root().join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")).unwrap();
+    let broken = scratch.path().join("broken.epw");
+    std::fs::write(&broken, text.replacen("\n1986,1,1,1,", "\n1986,13,1,1,", 1)).unwrap();
+    let mut request = request(Kind::DdqnHvac, 2, &out, false);
+    request.config.training.weathers = vec!["chicago".into(), broken.to_string_lossy().into_owned()];
+    request.config.training.weather_variation.sigma = 0.0;
+    let error = format!("{:#}", agent::train(request).await.expect_err("episode 1 cannot run"));
+    assert!(error.contains("episode 1 failed twice"), "{error}");
+    assert!(error.contains("**  Fatal  ** Program terminates") && error.contains("Invalid Date, Year=1986, Month=13"), "{error}");
+    assert_eq!(csv_episodes(&out), ["0"], "the finished episode's row stays");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!(state.episodes, 1, "the last checkpoint stays");
 }

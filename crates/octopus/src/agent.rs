@@ -34,6 +34,10 @@ pub struct TrainingEntry {
     pub history: usize,
     /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
     pub branches: Vec<String>,
+    /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
+    /// January) under episodes/; by default it is removed once the episode's
+    /// row is written.
+    pub keep_episode_output: bool,
     /// The state items, by name: the paper's fifteen sensor roles, and any
     /// of occupants, occupied, hour_sin, hour_cos, weekday,
     /// outdoor_temperature_next_hour.
@@ -103,6 +107,7 @@ impl Default for TrainingEntry {
             save_replay: false,
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
+            keep_episode_output: false,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
             weather_variation: VariationEntry::default(),
         }
@@ -288,44 +293,71 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
         // Seeds below HELD_OUT_SEEDS_FROM: the episode number is the seed.
         let weather_seed = variation.map(|_| done);
-        let prepared = prepare(
-            Simulation {
-                config: ConfigFile { controller: None, ..config.clone() },
-                model: model.clone(),
-                weather: weather.clone(),
-                weather_variation: variation.map(|v| (v, done)),
-                period: Some(period),
-                dir: out.join("episodes").join(format!("{done:04}")),
-                energyplus: None,
-                record: None,
-                connect_timeout_s: None,
-                read_timeout_s: None,
-            },
-            None,
-        )
-        .await?;
-        let steps_bar = bars.add(ProgressBar::new(prepared.period.steps()));
-        steps_bar.set_style(
-            ProgressStyle::with_template("  episode {prefix} {bar:30} {pos}/{len} steps").expect("a valid template"),
-        );
-        steps_bar.set_prefix(done.to_string());
-        let bar = steps_bar.clone();
-        policy.on_step(move |steps| bar.set_position(steps));
-        policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
-        policy.set_forecast(Some(prepared.forecast.clone()));
-        let started = Instant::now();
-        let mut controller = BuildingController::new(prepared.setup()?, policy);
-        let result = execute(&prepared, &mut controller).await;
-        let summary = controller.summary();
-        policy = controller.into_policy();
-        policy.end_of_episode();
-        steps_bar.finish_and_clear();
-        if weather_seed.is_some() {
-            let _ = std::fs::remove_file(&prepared.weather);
+        let dir = out.join("episodes").join(format!("{done:04}"));
+        // An episode whose EnergyPlus dies or fails is retried once on a
+        // fresh folder. The transitions it stored stay in the replay buffer:
+        // each is whole (stored only once its next state arrived), and the
+        // step counter counts them. Its statistics are dropped with it.
+        let mut attempt = 1;
+        let (prepared, summary, report, started) = loop {
+            remove_leftover(&dir)?;
+            let prepared = prepare(
+                Simulation {
+                    config: ConfigFile { controller: None, ..config.clone() },
+                    model: model.clone(),
+                    weather: weather.clone(),
+                    weather_variation: variation.map(|v| (v, done)),
+                    period: Some(period.clone()),
+                    dir: dir.clone(),
+                    energyplus: None,
+                    record: None,
+                    connect_timeout_s: None,
+                    read_timeout_s: None,
+                },
+                None,
+            )
+            .await?;
+            let steps_bar = bars.add(ProgressBar::new(prepared.period.steps()));
+            steps_bar.set_style(
+                ProgressStyle::with_template("  episode {prefix} {bar:30} {pos}/{len} steps")
+                    .expect("a valid template"),
+            );
+            steps_bar.set_prefix(done.to_string());
+            let bar = steps_bar.clone();
+            policy.on_step(move |steps| bar.set_position(steps));
+            policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
+            policy.set_forecast(Some(prepared.forecast.clone()));
+            let started = Instant::now();
+            let mut controller = BuildingController::new(prepared.setup()?, policy);
+            let result = execute(&prepared, &mut controller).await;
+            let summary = controller.summary();
+            policy = controller.into_policy();
+            policy.end_of_episode();
+            steps_bar.finish_and_clear();
+            if weather_seed.is_some() {
+                let _ = std::fs::remove_file(&prepared.weather);
+            }
+            match result {
+                Ok(report) => break (prepared, summary, report, started),
+                Err(error) if attempt == 1 => {
+                    let _ = policy.take_stats();
+                    bars.suspend(|| {
+                        tracing::warn!("episode {done} failed; retrying it once on a fresh folder: {error:#}");
+                        eprintln!("octopus train: episode {done} failed, retrying it once: {error:#}");
+                    });
+                    attempt += 1;
+                }
+                Err(error) => {
+                    return Err(error.context(format!(
+                        "episode {done} failed twice; the last checkpoint stays in {}",
+                        checkpoint_dir.display()
+                    )))
+                }
+            }
+        };
+        if !training.keep_episode_output {
+            remove_leftover(&dir)?;
         }
-        let report = result.with_context(|| {
-            format!("episode {done} failed; the last checkpoint stays in {}", checkpoint_dir.display())
-        })?;
         let stats = policy.take_stats();
         let wall = started.elapsed().as_secs_f64();
         let learner = stats.learner_time.as_secs_f64();
@@ -437,6 +469,17 @@ fn append_csv(path: &Path, row: &str) -> Result<()> {
     writeln!(file, "{row}")?;
     file.sync_data()?;
     Ok(())
+}
+
+/// Removes an episode folder left by an interrupted or failed attempt (or a
+/// finished episode whose output is not kept): it is ours, under the run's
+/// episodes/, and EnergyPlus needs an empty one.
+fn remove_leftover(dir: &Path) -> Result<()> {
+    match std::fs::remove_dir_all(dir) {
+        Ok(()) => Ok(()),
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(error) => Err(error).with_context(|| format!("cannot remove {}", dir.display())),
+    }
 }
 
 /// A resumed run keeps the rows of the checkpointed episodes and drops those
