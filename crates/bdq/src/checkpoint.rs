@@ -65,11 +65,48 @@ fn io<'a>(what: &'static str, path: &'a Path) -> impl FnOnce(io::Error) -> Check
 }
 
 pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay: bool) -> Result<(), CheckpointError> {
+    save_with(dir, agent, state, with_replay, write_synced)
+}
+
+/// Writes a file and flushes it to the disk, so that a checkpoint moved
+/// into place is one that is there.
+fn write_synced(path: &Path, bytes: &[u8]) -> io::Result<()> {
+    use std::io::Write as _;
+    let mut file = fs::File::create(path)?;
+    file.write_all(bytes)?;
+    file.sync_all()
+}
+
+/// [`save`] with the writer of its JSON files given, so that tests can make
+/// the disk fill up half-way.
+fn save_with(
+    dir: &Path,
+    agent: &mut Agent,
+    state: &CheckpointState,
+    with_replay: bool,
+    write: impl Fn(&Path, &[u8]) -> io::Result<()>,
+) -> Result<(), CheckpointError> {
     let staging = dir.with_extension("partial");
-    if staging.exists() {
-        fs::remove_dir_all(&staging).map_err(io("cannot clear", &staging))?;
+    let result = stage(&staging, agent, state, with_replay, write);
+    if result.is_err() {
+        // Whatever was staged goes; the checkpoint in place stays as it was.
+        let _ = fs::remove_dir_all(&staging);
     }
-    fs::create_dir_all(&staging).map_err(io("cannot create", &staging))?;
+    result?;
+    replace(dir, &staging)
+}
+
+fn stage(
+    staging: &Path,
+    agent: &mut Agent,
+    state: &CheckpointState,
+    with_replay: bool,
+    write: impl Fn(&Path, &[u8]) -> io::Result<()>,
+) -> Result<(), CheckpointError> {
+    if staging.exists() {
+        fs::remove_dir_all(staging).map_err(io("cannot clear", staging))?;
+    }
+    fs::create_dir_all(staging).map_err(io("cannot create", staging))?;
     let (online, target, adam) = agent.stores_mut();
     for (store, file) in [(&*online, ONLINE), (&*target, TARGET), (&*adam, ADAM)] {
         let path = staging.join(file);
@@ -77,7 +114,7 @@ pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay:
     }
     let path = staging.join(STATE);
     let text = serde_json::to_string_pretty(state).expect("the checkpoint state serialises");
-    fs::write(&path, text).map_err(io("cannot write", &path))?;
+    write(&path, text.as_bytes()).map_err(io("cannot write", &path))?;
     if with_replay {
         let path = staging.join(REPLAY);
         let mut text = String::new();
@@ -85,8 +122,14 @@ pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay:
             text.push_str(&serde_json::to_string(transition).expect("a transition serialises"));
             text.push('\n');
         }
-        fs::write(&path, text).map_err(io("cannot write", &path))?;
+        write(&path, text.as_bytes()).map_err(io("cannot write", &path))?;
     }
+    Ok(())
+}
+
+/// Moves the staged checkpoint into place: the old one aside first, so that
+/// at every moment one whole checkpoint is at `dir` or at `dir.old`.
+fn replace(dir: &Path, staging: &Path) -> Result<(), CheckpointError> {
     let old = dir.with_extension("old");
     if dir.exists() {
         if old.exists() {
@@ -94,15 +137,19 @@ pub fn save(dir: &Path, agent: &mut Agent, state: &CheckpointState, with_replay:
         }
         fs::rename(dir, &old).map_err(io("cannot move aside", dir))?;
     }
-    fs::rename(&staging, dir).map_err(io("cannot move into place", dir))?;
+    fs::rename(staging, dir).map_err(io("cannot move into place", dir))?;
     if old.exists() {
         fs::remove_dir_all(&old).map_err(io("cannot remove", &old))?;
     }
     Ok(())
 }
 
-/// Reads a checkpoint back into a new agent, replay buffer included when saved.
+/// Reads a checkpoint back into a new agent, replay buffer included when
+/// saved. A save stopped between its two renames left the previous
+/// checkpoint at `dir.old`: that one is read then.
 pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
+    let old = dir.with_extension("old");
+    let dir = if !dir.exists() && old.join(STATE).exists() { old.as_path() } else { dir };
     let path = dir.join(STATE);
     let text = fs::read_to_string(&path).map_err(|source| CheckpointError::Io {
         what: "cannot read",
@@ -215,6 +262,49 @@ mod tests {
         let saved_moments = moments(&mut agent);
         assert!(saved_moments.iter().any(|(_, m)| m.iter().any(|x| *x != 0.0)), "Adam has moved");
         assert_eq!(moments(&mut loaded), saved_moments, "Adam's moments survive the round trip");
+    }
+
+    #[test]
+    fn a_full_disk_while_saving_leaves_the_previous_checkpoint_whole() {
+        let mut agent = Agent::new(3, &[5, 4], Exploration::Gaussian, small()).unwrap();
+        let state = |episodes| CheckpointState {
+            kind: "bdq".into(),
+            hyperparameters: small(),
+            exploration: Exploration::Gaussian,
+            state_size: 3,
+            branch_sizes: vec![5, 4],
+            branches: vec!["hvac".into(), "lighting".into()],
+            history: 0,
+            state_items: vec!["outdoor_temperature".into()],
+            env_steps: 0,
+            learn_steps: 0,
+            episodes,
+            optimizer_steps: 0,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("checkpoint");
+        save(&path, &mut agent, &state(5), true).unwrap();
+        let probe = [0.2, 0.4, 0.6];
+        let greedy = agent.greedy(&probe);
+        // The next save's disk fills up half-way, on each of its JSON files.
+        for full in [STATE, REPLAY] {
+            let disk_full = |file: &Path, bytes: &[u8]| {
+                if file.ends_with(full) {
+                    Err(io::Error::new(io::ErrorKind::StorageFull, "No space left on device"))
+                } else {
+                    write_synced(file, bytes)
+                }
+            };
+            let error = save_with(&path, &mut agent, &state(10), true, disk_full).unwrap_err().to_string();
+            assert!(error.starts_with("cannot write") && error.contains(full), "{error}");
+            let (loaded, loaded_state) = load(&path).unwrap();
+            assert_eq!(loaded_state.episodes, 5, "the previous checkpoint is the one in place");
+            assert_eq!(loaded.greedy(&probe), greedy);
+            assert!(!path.with_extension("partial").exists(), "nothing half-written is left");
+        }
+        // A save stopped between its renames left the previous one aside.
+        std::fs::rename(&path, path.with_extension("old")).unwrap();
+        assert_eq!(load(&path).unwrap().1.episodes, 5);
     }
 
     #[test]
