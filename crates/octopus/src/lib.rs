@@ -161,6 +161,9 @@ pub struct Common {
     /// Seconds to wait for EnergyPlus to connect.
     #[arg(long)]
     pub connect_timeout: Option<f64>,
+    /// Seconds to wait for EnergyPlus's first message (its warm-up runs before it).
+    #[arg(long)]
+    pub first_message_timeout: Option<f64>,
     /// Seconds to wait for each message after the first.
     #[arg(long)]
     pub read_timeout: Option<f64>,
@@ -191,6 +194,10 @@ pub struct RunArgs {
 pub struct ServeArgs {
     #[command(flatten)]
     pub common: Common,
+    /// The weather to name in the printed EnergyPlus command: chicago
+    /// (default), merced, tucson, or an EPW file.
+    #[arg(long)]
+    pub weather: Option<String>,
     /// The folder (new or empty) to start EnergyPlus in.
     #[arg(long)]
     pub workdir: PathBuf,
@@ -220,7 +227,7 @@ struct Resolved {
 }
 
 fn resolve(common: &Common) -> Result<Resolved> {
-    let config = match &common.config {
+    let mut config = match &common.config {
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
     };
@@ -230,6 +237,9 @@ fn resolve(common: &Common) -> Result<Resolved> {
         .or_else(|| config.model.clone())
         .unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
     let model = load_model(&model_path)?;
+    if let Some(seconds) = common.first_message_timeout {
+        config.timeouts.first_message_s = Some(seconds);
+    }
     let controller = match common.controller.as_deref() {
         Some("rule-based") => ControllerEntry::RuleBased,
         Some("setback") => {
@@ -627,6 +637,21 @@ fn finish<P: Policy>(
     Ok(())
 }
 
+/// A word for `sh`, single-quoted.
+fn shell_quote(word: &str) -> String {
+    format!("'{}'", word.replace('\'', "'\\''"))
+}
+
+/// The command `serve` prints: pasted into a shell, it starts EnergyPlus in
+/// `dir` on `weather`.
+fn serve_command(dir: &Path, weather: &Path) -> String {
+    format!(
+        "cd {} && . ./energyplus-env.sh && energyplus -w {} -d out in.idf",
+        shell_quote(&dir.display().to_string()),
+        shell_quote(&weather.display().to_string())
+    )
+}
+
 async fn serve(args: ServeArgs) -> Result<()> {
     let resolved = resolve(&args.common)?;
     let Resolved { config, model, .. } = &resolved;
@@ -649,22 +674,33 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let dir = prepared.dir.clone();
     let idf = dir.join("in.idf");
     std::fs::write(&idf, copy).with_context(|| format!("cannot write {}", idf.display()))?;
+    let choice = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let (weather, _) = config::weather(&choice, &config::project_root());
+    ensure!(weather.is_file(), "no weather file {} (choose one with --weather)", weather.display());
+    let weather = weather.canonicalize().with_context(|| format!("cannot resolve {}", weather.display()))?;
     let env_file = dir.join("energyplus-env.sh");
+    // The java stand-in first, then the EnergyPlus that Octopus found, so that
+    // the printed command runs the same EnergyPlus `octopus run` would.
+    let mut path = vec![shell_quote(&prepared.bcvtb.bin.display().to_string())];
+    if let Some(folder) = energyplus.as_ref().and_then(|e| e.binary.canonicalize().ok()?.parent().map(Path::to_owned)) {
+        path.push(shell_quote(&folder.display().to_string()));
+    }
     std::fs::write(
         &env_file,
         format!(
-            "# Source this before starting EnergyPlus in {dir}\nexport BCVTB_HOME='{home}'\nexport PATH='{bin}':\"$PATH\"\n",
+            "# Source this before starting EnergyPlus in {dir}\nexport BCVTB_HOME={home}\nexport PATH={path}:\"$PATH\"\n",
             dir = dir.display(),
-            home = prepared.bcvtb.home.display(),
-            bin = prepared.bcvtb.bin.display()
+            home = shell_quote(&prepared.bcvtb.home.display().to_string()),
+            path = path.join(":"),
         ),
     )
     .with_context(|| format!("cannot write {}", env_file.display()))?;
     println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
     println!(
-        "octopus: start EnergyPlus in {dir}:\n  cd '{dir}' && . ./energyplus-env.sh && energyplus -w WEATHER.epw -d out in.idf",
+        "octopus: start EnergyPlus in {dir}:\n  {command}",
         dir = dir.display(),
+        command = serve_command(&dir, &weather),
     );
     let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let options =
@@ -683,7 +719,7 @@ async fn serve(args: ServeArgs) -> Result<()> {
     let period_label = format!("{} {CALENDAR_YEAR}", period.name);
     let info = RunInfo {
         model: &model.name,
-        weather: "chosen by the user",
+        weather: "as EnergyPlus was started",
         period: &period_label,
         controller: &label,
         mode: "serve",

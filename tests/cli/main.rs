@@ -1,0 +1,3 @@
+//! The `octopus` binary as a person runs it.
+
+mod serve;
