@@ -91,7 +91,8 @@ fn office_reporting_light(dir: &Path) -> PathBuf {
     let idf = std::fs::read_to_string(root.join("octopus_office.idf")).unwrap()
         + "\nOutput:Variable, Office Lights, Lights Visible Radiation Heating Energy, Timestep;\n";
     std::fs::write(dir.join("lit.idf"), idf).unwrap();
-    let mapping = std::fs::read_to_string(root.join("octopus_office.toml")).unwrap().replace("octopus_office.idf", "lit.idf");
+    let mapping =
+        std::fs::read_to_string(root.join("octopus_office.toml")).unwrap().replace("octopus_office.idf", "lit.idf");
     std::fs::write(dir.join("lit.toml"), mapping).unwrap();
     dir.join("lit.toml")
 }
@@ -107,7 +108,12 @@ async fn lights_at_zero_use_no_energy_and_give_less_light() {
     // What EnergyPlus itself says of the light: the lamps' visible output
     // goes to zero, and the daylight at the desk does not depend on them.
     let visible = |name: &str| -> f64 {
-        octopus_building_tests::eso_series(&scratch.path().join(name).join("eplusout.eso"), "Lights Visible Radiation Heating Energy").iter().sum()
+        octopus_building_tests::eso_series(
+            &scratch.path().join(name).join("eplusout.eso"),
+            "Lights Visible Radiation Heating Energy",
+        )
+        .iter()
+        .sum()
     };
     assert_eq!(visible("off"), 0.0);
     assert!(visible("on") > 1e6, "{} J of visible light with the lights on", visible("on"));
@@ -159,7 +165,8 @@ async fn the_rule_based_controller_runs_the_office_and_fills_every_output_file()
     let args = ["octopus", "run", "--period", WINTER, "--out", dir.to_str().unwrap()];
     octopus::run(octopus::Cli::parse_from(args)).await.unwrap_or_else(|e| panic!("{e:#}"));
 
-    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!((json["steps"].as_u64(), json["exchanges"].as_u64()), (Some(3 * 96), Some(3 * 96 + 1)));
     // 8:00 to 18:00 on three weekdays.
     assert_eq!(json["occupied_steps"].as_u64(), Some(3 * 40));
@@ -270,7 +277,10 @@ struct SlatSwitch {
 }
 
 impl Policy for SlatSwitch {
-    fn act(&mut self, context: &octopus_building::Context<'_>) -> Result<octopus_building::Actuation, octopus_control::ControlError> {
+    fn act(
+        &mut self,
+        context: &octopus_building::Context<'_>,
+    ) -> Result<octopus_building::Actuation, octopus_control::ControlError> {
         let mut actuation = octopus_building::Actuation::default();
         for (role, value) in with(&[("slat_angle", if context.clock >= self.at { 90.0 } else { 180.0 })]) {
             actuation.set(octopus_building::Actuator::from_name(role).unwrap(), value);
@@ -285,7 +295,8 @@ fn office_with_periodic_shading(dir: &Path) -> PathBuf {
     let root = repo_root().join("energyplus_models/octopus_office");
     let idf = std::fs::read_to_string(root.join("octopus_office.idf")).unwrap();
     let shadow = octopus_idf::objects(&idf).unwrap().into_iter().find(|o| o.is("ShadowCalculation")).unwrap();
-    std::fs::write(dir.join("periodic.idf"), format!("{}{}", &idf[..shadow.span.start], &idf[shadow.span.end..])).unwrap();
+    std::fs::write(dir.join("periodic.idf"), format!("{}{}", &idf[..shadow.span.start], &idf[shadow.span.end..]))
+        .unwrap();
     let mapping = std::fs::read_to_string(root.join("octopus_office.toml"))
         .unwrap()
         .replace("idf = \"octopus_office.idf\"", "idf = \"periodic.idf\"");
@@ -355,10 +366,16 @@ async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
                 assert_eq!(angle[&at], 90.0, "{name}: EnergyPlus applied the angle sent for the step to {at}");
                 let (got, want) = (daylight[&at], reference[&at]);
                 if at >= second {
-                    assert!(got > previous + 0.2 * (want - previous).max(0.0) || got >= 0.85 * want, "{name} at {at}: {got} lux, still at the old angle's {previous}");
+                    assert!(
+                        got > previous + 0.2 * (want - previous).max(0.0) || got >= 0.85 * want,
+                        "{name} at {at}: {got} lux, still at the old angle's {previous}"
+                    );
                 }
                 if at >= full_hour {
-                    assert!((got - want).abs() <= 0.15 * want, "{name} at {at}: {got} lux after the switch vs {want} lux at 90°");
+                    assert!(
+                        (got - want).abs() <= 0.15 * want,
+                        "{name} at {at}: {got} lux after the switch vs {want} lux at 90°"
+                    );
                 }
                 previous = got;
                 at += step;

@@ -29,11 +29,13 @@ async fn calibrate_ranks_the_hidden_parameter_values_first() {
     std::fs::write(dir.join("office.toml"), &mapping).unwrap();
 
     // The hidden truth: infiltration 0.08 m³/s, roof insulation 60 mm.
-    let hidden = octopus_idf::with_field(&idf, "ZoneInfiltration:DesignFlowRate", "Office Infiltration", 4, "0.08").unwrap();
+    let hidden =
+        octopus_idf::with_field(&idf, "ZoneInfiltration:DesignFlowRate", "Office Infiltration", 4, "0.08").unwrap();
     let hidden = octopus_idf::with_field(&hidden, "Material", "Roof Insulation 120mm", 2, "0.06").unwrap();
     std::fs::write(dir.join("hidden.idf"), hidden).unwrap();
     std::fs::write(dir.join("hidden.toml"), mapping.replace("office.idf", "hidden.idf")).unwrap();
-    let controller: ControllerEntry = toml::from_str::<BTreeMap<String, ControllerEntry>>(&format!("c = {FIXED}")).unwrap().remove("c").unwrap();
+    let controller: ControllerEntry =
+        toml::from_str::<BTreeMap<String, ControllerEntry>>(&format!("c = {FIXED}")).unwrap().remove("c").unwrap();
     let truth = simulate(
         Simulation {
             config: ConfigFile::default(),
@@ -67,7 +69,12 @@ async fn calibrate_ranks_the_hidden_parameter_values_first() {
     let mut csv = String::from("time,indoor_temperature,energy_kwh\n");
     for (i, (hour, (t, e, n))) in hours.iter().enumerate() {
         let noise = (i as f64 * 12.9898).sin();
-        csv.push_str(&format!("{},{},{}\n", hour.format("%Y-%m-%d %H:%M"), t / n + 0.2 * noise, e * (1.0 + 0.03 * noise)));
+        csv.push_str(&format!(
+            "{},{},{}\n",
+            hour.format("%Y-%m-%d %H:%M"),
+            t / n + 0.2 * noise,
+            e * (1.0 + 0.03 * noise)
+        ));
     }
     assert_eq!(hours.len(), 7 * 24);
     std::fs::write(dir.join("measured.csv"), csv).unwrap();
@@ -85,9 +92,10 @@ async fn calibrate_ranks_the_hidden_parameter_values_first() {
     )
     .unwrap();
     let out = dir.join("calibrated");
-    let calibrated = calibrate(CalibrateRequest { file: dir.join("calibration.toml"), out: out.clone(), jobs: 2, progress: false })
-        .await
-        .expect("calibrate runs the grid");
+    let calibrated =
+        calibrate(CalibrateRequest { file: dir.join("calibration.toml"), out: out.clone(), jobs: 2, progress: false })
+            .await
+            .expect("calibrate runs the grid");
     assert_eq!((calibrated.points, calibrated.failed), (9, 3));
     assert_eq!(
         calibrated.best,
@@ -98,13 +106,24 @@ async fn calibrate_ranks_the_hidden_parameter_values_first() {
     assert_eq!(rows.len(), 10, "a header and one line a point:\n{ranking}");
     assert_eq!(
         rows[0][..7],
-        ["rank", "\"infiltration\"", "\"roof insulation\"", "\"hourly temperature CV(RMSE) %\"", "\"hourly temperature CV(RMSE) % ratio\"", "\"hourly energy CV(RMSE) %\"", "\"hourly energy CV(RMSE) % ratio\""]
+        [
+            "rank",
+            "\"infiltration\"",
+            "\"roof insulation\"",
+            "\"hourly temperature CV(RMSE) %\"",
+            "\"hourly temperature CV(RMSE) % ratio\"",
+            "\"hourly energy CV(RMSE) %\"",
+            "\"hourly energy CV(RMSE) % ratio\""
+        ]
     );
     assert_eq!(rows[1][..3], ["1", "\"0.08\"", "\"0.06\""]);
     assert_eq!(rows[1][7], "0", "the hidden values meet Guideline 14's hourly limits: {ranking}");
     let ratio = |row: &[&str], column: usize| row[column].parse::<f64>().unwrap();
     assert!(ratio(&rows[1], 4) < 0.1 && ratio(&rows[1], 6) < 0.2, "{ranking}");
-    assert!(rows[7..].iter().all(|row| row[1] == "\"not-a-number\"" && row.last().unwrap().contains("Fatal")), "{ranking}");
+    assert!(
+        rows[7..].iter().all(|row| row[1] == "\"not-a-number\"" && row.last().unwrap().contains("Fatal")),
+        "{ranking}"
+    );
     let best = std::fs::read_to_string(out.join("best.idf")).unwrap();
     let objects = octopus_idf::objects(&best).unwrap();
     let infiltration = objects.iter().find(|o| o.is("ZoneInfiltration:DesignFlowRate")).unwrap();

@@ -23,6 +23,8 @@ pub fn eso_series(eso: &Path, name: &str) -> Vec<f64> {
         })
         .unwrap_or_else(|| panic!("no variable like {name:?} in {}", eso.display()));
     data.lines()
-        .filter_map(|line| line.split_once(',').filter(|(head, _)| *head == id).map(|(_, value)| value.trim().parse().unwrap()))
+        .filter_map(|line| {
+            line.split_once(',').filter(|(head, _)| *head == id).map(|(_, value)| value.trim().parse().unwrap())
+        })
         .collect()
 }

@@ -5,8 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use octopus::agent::{self, Kind, TrainRequest, TrainingEntry};
+use octopus::agent::{self, Kind};
+use octopus::config::TrainingEntry;
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
+use octopus::train::{self, TrainRequest};
 use octopus::{simulate, Simulation};
 use octopus_bdq::checkpoint;
 use octopus_building_tests::repo_root;
@@ -49,7 +51,7 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
     let scratch = tempfile::tempdir().unwrap();
     for kind in [Kind::Bdq, Kind::DdqnHvac] {
         let out = scratch.path().join(kind.name());
-        let trained = agent::train(request(kind, 2, &out, false)).await.expect("training runs");
+        let trained = train::train(request(kind, 2, &out, false)).await.expect("training runs");
         assert_eq!(trained.episodes, 2);
         assert_eq!(trained.env_steps, 2 * 96);
         assert!(trained.learn_steps > 0);
@@ -93,7 +95,7 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
         request.config.training.keep_episode_output = true;
         request
     };
-    let run = tokio::spawn(agent::train(keeping(false)));
+    let run = tokio::spawn(train::train(keeping(false)));
     // Kill it (drop the task, EnergyPlus with it) once one episode is saved.
     let mut waited = Duration::ZERO;
     while !state_file.exists() {
@@ -109,11 +111,14 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let csv_before = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     let rows_before: Vec<&str> = csv_before.lines().take(1 + kept).collect();
     let finished = |episode: usize| {
-        std::fs::metadata(out.join("episodes").join(format!("{episode:04}")).join("eplusout.err")).unwrap().modified().unwrap()
+        std::fs::metadata(out.join("episodes").join(format!("{episode:04}")).join("eplusout.err"))
+            .unwrap()
+            .modified()
+            .unwrap()
     };
     let finished_before: Vec<_> = (0..kept).map(finished).collect();
 
-    let resumed = agent::train(keeping(true)).await.expect("the run resumes");
+    let resumed = train::train(keeping(true)).await.expect("the run resumes");
     assert_eq!(resumed.episodes, 4);
     assert_eq!(resumed.env_steps, 4 * 96, "the step counter went on from the checkpoint");
     assert_eq!(csv_episodes(&out), ["0", "1", "2", "3"], "one row per episode, none lost or doubled");
@@ -123,7 +128,7 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let finished_after: Vec<_> = (0..kept).map(finished).collect();
     assert_eq!(finished_after, finished_before, "the saved episodes did not run again");
 
-    let again = agent::train(request(Kind::Bdq, 4, &out, false)).await;
+    let again = train::train(request(Kind::Bdq, 4, &out, false)).await;
     assert!(again.is_err(), "a new run refuses a folder that holds one");
 }
 
@@ -134,7 +139,7 @@ async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checke
     let mut config = tiny();
     let extra = ["occupied", "hour_sin", "hour_cos", "weekday", "outdoor_temperature_next_hour"];
     config.training.state.extend(extra.map(String::from));
-    agent::train(TrainRequest { config, ..request(Kind::DdqnHvac, 2, &out, false) }).await.expect("training runs");
+    train::train(TrainRequest { config, ..request(Kind::DdqnHvac, 2, &out, false) }).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert_eq!(state.state_items.len(), 20);
     assert_eq!(state.state_items[15..], extra);
@@ -156,7 +161,7 @@ async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checke
     let error = format!("{:#}", agent::greedy_policy(&out.join("checkpoint"), &zone).unwrap_err());
     assert!(error.contains("state item occupied needs the occupants sensor"), "{error}");
     // ...and a resume whose configuration asks for another state.
-    let resumed = agent::train(request(Kind::DdqnHvac, 3, &out, true)).await;
+    let resumed = train::train(request(Kind::DdqnHvac, 3, &out, true)).await;
     let error = format!("{:#}", resumed.unwrap_err());
     assert!(error.contains("the configuration asks for [outdoor_temperature"), "{error}");
 }
@@ -184,7 +189,7 @@ async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on()
     request.config.training.periods = vec!["1/9-1/11".into()];
     request.config.training.save_replay = true;
     let killer = tokio::spawn(kill_energyplus_midway(out.join("episodes").join("0000")));
-    let trained = agent::train(request).await.expect("training goes on after the kill");
+    let trained = train::train(request).await.expect("training goes on after the kill");
     killer.await.expect("EnergyPlus was killed mid-episode");
     assert_eq!(trained.episodes, 2);
     assert_eq!(csv_episodes(&out), ["0", "1"], "one row per finished episode");
@@ -201,15 +206,19 @@ async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line()
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("fatal");
     // A weather file EnergyPlus refuses: the first record's month is 13.
-    let text = std::fs::read_to_string(repo_root().join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")).unwrap();
+    let text =
+        std::fs::read_to_string(repo_root().join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")).unwrap();
     let broken = scratch.path().join("broken.epw");
     std::fs::write(&broken, text.replacen("\n1986,1,1,1,", "\n1986,13,1,1,", 1)).unwrap();
     let mut request = request(Kind::DdqnHvac, 2, &out, false);
     request.config.training.weathers = vec!["chicago".into(), broken.to_string_lossy().into_owned()];
     request.config.training.weather_variation.sigma = 0.0;
-    let error = format!("{:#}", agent::train(request).await.expect_err("episode 1 cannot run"));
+    let error = format!("{:#}", train::train(request).await.expect_err("episode 1 cannot run"));
     assert!(error.contains("episode 1 failed twice"), "{error}");
-    assert!(error.contains("**  Fatal  ** Program terminates") && error.contains("Invalid Date, Year=1986, Month=13"), "{error}");
+    assert!(
+        error.contains("**  Fatal  ** Program terminates") && error.contains("Invalid Date, Year=1986, Month=13"),
+        "{error}"
+    );
     assert_eq!(csv_episodes(&out), ["0"], "the finished episode's row stays");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert_eq!(state.episodes, 1, "the last checkpoint stays");

@@ -10,14 +10,16 @@ use octopus_weather::{Epw, Field, OrnsteinUhlenbeck, Variation};
 #[tokio::test]
 async fn energyplus_runs_the_varied_weather_file() {
     let scratch = tempfile::tempdir().unwrap();
-    let variation = Variation { temperature: OrnsteinUhlenbeck { sigma: 3.0, mu: 0.0, tau_hours: 12.0 }, solar_spread: 0.0 };
+    let variation =
+        Variation { temperature: OrnsteinUhlenbeck { sigma: 3.0, mu: 0.0, tau_hours: 12.0 }, solar_spread: 0.0 };
     let run = |name: &str, variation: Option<(Variation, u64)>| {
         let dir = scratch.path().join(name);
         async move {
             simulate(
                 Simulation {
                     config: ConfigFile::default(),
-                    model: load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap(),
+                    model: load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml"))
+                        .unwrap(),
                     weather: "chicago".into(),
                     weather_variation: variation,
                     period: Some("1/9-1/10".into()),
@@ -55,13 +57,30 @@ async fn energyplus_runs_the_varied_weather_file() {
             (chrono::Datelike::month(&a.clock), chrono::Datelike::day(&a.clock), hour)
         };
         let file = |epw: &Epw| epw.dry_bulb_at(month, day, ending).unwrap();
-        assert!((a.outputs[index] - file(&original)).abs() < 0.06, "{}: {} vs TMY3 {}", a.clock, a.outputs[index], file(&original));
-        assert!((b.outputs[index] - file(&written)).abs() < 0.06, "{}: {} vs varied {}", b.clock, b.outputs[index], file(&written));
+        assert!(
+            (a.outputs[index] - file(&original)).abs() < 0.06,
+            "{}: {} vs TMY3 {}",
+            a.clock,
+            a.outputs[index],
+            file(&original)
+        );
+        assert!(
+            (b.outputs[index] - file(&written)).abs() < 0.06,
+            "{}: {} vs varied {}",
+            b.clock,
+            b.outputs[index],
+            file(&written)
+        );
         moved += (b.outputs[index] - a.outputs[index]).abs();
         compared += 1;
     }
     assert_eq!(compared, 48);
     assert!(moved / compared as f64 > 0.5, "the noise moved the outdoor temperature by {} °C on average", moved / 48.0);
-    let dew = written.records.iter().zip(&original.records).filter(|(w, o)| w.get(Field::DewPoint).unwrap() != o.get(Field::DewPoint).unwrap()).count();
+    let dew = written
+        .records
+        .iter()
+        .zip(&original.records)
+        .filter(|(w, o)| w.get(Field::DewPoint).unwrap() != o.get(Field::DewPoint).unwrap())
+        .count();
     assert!(dew > 8000, "the dew point moved with the dry bulb in {dew} hours");
 }

@@ -4,8 +4,8 @@
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased, StateEncoder,
-    StateError, StateItem,
+    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased,
+    StateEncoder, StateError, StateItem,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -109,7 +109,8 @@ impl AgentPolicy {
 
 impl Policy for AgentPolicy {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
-        let state: Vec<f32> = self.encoder.push(&context.observation, context.clock).into_iter().map(|v| v as f32).collect();
+        let state: Vec<f32> =
+            self.encoder.push(&context.observation, context.clock).into_iter().map(|v| v as f32).collect();
         if let Some(reward) = context.reward {
             self.stats.steps += 1;
             self.stats.total_reward += reward.reward;

@@ -147,7 +147,12 @@ pub enum StateError {
 }
 
 fn known_items() -> String {
-    Sensor::STATE.iter().map(|s| s.name()).chain(StateItem::EXTRA.iter().map(|(_, n)| *n)).collect::<Vec<_>>().join(", ")
+    Sensor::STATE
+        .iter()
+        .map(|s| s.name())
+        .chain(StateItem::EXTRA.iter().map(|(_, n)| *n))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// State items by name.
@@ -298,7 +303,18 @@ mod tests {
         encoder.set_forecast(Some(HourlyTemperature((0..8760).map(|i| 10.0 + i as f64).collect())));
         let cases = [
             // (clock, occupants, expected: occupants, occupied, sin, cos, weekday, next hour)
-            (at(2, 5, 30), 0.0, [0.0, 0.0, 0.5 * (1.0 + (std::f64::consts::TAU * 5.5 / 24.0).sin()), 0.5 * (1.0 + (std::f64::consts::TAU * 5.5 / 24.0).cos()), 1.0, 0.875]),
+            (
+                at(2, 5, 30),
+                0.0,
+                [
+                    0.0,
+                    0.0,
+                    0.5 * (1.0 + (std::f64::consts::TAU * 5.5 / 24.0).sin()),
+                    0.5 * (1.0 + (std::f64::consts::TAU * 5.5 / 24.0).cos()),
+                    1.0,
+                    0.875,
+                ],
+            ),
             // 1 January 2017 was a Sunday; 19:00 is hour 19 (29 °C).
             (at(1, 18, 0), 5.0, [0.5, 1.0, 0.0, 0.5, 0.0, 0.7375]),
             (at(2, 0, 0), 2.0, [0.2, 1.0, 0.5, 1.0, 1.0, 0.8125]),

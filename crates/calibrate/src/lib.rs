@@ -54,7 +54,12 @@ pub fn grid(parameters: &[Parameter]) -> Vec<Point> {
 }
 
 /// The model text at `point`. `idd` resolves field names.
-pub fn apply(text: &str, parameters: &[Parameter], point: &[usize], idd: Option<&str>) -> Result<String, CalibrateError> {
+pub fn apply(
+    text: &str,
+    parameters: &[Parameter],
+    point: &[usize],
+    idd: Option<&str>,
+) -> Result<String, CalibrateError> {
     let mut text = text.to_owned();
     for (parameter, &value) in parameters.iter().zip(point) {
         let error = |source| CalibrateError::Parameter { name: parameter.name.clone(), source };
@@ -102,7 +107,11 @@ pub const MONTHLY_LIMITS: Limits = Limits { nmbe: 5.0, cvrmse: 15.0 };
 /// with fewer than two values or a zero measured mean.
 pub fn fit(measured: &[f64], simulated: &[f64]) -> Result<Option<Fit>, CalibrateError> {
     if measured.len() != simulated.len() {
-        return Err(CalibrateError::Mismatch(format!("{} measured values, {} simulated", measured.len(), simulated.len())));
+        return Err(CalibrateError::Mismatch(format!(
+            "{} measured values, {} simulated",
+            measured.len(),
+            simulated.len()
+        )));
     }
     let n = measured.len();
     if n < 2 {
@@ -357,14 +366,20 @@ mod tests {
     fn tables_show_values_ratios_and_failures() {
         let parameters = [parameter("clothing", &["0.5", "1.0"])];
         let ranked = vec![
-            Outcome { point: vec![1], result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![] }) },
+            Outcome {
+                point: vec![1],
+                result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![] }),
+            },
             Outcome { point: vec![0], result: Err("EnergyPlus:\n   ** Fatal ** x".into()) },
         ];
         let markdown = table_markdown(&parameters, &ranked);
         assert!(markdown.contains("| 1 | 1.0 | -0.310 (0.12) ✓ | 0 |"), "{markdown}");
         assert!(markdown.contains("| 2 | 0.5 | failed: EnergyPlus: ** Fatal ** x |"), "{markdown}");
         let csv = table_csv(&parameters, &ranked);
-        assert_eq!(csv.lines().next().unwrap(), "rank,\"clothing\",\"PMV mean\",\"PMV mean ratio\",misses,distance,error");
+        assert_eq!(
+            csv.lines().next().unwrap(),
+            "rank,\"clothing\",\"PMV mean\",\"PMV mean ratio\",misses,distance,error"
+        );
         assert_eq!(csv.lines().nth(1).unwrap(), "1,\"1.0\",-0.31,0.12,0,0.0144,");
         assert_eq!(csv.lines().nth(2).unwrap(), "2,\"0.5\",,,,,\"EnergyPlus: ** Fatal ** x\"", "one line a point");
     }

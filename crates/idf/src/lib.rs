@@ -20,7 +20,6 @@ pub use edit::{field_index, idd_fields, with_field, FieldRef};
 pub use octopus_bcvtb::config::Input;
 pub use parse::{objects, Object, SyntaxError};
 
-
 const EXTERNAL_INTERFACE: &str = include_str!("../../../idf/external_interface.idf");
 const EXTERNAL_INTERFACE_SCHEDULE: &str = include_str!("../../../idf/external_interface_schedule.idf");
 const OUTPUT_VARIABLE: &str = include_str!("../../../idf/output_variable.idf");
@@ -88,7 +87,10 @@ pub enum ShadingUpdate {
     /// Every `days` days, at the slat angle of that moment (EnergyPlus's
     /// default: 20 days). `object` says whether the IDF has a
     /// `ShadowCalculation` or relies on the default.
-    Periodic { days: u32, object: bool },
+    Periodic {
+        days: u32,
+        object: bool,
+    },
 }
 
 /// The model's shading update frequency. With `Periodic`, daylight through a

@@ -14,8 +14,9 @@ use octopus_building::{Sensor, StepRecord, Summary};
 use octopus_calibrate::{FieldRef, Fit, Outcome, Parameter, Score, Target, HOURLY_LIMITS, MONTHLY_LIMITS};
 use serde::Deserialize;
 
+use crate::cli::CalibrateArgs;
 use crate::config::{load_model, ConfigFile, ControllerEntry, Model};
-use crate::{simulate, Simulation};
+use crate::simulation::{simulate, Simulation};
 
 /// The calibration file.
 #[derive(Debug, Deserialize)]
@@ -138,10 +139,33 @@ pub struct Calibrated {
     pub markdown: String,
 }
 
+pub async fn command(args: CalibrateArgs) -> Result<()> {
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map(usize::from).unwrap_or(1));
+    let started = std::time::Instant::now();
+    let calibrated = calibrate(CalibrateRequest {
+        file: args.file.clone(),
+        out: args.out.clone(),
+        jobs,
+        progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    })
+    .await?;
+    print!("{}", calibrated.markdown.lines().take(7).collect::<Vec<_>>().join("\n") + "\n");
+    println!(
+        "octopus calibrate: {} points ({} failed) in {:.1} s; best: {}; ranking and best.idf in {}",
+        calibrated.points,
+        calibrated.failed,
+        started.elapsed().as_secs_f64(),
+        calibrated.best.iter().map(|(name, value)| format!("{name} = {value}")).collect::<Vec<_>>().join(", "),
+        args.out.display()
+    );
+    Ok(())
+}
+
 pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     let CalibrateRequest { file, out, jobs, progress } = request;
     let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
-    let spec: CalibrationFile = toml::from_str(&text).with_context(|| format!("invalid calibration file {}", file.display()))?;
+    let spec: CalibrationFile =
+        toml::from_str(&text).with_context(|| format!("invalid calibration file {}", file.display()))?;
     let base = file.parent().unwrap_or(Path::new("."));
     let model = load_model(&base.join(&spec.model))?;
     let idf = std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
@@ -150,7 +174,12 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     let (cases, measured) = match (&spec.measured, spec.cases.is_empty()) {
         (Some(entry), true) => {
             let measured = read_measured(&base.join(&entry.csv))?;
-            let case = Case { label: "measured".into(), weather: weather(base, &entry.weather), period: entry.period.clone(), criteria: vec![] };
+            let case = Case {
+                label: "measured".into(),
+                weather: weather(base, &entry.weather),
+                period: entry.period.clone(),
+                criteria: vec![],
+            };
             (vec![case], Some(measured))
         }
         (None, false) => (spec.cases.iter().map(|c| case(base, c)).collect::<Result<Vec<_>>>()?, None),
@@ -180,7 +209,16 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
 
     let bar = if progress { ProgressBar::new(points.len() as u64) } else { ProgressBar::hidden() };
     bar.set_style(ProgressStyle::with_template("grid {bar:30} {pos}/{len} points {msg}").expect("a valid template"));
-    let shared = Arc::new(Shared { idf, idd, parameters: parameters.clone(), model, cases, measured, controller, out: out.clone() });
+    let shared = Arc::new(Shared {
+        idf,
+        idd,
+        parameters: parameters.clone(),
+        model,
+        cases,
+        measured,
+        controller,
+        out: out.clone(),
+    });
     let limit = Arc::new(tokio::sync::Semaphore::new(jobs.max(1)));
     let mut tasks = tokio::task::JoinSet::new();
     for (index, point) in points.iter().cloned().enumerate() {
@@ -195,7 +233,9 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     while let Some(outcome) = tasks.join_next().await {
         let outcome = outcome.context("a grid point's task panicked")?;
         if let Err(error) = &outcome.result {
-            bar.suspend(|| eprintln!("octopus calibrate: point {:?} failed: {error}", values(&parameters, &outcome.point)));
+            bar.suspend(|| {
+                eprintln!("octopus calibrate: point {:?} failed: {error}", values(&parameters, &outcome.point))
+            });
         }
         outcomes.push(outcome);
         bar.inc(1);
@@ -208,7 +248,10 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     let markdown = octopus_calibrate::table_markdown(&parameters, &ranked);
     write(&out.join("ranking.csv"), &csv)?;
     write(&out.join("ranking.md"), &markdown)?;
-    let best = ranked.first().filter(|o| o.result.is_ok()).with_context(|| format!("every grid point failed; see {}", out.display()))?;
+    let best = ranked
+        .first()
+        .filter(|o| o.result.is_ok())
+        .with_context(|| format!("every grid point failed; see {}", out.display()))?;
     let best_idf = octopus_calibrate::apply(&shared.idf, &parameters, &best.point, shared.idd.as_deref())?;
     write(&out.join("best.idf"), &best_idf)?;
     Ok(Calibrated { points: ranked.len(), failed, best: values(&parameters, &best.point), markdown })
@@ -301,11 +344,13 @@ fn measured_criteria(
     }
     if let Some(temperature) = &measured.temperature {
         ensure!(temperature_index.is_some(), "the model maps no indoor_temperature sensor to compare with");
-        let sim: Vec<f64> = measured.hours.iter().map(|h| simulated(h).map(|(t, _, n)| t / f64::from(n)).unwrap_or(f64::NAN)).collect();
+        let sim: Vec<f64> =
+            measured.hours.iter().map(|h| simulated(h).map(|(t, _, n)| t / f64::from(n)).unwrap_or(f64::NAN)).collect();
         add("hourly temperature", octopus_calibrate::fit(temperature, &sim)?, HOURLY_LIMITS);
     }
     if let Some(energy) = &measured.energy {
-        let sim: Vec<f64> = measured.hours.iter().map(|h| simulated(h).map(|(_, e, _)| e).unwrap_or(f64::NAN)).collect();
+        let sim: Vec<f64> =
+            measured.hours.iter().map(|h| simulated(h).map(|(_, e, _)| e).unwrap_or(f64::NAN)).collect();
         add("hourly energy", octopus_calibrate::fit(energy, &sim)?, HOURLY_LIMITS);
         let mut months: BTreeMap<(i32, u32), (f64, f64)> = BTreeMap::new();
         for ((hour, m), s) in measured.hours.iter().zip(energy).zip(&sim) {
@@ -333,7 +378,8 @@ fn hour_start(clock: NaiveDateTime) -> NaiveDateTime {
 }
 
 fn read_measured(path: &Path) -> Result<Measured> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read measured data {}", path.display()))?;
+    let mut reader =
+        csv::Reader::from_path(path).with_context(|| format!("cannot read measured data {}", path.display()))?;
     let headers = reader.headers()?.clone();
     let column = |name: &str| headers.iter().position(|h| h.trim() == name);
     let time = column("time").with_context(|| format!("{}: no `time` column", path.display()))?;
@@ -343,16 +389,14 @@ fn read_measured(path: &Path) -> Result<Measured> {
         "{}: needs an `indoor_temperature` or an `energy_kwh` column",
         path.display()
     );
-    let mut measured = Measured {
-        temperature: temperature.map(|_| vec![]),
-        energy: energy.map(|_| vec![]),
-        ..Measured::default()
-    };
+    let mut measured =
+        Measured { temperature: temperature.map(|_| vec![]), energy: energy.map(|_| vec![]), ..Measured::default() };
     for (line, row) in reader.records().enumerate() {
         let row = row?;
         let at = |index: usize| row.get(index).unwrap_or("").trim().to_owned();
-        let hour = NaiveDateTime::parse_from_str(&at(time), "%Y-%m-%d %H:%M")
-            .with_context(|| format!("{} row {}: time {:?} is not YYYY-MM-DD HH:MM", path.display(), line + 2, at(time)))?;
+        let hour = NaiveDateTime::parse_from_str(&at(time), "%Y-%m-%d %H:%M").with_context(|| {
+            format!("{} row {}: time {:?} is not YYYY-MM-DD HH:MM", path.display(), line + 2, at(time))
+        })?;
         measured.hours.push(hour);
         for (index, series) in [(temperature, &mut measured.temperature), (energy, &mut measured.energy)] {
             if let (Some(index), Some(series)) = (index, series.as_mut()) {
@@ -418,7 +462,12 @@ fn case(base: &Path, entry: &CaseEntry) -> Result<Case> {
         criteria.push(Criterion { name: name.into(), target: parsed, aim: target.aim, statistic });
     }
     ensure!(!criteria.is_empty(), "case {label} has no target");
-    Ok(Case { label: label.replace(' ', "-"), weather: weather(base, &entry.weather), period: entry.period.clone(), criteria })
+    Ok(Case {
+        label: label.replace(' ', "-"),
+        weather: weather(base, &entry.weather),
+        period: entry.period.clone(),
+        criteria,
+    })
 }
 
 /// A bundled weather name stays a name; a path is relative to the file.
@@ -442,7 +491,12 @@ mod tests {
     #[test]
     fn steps_fall_in_the_hour_they_end_in() {
         let at = |h, m| NaiveDate::from_ymd_opt(2017, 1, 9).unwrap().and_hms_opt(h, m, 0).unwrap();
-        let cases = [(at(0, 15), at(1, 0)), (at(1, 0), at(1, 0)), (at(1, 15), at(2, 0)), (at(23, 45), at(0, 0) + Duration::days(1))];
+        let cases = [
+            (at(0, 15), at(1, 0)),
+            (at(1, 0), at(1, 0)),
+            (at(1, 15), at(2, 0)),
+            (at(23, 45), at(0, 0) + Duration::days(1)),
+        ];
         for (clock, expected) in cases {
             assert_eq!(hour_ending(clock), expected, "{clock}");
         }
@@ -450,10 +504,12 @@ mod tests {
 
     #[test]
     fn a_one_sided_or_empty_target_is_checked() {
-        let entry: CaseEntry = toml::from_str("weather = \"chicago\"\nperiod = \"january\"\npmv_violation = { max = 0.05 }\n").unwrap();
+        let entry: CaseEntry =
+            toml::from_str("weather = \"chicago\"\nperiod = \"january\"\npmv_violation = { max = 0.05 }\n").unwrap();
         let case = case(Path::new("."), &entry).unwrap();
         assert_eq!(case.criteria[0].target, Target::Within { min: 0.0, max: 0.05 });
-        let entry: CaseEntry = toml::from_str("weather = \"chicago\"\nperiod = \"january\"\npmv_mean = { value = -0.28 }\n").unwrap();
+        let entry: CaseEntry =
+            toml::from_str("weather = \"chicago\"\nperiod = \"january\"\npmv_mean = { value = -0.28 }\n").unwrap();
         let error = super::case(Path::new("."), &entry).unwrap_err().to_string();
         assert!(error.contains("needs `value` and a positive `tolerance`"), "{error}");
     }

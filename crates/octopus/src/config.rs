@@ -8,6 +8,7 @@ use std::time::Duration;
 use anyhow::{bail, ensure, Context, Result};
 use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
+use octopus_building::StateItem;
 use octopus_building::{
     Actuation, Actuator, ActuatorWire, ComfortRanges, Input, RewardConfig, RoleMap, Sensor, SensorWire,
 };
@@ -179,7 +180,7 @@ pub struct ConfigFile {
     /// `[agent]`: the agents' hyperparameters (see `octopus_bdq::Hyperparameters`).
     pub agent: Option<octopus_bdq::Hyperparameters>,
     #[serde(default)]
-    pub training: crate::agent::TrainingEntry,
+    pub training: TrainingEntry,
 }
 
 /// `[controller]`: which policy drives the building.
@@ -275,6 +276,115 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
         }
     }
     Ok(config)
+}
+
+pub fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Result<(ConfigFile, Model)> {
+    let config = match config {
+        Some(path) => load_config(path)?,
+        None => ConfigFile::default(),
+    };
+    let model_path = model
+        .map(Path::to_owned)
+        .or_else(|| config.model.clone())
+        .unwrap_or_else(|| project_root().join(DEFAULT_MODEL));
+    let model = load_model(&model_path)?;
+    Ok((config, model))
+}
+
+/// `[training]`: what the episodes run on.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainingEntry {
+    /// Weather per episode, cycled: bundled names or EPW paths.
+    pub weathers: Vec<String>,
+    /// Run period per episode, cycled: months or M/D-M/D.
+    pub periods: Vec<String>,
+    /// Write a checkpoint every this many episodes (and after the last).
+    pub checkpoint_every: u64,
+    /// Save the replay buffer with each checkpoint, so that a resumed run
+    /// learns from the same experience (large: about 1 kB a transition).
+    pub save_replay: bool,
+    /// Earlier steps in the state, besides the current one.
+    pub history: usize,
+    /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
+    pub branches: Vec<String>,
+    /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
+    /// January) under episodes/; by default it is removed once the episode's
+    /// row is written.
+    pub keep_episode_output: bool,
+    /// The state items, by name: the paper's fifteen sensor roles, and any
+    /// of occupants, occupied, hour_sin, hour_cos, weekday,
+    /// outdoor_temperature_next_hour.
+    pub state: Vec<String>,
+    /// `[training.weather_variation]`: each episode's weather is the file's
+    /// with Ornstein–Uhlenbeck noise on the dry bulb, seeded by the episode
+    /// number (`weather_seed` in episodes.csv). Set `sigma = 0` to train on
+    /// the files as they are.
+    pub weather_variation: VariationEntry,
+}
+
+/// Training uses weather seeds below this; evaluation on seeds from here on
+/// is on weather the agent never saw.
+pub const HELD_OUT_SEEDS_FROM: u64 = 1_000_000;
+
+/// `[training.weather_variation]`.
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct VariationEntry {
+    /// Stationary standard deviation of the added noise, °C.
+    pub sigma: f64,
+    /// Its mean, °C (a warmer or colder year).
+    pub mu: f64,
+    /// Its time constant, hours: how long a warm or cold spell lasts.
+    pub tau_hours: f64,
+    /// Solar radiation scaled by one factor per episode in [1 − s, 1 + s].
+    pub solar_spread: f64,
+}
+
+impl Default for VariationEntry {
+    /// Weather-to-weather spells of a day or so, ±1.5 °C: about the spread
+    /// of January means between years in Chicago is larger (several °C),
+    /// so this is a modest variation, not a new climate.
+    fn default() -> VariationEntry {
+        VariationEntry { sigma: 1.5, mu: 0.0, tau_hours: 24.0, solar_spread: 0.0 }
+    }
+}
+
+impl VariationEntry {
+    /// None when it changes nothing.
+    pub fn variation(&self) -> Result<Option<octopus_weather::Variation>> {
+        ensure!(
+            self.sigma >= 0.0 && self.tau_hours > 0.0 && (0.0..1.0).contains(&self.solar_spread) && self.mu.is_finite(),
+            "[training.weather_variation] needs sigma >= 0, tau_hours > 0 and 0 <= solar_spread < 1"
+        );
+        if self.sigma == 0.0 && self.mu == 0.0 && self.solar_spread == 0.0 {
+            return Ok(None);
+        }
+        Ok(Some(octopus_weather::Variation {
+            temperature: octopus_weather::OrnsteinUhlenbeck {
+                sigma: self.sigma,
+                mu: self.mu,
+                tau_hours: self.tau_hours,
+            },
+            solar_spread: self.solar_spread,
+        }))
+    }
+}
+
+impl Default for TrainingEntry {
+    fn default() -> TrainingEntry {
+        TrainingEntry {
+            weathers: vec!["chicago".into()],
+            periods: vec!["january".into()],
+            checkpoint_every: 5,
+            save_replay: false,
+            history: 1,
+            branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
+            keep_episode_output: false,
+            state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
+            weather_variation: VariationEntry::default(),
+        }
+    }
 }
 
 /// The checkout whose bundled models and weather the defaults name:

@@ -216,7 +216,13 @@ mod tests {
     }
 
     fn session() -> SessionSummary {
-        SessionSummary { exchanges: 4, steps: 3, last_time: 2700.0, clamped: 1, wall: std::time::Duration::from_millis(250) }
+        SessionSummary {
+            exchanges: 4,
+            steps: 3,
+            last_time: 2700.0,
+            clamped: 1,
+            wall: std::time::Duration::from_millis(250),
+        }
     }
 
     #[test]
@@ -262,7 +268,10 @@ mod tests {
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines.len(), 2);
         assert!(lines[0].starts_with("model,weather,period,controller,steps,occupied_steps,energy_kwh,"));
-        assert_eq!(lines[1], "office,\"Chicago, IL\",1/9-1/9 2017,rule-based,3,2,1.5,1.25,0.25,-0.25,0.125,0.5,512,3,0,640,20,0,-2.5");
+        assert_eq!(
+            lines[1],
+            "office,\"Chicago, IL\",1/9-1/9 2017,rule-based,3,2,1.5,1.25,0.25,-0.25,0.125,0.5,512,3,0,640,20,0,-2.5"
+        );
 
         let steps = std::fs::read_to_string(dir.path().join("steps.csv")).unwrap();
         let lines: Vec<&str> = steps.lines().collect();

@@ -150,9 +150,11 @@ mod tests {
 
     #[test]
     fn variation_moves_dry_bulb_and_dew_point_together() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw");
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw");
         let epw = Epw::read(&path).unwrap();
-        let variation = Variation { temperature: OrnsteinUhlenbeck { sigma: 2.0, mu: 0.0, tau_hours: 24.0 }, solar_spread: 0.2 };
+        let variation =
+            Variation { temperature: OrnsteinUhlenbeck { sigma: 2.0, mu: 0.0, tau_hours: 24.0 }, solar_spread: 0.2 };
         let varied = variation.apply(&epw, 11);
         let mut moved = 0;
         for (before, after) in epw.records.iter().zip(&varied.records) {

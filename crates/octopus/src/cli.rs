@@ -1,0 +1,186 @@
+//! The command line: what each command takes. Parsed here, turned into the
+//! library crates' plain types by the command modules.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(name = "octopus", version, about = "Co-simulation controller for EnergyPlus buildings")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Spawn EnergyPlus and co-simulate to the end of the run period.
+    Run(RunArgs),
+    /// Prepare DIR and wait for an EnergyPlus that you start in it yourself.
+    Serve(ServeArgs),
+    /// Train an agent (bdq or ddqn-hvac) against EnergyPlus, episode after episode.
+    Train(TrainArgs),
+    /// Run a trained agent greedily and print the same table as `run`.
+    Eval(EvalArgs),
+    /// Run rule-based and trained agents on the same weather and period, side by side.
+    Compare(CompareArgs),
+    /// Calibrate a model: run a grid of parameter values and rank them against a target.
+    Calibrate(CalibrateArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    /// The calibration file (TOML): the model, [[parameter]]s, and [[case]] targets or [measured] data.
+    pub file: PathBuf,
+    /// The output folder (new or empty): ranking.csv, ranking.md, best.idf, points/.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// EnergyPlus processes at once (default one per core).
+    #[arg(long)]
+    pub jobs: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// bdq (all four subsystems) or ddqn-hvac (the setpoint only).
+    #[arg(long, value_parser = ["bdq", "ddqn-hvac"])]
+    pub agent: String,
+    /// A TOML configuration: [agent] hyperparameters, [training] weathers and periods.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Episodes in all (a resumed run counts those already done).
+    #[arg(long)]
+    pub episodes: u64,
+    /// The run's folder: episodes.csv, checkpoint/, one folder per episode.
+    #[arg(long, conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in DIR from its last checkpoint.
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// The building, weather and period an evaluation runs on.
+#[derive(Debug, Args)]
+pub struct Scenario {
+    /// A TOML configuration (model, weather, period, [reward]).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The model description (default the office).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Weather: chicago (default), merced, tucson, or an EPW file.
+    #[arg(long)]
+    pub weather: Option<String>,
+    /// The run period: a month or M/D-M/D; default the IDF's own.
+    #[arg(long)]
+    pub period: Option<String>,
+    /// Vary the weather as training does ([training.weather_variation]),
+    /// with this seed; seeds from 1000000 on are never used in training.
+    #[arg(long)]
+    pub weather_seed: Option<u64>,
+    /// The output folder; default under runs/.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// A checkpoint folder written by `octopus train`.
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    #[command(flatten)]
+    pub scenario: Scenario,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// The BDQ checkpoint.
+    #[arg(long)]
+    pub bdq: Option<PathBuf>,
+    /// The DDQN-HVAC checkpoint.
+    #[arg(long)]
+    pub ddqn: Option<PathBuf>,
+    #[command(flatten)]
+    pub scenario: Scenario,
+}
+
+/// What both modes share: the building, the controller, the limits.
+#[derive(Debug, Args)]
+pub struct Common {
+    /// A run configuration (TOML); command-line flags override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The model description: the IDF and what each exchanged value means.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// The run period: a month (january) or M/D-M/D (1/9-1/13); default the IDF's own.
+    #[arg(long)]
+    pub period: Option<String>,
+    /// Controller: rule-based (default), fixed (with --set), setback (two
+    /// setpoints), or bdq / ddqn-hvac / agent (with --checkpoint).
+    #[arg(long, value_parser = ["rule-based", "fixed", "setback", "bdq", "ddqn-hvac", "agent"])]
+    pub controller: Option<String>,
+    /// A trained agent's checkpoint folder, for --controller bdq.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    /// A fixed actuator value, ROLE=VALUE (heating_setpoint=21.5); repeat for more.
+    #[arg(long = "set", value_name = "ROLE=VALUE")]
+    pub set: Vec<String>,
+    /// The EnergyPlus binary (else $ENERGYPLUS, the project venv, PATH).
+    #[arg(long)]
+    pub energyplus: Option<PathBuf>,
+    /// Seconds to wait for EnergyPlus to connect.
+    #[arg(long)]
+    pub connect_timeout: Option<f64>,
+    /// Seconds to wait for EnergyPlus's first message (its warm-up runs before it).
+    #[arg(long)]
+    pub first_message_timeout: Option<f64>,
+    /// Seconds to wait for each message after the first.
+    #[arg(long)]
+    pub read_timeout: Option<f64>,
+    /// Record every exchanged line to this trace file.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Put time stamps in the trace.
+    #[arg(long, requires = "record")]
+    pub record_timestamps: bool,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// Weather: chicago (default), merced (Travis AFB, the stand-in for the paper's Merced), tucson (hotter and drier), or an EPW file.
+    #[arg(long)]
+    pub weather: Option<String>,
+    /// The run's output folder (new or empty); default runs/<model>-<time>.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    #[command(flatten)]
+    pub common: Common,
+    /// The weather to name in the printed EnergyPlus command: chicago
+    /// (default), merced, tucson, or an EPW file.
+    #[arg(long)]
+    pub weather: Option<String>,
+    /// The folder (new or empty) to start EnergyPlus in.
+    #[arg(long)]
+    pub workdir: PathBuf,
+}

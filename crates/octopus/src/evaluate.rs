@@ -1,0 +1,175 @@
+//! `octopus eval` and `octopus compare`: trained agents run greedily, alone
+//! or beside the rule-based baseline on the same weather and period.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{ensure, Context, Result};
+use octopus_building::Summary;
+
+use crate::cli::{CompareArgs, EvalArgs, Scenario};
+use crate::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, CALENDAR_YEAR, HELD_OUT_SEEDS_FROM};
+use crate::report::RunInfo;
+use crate::run::{default_run_dir, finish};
+use crate::simulation::{simulate, Simulation};
+
+/// A scenario with its defaults filled in.
+struct ScenarioChoice {
+    config: ConfigFile,
+    model: Model,
+    weather: String,
+    weather_variation: Option<(octopus_weather::Variation, u64)>,
+    period: Option<String>,
+}
+
+fn scenario(scenario: &Scenario) -> Result<ScenarioChoice> {
+    let (config, model) = load_config_and_model(scenario.config.as_deref(), scenario.model.as_deref())?;
+    let weather = scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = scenario.period.clone().or_else(|| config.period.clone());
+    let weather_variation = match scenario.weather_seed {
+        None => None,
+        Some(seed) => {
+            if seed < HELD_OUT_SEEDS_FROM {
+                tracing::warn!(
+                    seed,
+                    "weather seeds below {} are training seeds: an agent may have trained on this weather",
+                    HELD_OUT_SEEDS_FROM
+                );
+            }
+            let variation = config.training.weather_variation.variation()?.with_context(|| {
+                "--weather-seed: [training.weather_variation] varies nothing (sigma, mu and solar_spread are 0)"
+            })?;
+            Some((variation, seed))
+        }
+    };
+    Ok(ScenarioChoice { config, model, weather, weather_variation, period })
+}
+
+pub async fn eval_command(args: EvalArgs) -> Result<()> {
+    let ScenarioChoice { config, model, weather, weather_variation, period } = scenario(&args.scenario)?;
+    let model_name = model.name.clone();
+    let outcome = simulate(
+        Simulation {
+            dir: args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{model_name}-eval"))),
+            config,
+            model,
+            weather,
+            weather_variation,
+            period,
+            energyplus: None,
+            record: None,
+            connect_timeout_s: None,
+            read_timeout_s: None,
+        },
+        ControllerEntry::Agent { checkpoint: args.checkpoint.clone() },
+    )
+    .await?;
+    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
+    let info = RunInfo {
+        model: &model_name,
+        weather: &outcome.weather_label,
+        period: &period_label,
+        controller: &outcome.controller_label,
+        mode: "eval",
+        energyplus: Some(outcome.energyplus.version.to_string()),
+        dir: &outcome.dir,
+    };
+    finish(&info, &outcome.controller, &outcome.session, args.json)
+}
+
+pub async fn compare_command(args: CompareArgs) -> Result<()> {
+    let ScenarioChoice { config, model, weather, weather_variation, period } = scenario(&args.scenario)?;
+    let mut agents = Vec::new();
+    if let Some(ddqn) = &args.ddqn {
+        agents.push(("ddqn-hvac", ddqn.clone()));
+    }
+    if let Some(bdq) = &args.bdq {
+        agents.push(("bdq", bdq.clone()));
+    }
+    ensure!(!agents.is_empty(), "compare needs --bdq DIR and/or --ddqn DIR");
+    let out = args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
+    let rows = compare(&config, &model, &weather, weather_variation, period.as_deref(), &agents, &out).await?;
+    print!("{}", comparison_table(&rows));
+    println!("runs in {}", out.display());
+    Ok(())
+}
+
+/// One greedy evaluation run of each controller on the same weather and
+/// period, for `octopus compare`.
+pub async fn compare(
+    config: &ConfigFile,
+    model: &Model,
+    weather: &str,
+    weather_variation: Option<(octopus_weather::Variation, u64)>,
+    period: Option<&str>,
+    agents: &[(&str, PathBuf)],
+    out: &Path,
+) -> Result<Vec<(String, Summary)>> {
+    let mut controllers = vec![("rule-based".to_owned(), ControllerEntry::RuleBased)];
+    for (name, checkpoint) in agents {
+        controllers.push(((*name).to_owned(), ControllerEntry::Agent { checkpoint: checkpoint.clone() }));
+    }
+    let mut rows = Vec::new();
+    for (name, controller) in controllers {
+        let outcome = simulate(
+            Simulation {
+                config: config.clone(),
+                model: model.clone(),
+                weather: weather.to_owned(),
+                weather_variation,
+                period: period.map(str::to_owned),
+                dir: out.join(&name),
+                energyplus: None,
+                record: None,
+                connect_timeout_s: None,
+                read_timeout_s: None,
+            },
+            controller,
+        )
+        .await?;
+        let summary = outcome.controller.summary();
+        let period = format!("{} {}", outcome.period.name, crate::config::CALENDAR_YEAR);
+        let info = crate::report::RunInfo {
+            model: &model.name,
+            weather: &outcome.weather_label,
+            period: &period,
+            controller: &outcome.controller_label,
+            mode: "compare",
+            energyplus: Some(outcome.energyplus.version.to_string()),
+            dir: &outcome.dir,
+        };
+        let roles = &outcome.controller.setup().roles;
+        crate::report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;
+        rows.push((name, summary));
+    }
+    Ok(rows)
+}
+
+/// The comparison table, with energy saved against each baseline.
+pub fn comparison_table(rows: &[(String, Summary)]) -> String {
+    let mut text = format!(
+        "{:<12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9}\n",
+        "controller", "energy kWh", "HVAC kWh", "lights kWh", "PMV viol", "lux viol", "CO2 viol"
+    );
+    for (name, s) in rows {
+        text.push_str(&format!(
+            "{name:<12} {:>10.1} {:>10.1} {:>10.1} {:>8.1}% {:>8.1}% {:>8.1}%\n",
+            s.energy_kwh,
+            s.hvac_kwh,
+            s.lights_kwh,
+            100.0 * s.pmv.violation_rate,
+            100.0 * s.illuminance.violation_rate,
+            100.0 * s.co2.violation_rate
+        ));
+    }
+    for (name, s) in rows.iter().skip(1) {
+        for (baseline, b) in rows.iter().filter(|(other, _)| other != name) {
+            if b.energy_kwh > 0.0 {
+                text.push_str(&format!(
+                    "{name} saves {:.1} % energy vs {baseline}\n",
+                    100.0 * (b.energy_kwh - s.energy_kwh) / b.energy_kwh
+                ));
+            }
+        }
+    }
+    text
+}

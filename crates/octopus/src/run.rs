@@ -1,0 +1,119 @@
+//! `octopus run`: spawn EnergyPlus, co-simulate to the end of the run
+//! period, print and write the table row.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use anyhow::{bail, Context, Result};
+use octopus_building::{BuildingController, Policy};
+use octopus_control::Setback;
+
+use crate::cli::{Common, RunArgs};
+use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model, CALENDAR_YEAR};
+use crate::report::{self, RunInfo};
+use crate::simulation::{simulate, Simulation};
+
+pub(crate) struct Resolved {
+    pub(crate) config: ConfigFile,
+    pub(crate) model: Model,
+    pub(crate) controller: ControllerEntry,
+}
+
+pub(crate) fn resolve(common: &Common) -> Result<Resolved> {
+    let mut config = match &common.config {
+        Some(path) => load_config(path)?,
+        None => ConfigFile::default(),
+    };
+    let model_path = common
+        .model
+        .clone()
+        .or_else(|| config.model.clone())
+        .unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
+    let model = load_model(&model_path)?;
+    if let Some(seconds) = common.first_message_timeout {
+        config.timeouts.first_message_s = Some(seconds);
+    }
+    let controller = match common.controller.as_deref() {
+        Some("rule-based") => ControllerEntry::RuleBased,
+        Some("setback") => {
+            let Setback { occupied, unoccupied, occupied_hours: (start, end) } = Setback::office_default();
+            ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] }
+        }
+        Some("fixed") | None if !common.set.is_empty() => ControllerEntry::Fixed { values: parse_set(&common.set)? },
+        Some("fixed") => bail!("--controller fixed needs --set ROLE=VALUE for the actuators to fix"),
+        Some("bdq" | "ddqn-hvac" | "agent") => match &common.checkpoint {
+            Some(checkpoint) => ControllerEntry::Agent { checkpoint: checkpoint.clone() },
+            None => bail!("--controller {} needs --checkpoint DIR", common.controller.as_deref().unwrap_or("")),
+        },
+        _ => config.controller.clone().unwrap_or(ControllerEntry::RuleBased),
+    };
+    Ok(Resolved { config, model, controller })
+}
+
+fn parse_set(pairs: &[String]) -> Result<BTreeMap<String, f64>> {
+    pairs
+        .iter()
+        .map(|pair| {
+            let (role, value) = pair.split_once('=').with_context(|| format!("--set {pair:?}: expected ROLE=VALUE"))?;
+            let value: f64 =
+                value.trim().parse().with_context(|| format!("--set {pair:?}: {value:?} is not a number"))?;
+            Ok((role.trim().to_owned(), value))
+        })
+        .collect()
+}
+
+pub async fn command(args: RunArgs) -> Result<()> {
+    let Resolved { config, model, controller } = resolve(&args.common)?;
+    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let period = args.common.period.clone().or_else(|| config.period.clone());
+    let model_name = model.name.clone();
+    let outcome = simulate(
+        Simulation {
+            dir: args.out.clone().unwrap_or_else(|| default_run_dir(&model.name)),
+            config,
+            model,
+            weather,
+            weather_variation: None,
+            period,
+            energyplus: args.common.energyplus.clone(),
+            record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
+            connect_timeout_s: args.common.connect_timeout,
+            read_timeout_s: args.common.read_timeout,
+        },
+        controller,
+    )
+    .await?;
+    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
+    let info = RunInfo {
+        model: &model_name,
+        weather: &outcome.weather_label,
+        period: &period_label,
+        controller: &outcome.controller_label,
+        mode: "run",
+        energyplus: Some(outcome.energyplus.version.to_string()),
+        dir: &outcome.dir,
+    };
+    finish(&info, &outcome.controller, &outcome.session, args.common.json)
+}
+
+pub(crate) fn finish<P: Policy>(
+    info: &RunInfo<'_>,
+    controller: &BuildingController<P>,
+    session: &octopus_cosim::SessionSummary,
+    json: bool,
+) -> Result<()> {
+    let summary = controller.summary();
+    report::write(info.dir, info, &summary, session, &controller.setup().roles, controller.records())?;
+    if json {
+        println!("{}", report::summary_json(info, &summary, session));
+    } else {
+        print!("{}", report::table(info, &summary, session));
+    }
+    Ok(())
+}
+
+pub(crate) fn default_run_dir(model: &str) -> PathBuf {
+    let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
+    PathBuf::from("runs").join(format!("{model}-{}-{}", now.as_secs(), std::process::id()))
+}

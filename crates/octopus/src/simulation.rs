@@ -1,0 +1,335 @@
+//! One co-simulation of a building, as every command runs it: the model's
+//! controllable copy, the weather (varied or not), the run period, the
+//! controller, and EnergyPlus spawned on them.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use octopus_building::{
+    BuildingController, BuildingSetup, FixedPolicy, HourlyTemperature, InWireOrder, Policy, RuleBased,
+};
+use octopus_control::Setback;
+use octopus_cosim::energyplus::locate_validator_python;
+use octopus_cosim::{EnergyPlus, ModelInput, RunPlan, Wiring};
+
+use crate::agent;
+use crate::config::{
+    self, fixed_actuation, parse_period, seconds, session_options, ConfigFile, ControllerEntry, Model, Period,
+    CALENDAR_YEAR,
+};
+
+/// Default patience for EnergyPlus to connect: sizing and the first warm-up
+/// day run before it does.
+const DEFAULT_CONNECT_TIMEOUT_S: f64 = 300.0;
+
+pub(crate) fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
+    let schedule_suffix = config
+        .energyplus
+        .schedule_suffix
+        .clone()
+        .unwrap_or_else(|| version.map(|v| v.schedule_suffix()).unwrap_or("_xi_dy_").to_owned());
+    Wiring { spec: model.session_spec(), schedule_suffix }
+}
+
+/// The run period: the one asked for, else the IDF's first `RunPeriod`,
+/// placed in [`CALENDAR_YEAR`].
+fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
+    if let Some(asked) = asked {
+        return parse_period(asked);
+    }
+    let objects = octopus_idf::objects(idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    let period = objects
+        .iter()
+        .find(|o| o.is("RunPeriod"))
+        .with_context(|| format!("{} has no RunPeriod; choose one with --period", model.idf.display()))?;
+    let number = |index: usize| -> Result<u32> {
+        let field = period
+            .field(index)
+            .with_context(|| format!("RunPeriod {} lacks field {}", period.name().unwrap_or(""), index + 1))?;
+        field.parse().with_context(|| format!("RunPeriod field {field:?} is not a number"))
+    };
+    parse_period(&format!("{}/{}-{}/{}", number(1)?, number(2)?, number(4)?, number(5)?))
+}
+
+/// The model's controllable copy (see `octopus_idf::controllable_copy`).
+pub(crate) fn controllable_model(
+    model: &Model,
+    period: Option<&str>,
+    energyplus: Option<&EnergyPlus>,
+) -> Result<(String, Period)> {
+    let text =
+        std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
+    let period = run_period(model, &text, period)?;
+    let dictionary = match energyplus {
+        Some(energyplus) if model.check_variable_names => {
+            let csv = energyplus
+                .binary
+                .canonicalize()
+                .ok()
+                .and_then(|b| b.parent().map(|d| d.join("SetupOutputVariables.csv")));
+            match csv.and_then(|path| std::fs::read_to_string(path).ok()) {
+                Some(csv) => Some(
+                    octopus_idf::VariableDictionary::from_setup_csv(&csv)
+                        .context("cannot read SetupOutputVariables.csv")?,
+                ),
+                None => {
+                    tracing::warn!(
+                        "no SetupOutputVariables.csv beside EnergyPlus; sensor variable names are not checked"
+                    );
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
+    let actuators: Vec<_> = model
+        .roles
+        .actuators
+        .iter()
+        .map(|a| octopus_idf::Actuator { role: a.role.name().into(), input: a.input.clone(), initial: a.initial })
+        .collect();
+    let observed: Vec<_> = model
+        .roles
+        .sensors
+        .iter()
+        .map(|s| octopus_idf::Observed { role: s.role.name().into(), key: s.key.clone(), variable: s.variable.clone() })
+        .collect();
+    let changes = octopus_idf::Changes {
+        run_period: Some(octopus_idf::RunPeriod {
+            name: period.name.clone(),
+            begin: (chrono::Datelike::month(&period.begin), chrono::Datelike::day(&period.begin)),
+            end: (chrono::Datelike::month(&period.end), chrono::Datelike::day(&period.end)),
+            year: CALENDAR_YEAR,
+        }),
+        north_axis_deg: model.north_axis_deg,
+        shading_every_timestep: slat_needs_timestep_shading(model, &text)?,
+    };
+    let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
+        .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
+    Ok((copy, period))
+}
+
+/// Whether the copy must update shading every time step: the controller
+/// moves the slats, and with periodic updates EnergyPlus would recompute the
+/// daylight through the blind only every few days, at the angle of the day.
+fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
+    if !model.roles.has(octopus_building::Actuator::SlatAngle) {
+        return Ok(false);
+    }
+    let update = octopus_idf::shading_update(text).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    match update {
+        octopus_idf::ShadingUpdate::Timestep => Ok(false),
+        octopus_idf::ShadingUpdate::Periodic { days, object } => {
+            let which =
+                if object { "its ShadowCalculation" } else { "EnergyPlus's default (no ShadowCalculation object)" };
+            tracing::warn!(
+                "{}: {which} updates shading every {days} days, so daylight through the blind would follow \
+                 slat_angle only at those updates; the copy sets ShadowCalculation's update frequency method to \
+                 Timestep (about 25 % slower)",
+                model.idf.display()
+            );
+            Ok(true)
+        }
+    }
+}
+
+/// A fixed controller's values are also the warm-up values: EnergyPlus
+/// settles the building before the first exchange, and a what-if run should
+/// settle at the values it asks about.
+fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
+    if let ControllerEntry::Fixed { values } = controller {
+        let actuation = fixed_actuation(values)?;
+        for wire in &mut model.roles.actuators {
+            if let Some(value) = actuation.get(wire.role) {
+                wire.initial = value.clamp(wire.min, wire.max);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The policy a controller entry names, with its label for reports.
+pub(crate) fn policy(
+    entry: &ControllerEntry,
+    model: &Model,
+    forecast: Option<&HourlyTemperature>,
+) -> Result<(Box<dyn Policy>, String)> {
+    Ok(match entry {
+        ControllerEntry::RuleBased => (Box::new(RuleBased::default()), "rule-based".into()),
+        ControllerEntry::Fixed { values } => {
+            let label = values.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(",");
+            (Box::new(FixedPolicy(fixed_actuation(values)?)), format!("fixed ({label})"))
+        }
+        ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] } => {
+            let setback =
+                Setback { occupied: occupied.clone(), unoccupied: unoccupied.clone(), occupied_hours: (*start, *end) };
+            let layout = model.session_spec().layout();
+            (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
+        }
+        ControllerEntry::Agent { checkpoint } => {
+            let (mut policy, kind) = agent::greedy_policy(checkpoint, model)?;
+            policy.set_forecast(forecast.cloned());
+            (Box::new(policy), format!("{kind} ({})", checkpoint.display()))
+        }
+    })
+}
+
+/// One co-simulation of a building, as `octopus run` does it.
+pub struct Simulation {
+    pub config: ConfigFile,
+    pub model: Model,
+    /// A bundled weather name or an EPW path.
+    pub weather: String,
+    /// This run's variation of the weather file and its seed (training
+    /// episodes, held-out evaluation); None runs the file as it is.
+    pub weather_variation: Option<(octopus_weather::Variation, u64)>,
+    pub period: Option<String>,
+    pub dir: PathBuf,
+    pub energyplus: Option<PathBuf>,
+    pub record: Option<(PathBuf, bool)>,
+    pub connect_timeout_s: Option<f64>,
+    pub read_timeout_s: Option<f64>,
+}
+
+/// What a simulation produced.
+pub struct Outcome<P> {
+    pub controller: BuildingController<P>,
+    pub session: octopus_cosim::SessionSummary,
+    pub dir: PathBuf,
+    pub weather_label: String,
+    pub controller_label: String,
+    pub period: Period,
+    pub energyplus: EnergyPlus,
+}
+
+/// A simulation made ready: EnergyPlus found, the controllable copy written
+/// in memory, the run period fixed.
+pub struct Prepared {
+    pub energyplus: EnergyPlus,
+    python: PathBuf,
+    copy: String,
+    pub period: Period,
+    /// The EPW EnergyPlus runs on (a varied copy beside the run folder when
+    /// the weather is varied).
+    pub weather: PathBuf,
+    pub weather_label: String,
+    /// The weather file's hourly dry bulb, for the one-hour-ahead state item.
+    pub forecast: HourlyTemperature,
+    pub model: Model,
+    pub config: ConfigFile,
+    dir: PathBuf,
+    record: Option<(PathBuf, bool)>,
+    connect_timeout_s: Option<f64>,
+    read_timeout_s: Option<f64>,
+}
+
+impl Prepared {
+    /// What a building controller needs for this run.
+    pub fn setup(&self) -> Result<BuildingSetup> {
+        building_setup(&self.model, &self.config, &self.period)
+    }
+}
+
+/// What a building controller needs of the model, the reward and the period.
+pub(crate) fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Result<BuildingSetup> {
+    Ok(BuildingSetup {
+        roles: model.roles.clone(),
+        reward: config.reward.build()?,
+        design_illuminance_lux: model.design_illuminance_lux,
+        start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+    })
+}
+
+/// Finds EnergyPlus and the validator and writes the model's controllable
+/// copy (in memory), with `warm_up` as the actuators' warm-up values.
+pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) -> Result<Prepared> {
+    let Simulation {
+        config,
+        mut model,
+        weather,
+        weather_variation,
+        period,
+        dir,
+        energyplus,
+        record,
+        connect_timeout_s,
+        read_timeout_s,
+    } = simulation;
+    if let Some(controller) = warm_up {
+        warm_up_at_fixed_values(&mut model, controller)?;
+    }
+    let (mut weather, mut weather_label) = config::weather(&weather, &config::project_root());
+    let mut epw =
+        octopus_weather::Epw::read(&weather).context("cannot read the weather file (choose one with --weather)")?;
+    if let Some((variation, seed)) = weather_variation {
+        epw = variation.apply(&epw, seed);
+        let varied = dir.with_extension("epw");
+        if let Some(parent) = varied.parent() {
+            std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
+        }
+        epw.write(&varied).context("cannot write the varied weather file")?;
+        weather = varied;
+        weather_label = format!("{weather_label}, varied (seed {seed})");
+    }
+    let forecast = HourlyTemperature(epw.dry_bulb());
+    let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
+    let energyplus = EnergyPlus::locate(explicit).await?;
+    tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
+    let python = locate_validator_python().await?;
+    let (copy, period) = controllable_model(&model, period.as_deref(), Some(&energyplus))?;
+    Ok(Prepared {
+        energyplus,
+        python,
+        copy,
+        period,
+        weather,
+        weather_label,
+        forecast,
+        model,
+        config,
+        dir,
+        record,
+        connect_timeout_s,
+        read_timeout_s,
+    })
+}
+
+/// Spawns EnergyPlus on a prepared simulation and runs `controller` to the
+/// end of the run period. The controller stays the caller's, whatever happens.
+pub async fn execute<P: Policy>(
+    prepared: &Prepared,
+    controller: &mut BuildingController<P>,
+) -> Result<octopus_cosim::RunReport> {
+    let config = &prepared.config;
+    let connect = prepared.connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
+    let plan = RunPlan {
+        idf: ModelInput::Copy(prepared.copy.clone()),
+        weather: prepared.weather.clone(),
+        dir: prepared.dir.clone(),
+        wiring: wiring(&prepared.model, config, Some(prepared.energyplus.version)),
+        connect_timeout: seconds(connect, "the connect timeout")?,
+        session: session_options(config.timeouts.first_message_s, prepared.read_timeout_s.or(config.timeouts.read_s))?,
+        record: prepared.record.clone(),
+    };
+    octopus_cosim::energyplus::run_energyplus(&prepared.energyplus, &plan, &prepared.python, controller)
+        .await
+        .with_context(|| format!("run of {} in {}", prepared.model.name, plan.dir.display()))
+}
+
+/// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
+/// controller to the end of the run period.
+pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Result<Outcome<Box<dyn Policy>>> {
+    let prepared = prepare(simulation, Some(&controller)).await?;
+    let (policy, controller_label) = policy(&controller, &prepared.model, Some(&prepared.forecast))?;
+    let mut controller = BuildingController::new(prepared.setup()?, policy);
+    let report = execute(&prepared, &mut controller).await?;
+    Ok(Outcome {
+        controller,
+        session: report.summary,
+        dir: report.dir,
+        weather_label: prepared.weather_label,
+        controller_label,
+        period: prepared.period,
+        energyplus: prepared.energyplus,
+    })
+}

@@ -1,0 +1,349 @@
+//! `octopus train`: an agent against EnergyPlus, episode after episode, with
+//! per-episode weather, a CSV row per episode, atomic checkpoints, resume,
+//! and an episode retried once when its EnergyPlus fails.
+
+use std::fs::OpenOptions;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, ensure, Context, Result};
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use octopus_bdq::checkpoint::{self, CheckpointState};
+use octopus_bdq::policy::shapes;
+use octopus_bdq::{Agent, AgentPolicy};
+use octopus_building::{BuildingController, Policy, Summary};
+
+use crate::agent::{action_config, state_items, Kind};
+use crate::cli::TrainArgs;
+use crate::config::{load_config_and_model, ConfigFile, Model, HELD_OUT_SEEDS_FROM};
+use crate::simulation::{execute, prepare, Simulation};
+
+pub async fn command(args: TrainArgs) -> Result<()> {
+    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    let (out, resume) = match (&args.out, &args.resume) {
+        (Some(out), None) => (out.clone(), false),
+        (None, Some(dir)) => (dir.clone(), true),
+        _ => bail!("give --out DIR for a new run or --resume DIR to continue one"),
+    };
+    let kind = Kind::parse(&args.agent)?;
+    let started = std::time::Instant::now();
+    let trained = train(TrainRequest {
+        kind,
+        config,
+        model,
+        episodes: args.episodes,
+        out: out.clone(),
+        resume,
+        progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+    })
+    .await?;
+    println!(
+        "octopus train: {} episodes of {} ({} steps, {} learner steps) in {:.1} s; checkpoint in {}, episodes in {}",
+        trained.episodes,
+        kind.name(),
+        trained.env_steps,
+        trained.learn_steps,
+        started.elapsed().as_secs_f64(),
+        out.join("checkpoint").display(),
+        out.join("episodes.csv").display()
+    );
+    Ok(())
+}
+
+/// What `octopus train` is asked to do.
+pub struct TrainRequest {
+    pub kind: Kind,
+    pub config: ConfigFile,
+    pub model: Model,
+    pub episodes: u64,
+    /// The run's folder: episodes.csv, checkpoint/, episodes/NNNN/.
+    pub out: PathBuf,
+    /// Continue the run in `out` from its checkpoint.
+    pub resume: bool,
+    pub progress: bool,
+}
+
+/// What a training run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    pub episodes: u64,
+    pub env_steps: u64,
+    pub learn_steps: u64,
+}
+
+const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
+
+pub async fn train(request: TrainRequest) -> Result<Trained> {
+    let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
+    let training = config.training.clone();
+    ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
+    let checkpoint_dir = out.join("checkpoint");
+    let csv_path = out.join("episodes.csv");
+    let branches = kind.branches(&training);
+    let items = state_items(&training.state)?;
+    let (encoder, space) = shapes(&model.roles, action_config(&branches)?, &items, training.history)
+        .with_context(|| format!("[training] state does not fit {}", model.name))?;
+    let state_names: Vec<String> = encoder.items().iter().map(|item| item.name().to_owned()).collect();
+    let variation = training.weather_variation.variation()?;
+    let (agent, mut done) = if resume {
+        let (agent, state) = checkpoint::load(&checkpoint_dir)
+            .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
+        ensure!(
+            state.kind == kind.name(),
+            "the checkpoint in {} is a {} agent, not {}",
+            out.display(),
+            state.kind,
+            kind.name()
+        );
+        ensure!(
+            state.state_items == state_names && state.history == training.history && state.branches == branches,
+            "the checkpoint in {} has state [{}] with history {} and branches {:?}; the configuration asks for [{}] \
+             with history {} and branches {:?}",
+            out.display(),
+            state.state_items.join(", "),
+            state.history,
+            state.branches,
+            state_names.join(", "),
+            training.history,
+            branches
+        );
+        ensure!(
+            variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
+            "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
+        );
+        tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
+        (agent, state.episodes)
+    } else {
+        ensure!(
+            !checkpoint_dir.exists(),
+            "{} already holds a training run; use --resume to continue it",
+            out.display()
+        );
+        std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+        let hp = config.agent.clone().unwrap_or_default();
+        (Agent::new(encoder.len(), &space.sizes(), kind.exploration(), hp)?, 0)
+    };
+    truncate_csv_to(&csv_path, done)?;
+    tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
+    eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
+    eprintln!(
+        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions)",
+        state_names.join(", "),
+        training.history + 1,
+        encoder.len(),
+        space.sizes(),
+        space.joint_size()
+    );
+
+    let bars = MultiProgress::new();
+    if !progress {
+        bars.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let overall = bars.add(ProgressBar::new(episodes));
+    overall.set_style(ProgressStyle::with_template("episodes {bar:30} {pos}/{len} {msg}").expect("a valid template"));
+    overall.set_position(done);
+
+    let seed = agent.hp.seed;
+    let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
+    while done < episodes {
+        let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
+        let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
+        // Seeds below HELD_OUT_SEEDS_FROM: the episode number is the seed.
+        let weather_seed = variation.map(|_| done);
+        let dir = out.join("episodes").join(format!("{done:04}"));
+        // An episode whose EnergyPlus dies or fails is retried once on a
+        // fresh folder. The transitions it stored stay in the replay buffer:
+        // each is whole (stored only once its next state arrived), and the
+        // step counter counts them. Its statistics are dropped with it.
+        let mut attempt = 1;
+        let (prepared, summary, report, started) = loop {
+            remove_leftover(&dir)?;
+            let prepared = prepare(
+                Simulation {
+                    config: ConfigFile { controller: None, ..config.clone() },
+                    model: model.clone(),
+                    weather: weather.clone(),
+                    weather_variation: variation.map(|v| (v, done)),
+                    period: Some(period.clone()),
+                    dir: dir.clone(),
+                    energyplus: None,
+                    record: None,
+                    connect_timeout_s: None,
+                    read_timeout_s: None,
+                },
+                None,
+            )
+            .await?;
+            let steps_bar = bars.add(ProgressBar::new(prepared.period.steps()));
+            steps_bar.set_style(
+                ProgressStyle::with_template("  episode {prefix} {bar:30} {pos}/{len} steps")
+                    .expect("a valid template"),
+            );
+            steps_bar.set_prefix(done.to_string());
+            let bar = steps_bar.clone();
+            policy.on_step(move |steps| bar.set_position(steps));
+            policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
+            policy.set_forecast(Some(prepared.forecast.clone()));
+            let started = Instant::now();
+            let mut controller = BuildingController::new(prepared.setup()?, policy);
+            let result = execute(&prepared, &mut controller).await;
+            let summary = controller.summary();
+            policy = controller.into_policy();
+            policy.end_of_episode();
+            steps_bar.finish_and_clear();
+            if weather_seed.is_some() {
+                let _ = std::fs::remove_file(&prepared.weather);
+            }
+            match result {
+                Ok(report) => break (prepared, summary, report, started),
+                Err(error) if attempt == 1 => {
+                    let _ = policy.take_stats();
+                    bars.suspend(|| {
+                        tracing::warn!("episode {done} failed; retrying it once on a fresh folder: {error:#}");
+                        eprintln!("octopus train: episode {done} failed, retrying it once: {error:#}");
+                    });
+                    attempt += 1;
+                }
+                Err(error) => {
+                    return Err(error.context(format!(
+                        "episode {done} failed twice; the last checkpoint stays in {}",
+                        checkpoint_dir.display()
+                    )))
+                }
+            }
+        };
+        if !training.keep_episode_output {
+            remove_leftover(&dir)?;
+        }
+        let stats = policy.take_stats();
+        let wall = started.elapsed().as_secs_f64();
+        let learner = stats.learner_time.as_secs_f64();
+        let row = episode_row(
+            done,
+            &prepared.weather_label,
+            weather_seed,
+            &prepared.period.name,
+            &summary,
+            stats.total_reward,
+            wall,
+            learner,
+            report.summary.wall.as_secs_f64() - learner,
+            stats.mean_loss,
+        );
+        append_csv(&csv_path, &row)?;
+        done += 1;
+        overall.set_position(done);
+        overall.set_message(format!(
+            "reward {:.1}, {:.0} kWh, PMV violation {:.0} %",
+            stats.total_reward,
+            summary.energy_kwh,
+            100.0 * summary.pmv.violation_rate
+        ));
+        if done % training.checkpoint_every.max(1) == 0 || done == episodes {
+            save_checkpoint(
+                &checkpoint_dir,
+                &mut policy.agent,
+                kind,
+                &branches,
+                training.history,
+                &state_names,
+                done,
+                training.save_replay,
+            )?;
+        }
+    }
+    overall.finish();
+    Ok(Trained { episodes: done, env_steps: policy.agent.env_steps, learn_steps: policy.agent.learn_steps })
+}
+
+fn save_checkpoint(
+    dir: &Path,
+    agent: &mut Agent,
+    kind: Kind,
+    branches: &[String],
+    history: usize,
+    state_items: &[String],
+    episodes: u64,
+    with_replay: bool,
+) -> Result<()> {
+    let state = CheckpointState {
+        kind: kind.name().into(),
+        hyperparameters: agent.hp.clone(),
+        exploration: agent.exploration,
+        state_size: agent.state_size as usize,
+        branch_sizes: agent.branch_sizes.iter().map(|&n| n as usize).collect(),
+        branches: branches.to_vec(),
+        history,
+        state_items: state_items.to_vec(),
+        env_steps: agent.env_steps,
+        learn_steps: agent.learn_steps,
+        episodes,
+        optimizer_steps: agent.optimizer_steps(),
+    };
+    checkpoint::save(dir, agent, &state, with_replay)
+        .with_context(|| format!("cannot write the checkpoint {}", dir.display()))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn episode_row(
+    episode: u64,
+    weather: &str,
+    weather_seed: Option<u64>,
+    period: &str,
+    summary: &Summary,
+    total_reward: f64,
+    wall: f64,
+    learner: f64,
+    energyplus: f64,
+    mean_loss: f64,
+) -> String {
+    let quoted = |text: &str| format!("\"{}\"", text.replace('"', "\"\""));
+    format!(
+        "{episode},{},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss}",
+        quoted(weather),
+        weather_seed.map(|s| s.to_string()).unwrap_or_default(),
+        quoted(period),
+        summary.steps,
+        summary.energy_kwh,
+        summary.hvac_kwh,
+        summary.lights_kwh,
+        summary.pmv.violation_rate,
+        summary.illuminance.violation_rate,
+        summary.co2.violation_rate,
+    )
+}
+
+fn append_csv(path: &Path, row: &str) -> Result<()> {
+    let new = !path.exists();
+    let mut file = OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    if new {
+        writeln!(file, "{EPISODE_HEADER}")?;
+    }
+    writeln!(file, "{row}")?;
+    file.sync_data()?;
+    Ok(())
+}
+
+/// Removes an episode folder left by an interrupted or failed attempt (or a
+/// finished episode whose output is not kept): it is ours, under the run's
+/// episodes/, and EnergyPlus needs an empty one.
+fn remove_leftover(dir: &Path) -> Result<()> {
+    match std::fs::remove_dir_all(dir) {
+        Ok(()) => Ok(()),
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(error) => Err(error).with_context(|| format!("cannot remove {}", dir.display())),
+    }
+}
+
+/// A resumed run keeps the rows of the checkpointed episodes and drops those
+/// of episodes after it, which the run repeats.
+fn truncate_csv_to(path: &Path, episodes: u64) -> Result<()> {
+    let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
+    let kept: Vec<&str> = text.lines().take(1 + episodes as usize).collect();
+    std::fs::write(path, kept.join("\n") + "\n").with_context(|| format!("cannot rewrite {}", path.display()))
+}
