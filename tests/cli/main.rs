@@ -1,3 +1,4 @@
 //! The `octopus` binary as a person runs it.
 
+mod compose;
 mod serve;

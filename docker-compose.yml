@@ -1,0 +1,44 @@
+# One BDQ training service per configuration of the paper's sweeps: the five
+# reward-weight rows and the four-step subsystem ablation. Each writes its own
+# run folder under ./runs/sweep on the host. With a bigger machine:
+#   docker compose up --build              # every service at once
+#   docker compose up rho-2-3-1-1          # one of them
+#   EPISODES=200 docker compose up         # a smaller budget
+# A stopped service continues where it was with `--resume` (see README).
+# The image is the Dockerfile's: its entrypoint is the octopus binary, so each
+# `command` is octopus's arguments.
+
+x-octopus: &octopus
+  build: .
+  image: octopus
+  volumes:
+    - ./runs:/octopus/runs
+
+services:
+  rho-1-1-1-1:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/rho-1-1-1-1.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/rho-1-1-1-1", "--quiet"]
+  rho-5-1-1-1:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/rho-5-1-1-1.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/rho-5-1-1-1", "--quiet"]
+  rho-10-1-1-1:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/rho-10-1-1-1.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/rho-10-1-1-1", "--quiet"]
+  rho-2-3-1-1:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/rho-2-3-1-1.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/rho-2-3-1-1", "--quiet"]
+  rho-2-5-1-1:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/rho-2-5-1-1.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/rho-2-5-1-1", "--quiet"]
+  ablation-h:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ablation-h.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/ablation-h", "--quiet"]
+  ablation-hl:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ablation-hl.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/ablation-hl", "--quiet"]
+  ablation-hlb:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ablation-hlb.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/ablation-hlb", "--quiet"]
+  ablation-hlbw:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ablation-hlbw.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/ablation-hlbw", "--quiet"]
