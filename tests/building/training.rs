@@ -81,6 +81,30 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
         .await
         .expect("greedy evaluation runs");
         assert_eq!(outcome.controller.summary().steps, 96);
+        // The evaluation acted as the saved agent's greedy policy does: the
+        // same states (from the second recorded step on, when the history
+        // frame is recorded too) give the same actions.
+        let model = load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap();
+        let (mut greedy, _) = agent::greedy_policy(&out.join("checkpoint"), &model).unwrap();
+        let roles = &outcome.controller.setup().roles;
+        let records = outcome.controller.records();
+        let mut compared = 0;
+        for (k, pair) in records.windows(2).enumerate() {
+            let context = octopus_building::Context {
+                time: pair[0].time,
+                clock: pair[0].clock,
+                observation: octopus_building::Observation::new(roles, &pair[0].outputs),
+                reward: Some(pair[0].terms),
+            };
+            let actuation = octopus_building::Policy::act(&mut greedy, &context).unwrap();
+            if k == 0 {
+                continue;
+            }
+            let chosen: Vec<f64> = roles.actuators.iter().map(|a| actuation.get(a.role).unwrap()).collect();
+            assert_eq!(chosen, pair[1].applied, "{}: step {k}", kind.name());
+            compared += 1;
+        }
+        assert_eq!(compared, 94);
     }
 }
 
