@@ -22,8 +22,18 @@ async fn run_fixed(model: &Path, period: &str, values: &[(&str, f64)], dir: &Pat
 }
 
 async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path) -> Outcome<Box<dyn Policy>> {
+    run_with(ConfigFile::default(), model, period, controller, dir).await
+}
+
+async fn run_with(
+    config: ConfigFile,
+    model: &Path,
+    period: &str,
+    controller: ControllerEntry,
+    dir: &Path,
+) -> Outcome<Box<dyn Policy>> {
     let simulation = Simulation {
-        config: ConfigFile::default(),
+        config,
         model: load_model(model).unwrap(),
         weather: repo_root()
             .join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")
@@ -101,8 +111,14 @@ fn office_reporting_light(dir: &Path) -> PathBuf {
 async fn lights_at_zero_use_no_energy_and_give_less_light() {
     let scratch = tempfile::tempdir().unwrap();
     let model = office_reporting_light(scratch.path());
-    let on = run_fixed(&model, WINTER, &with(&[]), &scratch.path().join("on")).await;
-    let off = run_fixed(&model, WINTER, &with(&[("dimming", 0.0)]), &scratch.path().join("off")).await;
+    // EnergyPlus's own output files are asked for: the check reads eplusout.eso.
+    let mut config = ConfigFile::default();
+    config.energyplus.keep_output = Some(true);
+    let fixed = |values: Vec<(&str, f64)>| ControllerEntry::Fixed {
+        values: values.into_iter().map(|(k, v)| (k.to_owned(), v)).collect(),
+    };
+    let on = run_with(config.clone(), &model, WINTER, fixed(with(&[])), &scratch.path().join("on")).await;
+    let off = run_with(config, &model, WINTER, fixed(with(&[("dimming", 0.0)])), &scratch.path().join("off")).await;
     assert_eq!(off.controller.summary().lights_kwh, 0.0);
     assert!(on.controller.summary().lights_kwh > 0.0);
     // What EnergyPlus itself says of the light: the lamps' visible output
@@ -154,6 +170,24 @@ async fn a_higher_winter_heating_setpoint_raises_heating_energy_and_pmv() {
     assert!(heat(&warm) > heat(&cool), "heating {} J at 23 °C vs {} J at 19 °C", heat(&warm), heat(&cool));
     let (pmv_cool, pmv_warm) = (cool.controller.summary().pmv.mean, warm.controller.summary().pmv.mean);
     assert!(pmv_warm > pmv_cool, "PMV {pmv_warm} at 23 °C vs {pmv_cool} at 19 °C");
+}
+
+#[tokio::test]
+async fn energyplus_writes_its_own_output_files_only_when_asked() {
+    use clap::Parser;
+    let scratch = tempfile::tempdir().unwrap();
+    for (flags, kept) in [(&[][..], false), (&["--energyplus-output"][..], true)] {
+        let dir = scratch.path().join(if kept { "kept" } else { "quiet" });
+        let mut args = vec!["octopus", "run", "--period", "1/9-1/9", "--out", dir.to_str().unwrap()];
+        args.extend(flags);
+        octopus::run(octopus::Cli::parse_from(args)).await.unwrap_or_else(|e| panic!("{e:#}"));
+        for file in ["eplusout.eso", "eplusout.eio", "eplusout.rdd", "eplusout.audit"] {
+            assert_eq!(dir.join(file).exists(), kept, "{file} with {flags:?}");
+        }
+        for file in ["eplusout.err", "summary.json", "steps.csv", "in.idf"] {
+            assert!(dir.join(file).exists(), "{file} with {flags:?}");
+        }
+    }
 }
 
 #[tokio::test]

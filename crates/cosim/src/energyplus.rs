@@ -313,6 +313,12 @@ pub struct RunReport {
     pub dir: PathBuf,
     /// From spawn to EnergyPlus's exit.
     pub wall: Duration,
+    /// From spawn to EnergyPlus's connection (its start-up, the variables.cfg
+    /// check, sizing and the first warm-up day).
+    pub until_connected: Duration,
+    /// From the acknowledged end of the simulation to EnergyPlus's exit (its
+    /// reports and output files).
+    pub after_session: Duration,
     /// `** Warning **` lines in eplusout.err.
     pub warnings: usize,
 }
@@ -397,9 +403,10 @@ pub async fn run_energyplus(
             return Err(RunError::ExitedBeforeConnecting { status, errors: severe_and_fatal(&dir) });
         }
     };
+    let until_connected = started.elapsed();
     let stream = match accepted {
         Ok(Ok((stream, peer))) => {
-            tracing::debug!(%peer, "EnergyPlus connected");
+            tracing::debug!(%peer, after = ?until_connected, "EnergyPlus connected");
             stream
         }
         Ok(Err(source)) => {
@@ -414,6 +421,7 @@ pub async fn run_energyplus(
     let outcome = run_accepted(stream, &plan.wiring.spec, controller, &plan.session, recorder).await;
     match outcome {
         Ok(summary) => {
+            let session_ended = Instant::now();
             let status = match timeout(EXIT_TIMEOUT, child.wait()).await {
                 Ok(status) => status.map_err(|source| RunError::Io {
                     what: "cannot wait for EnergyPlus in",
@@ -428,8 +436,9 @@ pub async fn run_energyplus(
             if !status.success() {
                 return Err(RunError::BadExit { status, errors: severe_and_fatal(&dir) });
             }
+            let after_session = session_ended.elapsed();
             let warnings = count_warnings(&dir);
-            Ok(RunReport { summary, dir, wall: started.elapsed(), warnings })
+            Ok(RunReport { summary, dir, wall: started.elapsed(), until_connected, after_session, warnings })
         }
         Err(source) => {
             tracing::error!(error = %error_chain(&source), "co-simulation failed; stopping EnergyPlus");

@@ -25,6 +25,7 @@ const EXTERNAL_INTERFACE_SCHEDULE: &str = include_str!("../../../idf/external_in
 const OUTPUT_VARIABLE: &str = include_str!("../../../idf/output_variable.idf");
 const RUN_PERIOD: &str = include_str!("../../../idf/run_period.idf");
 const SHADOW_CALCULATION: &str = include_str!("../../../idf/shadow_calculation.idf");
+const OUTPUT_CONTROL_FILES: &str = include_str!("../../../idf/output_control_files.idf");
 
 /// The schedule classes an actuator may name; any of them is replaced by an
 /// `ExternalInterface:Schedule` of the same name.
@@ -77,6 +78,10 @@ pub struct Changes {
     /// Make EnergyPlus update shading every zone time step (see
     /// [`shading_update`]); for a controller that moves a blind's slats.
     pub shading_every_timestep: bool,
+    /// Ask EnergyPlus for none of its own output files (eplusout.err aside):
+    /// adds an `OutputControl:Files` that turns them off, unless the model
+    /// has one of its own.
+    pub quiet_output: bool,
 }
 
 /// How often EnergyPlus recomputes shading, daylight factors through a
@@ -271,6 +276,9 @@ pub fn controllable_copy(
             None => added.push_str(&format!("\n{SHADOW_CALCULATION}")),
         }
     }
+    if changes.quiet_output && !objects.iter().any(|o| o.is("OutputControl:Files")) {
+        added.push_str(&format!("\n{OUTPUT_CONTROL_FILES}"));
+    }
 
     removed.extend(replaced);
     removed.sort_by_key(|(object, _)| object.span.start);
@@ -356,6 +364,7 @@ mod tests {
             run_period: Some(RunPeriod { name: "July".into(), begin: (7, 1), end: (7, 31), year: 2017 }),
             north_axis_deg: Some(180.0),
             shading_every_timestep: false,
+            quiet_output: false,
         };
         let copy = controllable_copy(
             MODEL,
@@ -436,6 +445,23 @@ mod tests {
         assert_eq!(shadow.fields, ["PolygonClipping", "Timestep", "20", "15000"], "the other fields stay");
         let untouched = controllable_copy(&periodic, &[], &[], &Changes::default(), None).unwrap();
         assert_eq!(shading_update(&untouched).unwrap(), ShadingUpdate::Periodic { days: 20, object: true });
+    }
+
+    #[test]
+    fn energypluss_own_output_is_turned_off_unless_the_model_says_otherwise() {
+        let quiet = Changes { quiet_output: true, ..Changes::default() };
+        let copy = objects(&controllable_copy(MODEL, &[], &[], &quiet, None).unwrap()).unwrap();
+        let control: Vec<_> = copy.iter().filter(|o| o.is("OutputControl:Files")).collect();
+        assert_eq!(control.len(), 1);
+        assert_eq!(control[0].fields.len(), 33);
+        assert!(control[0].fields.iter().all(|f| f == "No"));
+        let own = format!("{MODEL}OutputControl:Files, Yes;\n");
+        let copy = objects(&controllable_copy(&own, &[], &[], &quiet, None).unwrap()).unwrap();
+        let control: Vec<_> = copy.iter().filter(|o| o.is("OutputControl:Files")).collect();
+        assert_eq!(control.len(), 1);
+        assert_eq!(control[0].fields, ["Yes"], "the model's own choice stands");
+        let loud = objects(&controllable_copy(MODEL, &[], &[], &Changes::default(), None).unwrap()).unwrap();
+        assert!(!loud.iter().any(|o| o.is("OutputControl:Files")));
     }
 
     #[test]

@@ -158,6 +158,10 @@ pub struct Common {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Keep EnergyPlus's own output files (eplusout.eso, .eio, .rdd, tabular
+    /// reports...); without it EnergyPlus writes only eplusout.err.
+    #[arg(long)]
+    pub energyplus_output: bool,
 }
 
 #[derive(Debug, Args)]

@@ -261,6 +261,9 @@ pub struct EnergyPlusEntry {
     pub path: Option<PathBuf>,
     /// Overrides the per-version suffix of schedule names in variables.cfg.
     pub schedule_suffix: Option<String>,
+    /// Keep EnergyPlus's own output files (eso, eio, rdd, tabular...);
+    /// default off: only eplusout.err, since the values come over the socket.
+    pub keep_output: Option<bool>,
 }
 
 pub fn load_config(path: &Path) -> Result<ConfigFile> {

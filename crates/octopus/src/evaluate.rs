@@ -72,6 +72,7 @@ pub async fn eval_command(args: EvalArgs) -> Result<()> {
         mode: "eval",
         energyplus: Some(outcome.energyplus.version.to_string()),
         dir: &outcome.dir,
+        timing: Some(outcome.timing),
     };
     finish(&info, &outcome.controller, &outcome.session, args.json)
 }
@@ -136,6 +137,7 @@ pub async fn compare(
             mode: "compare",
             energyplus: Some(outcome.energyplus.version.to_string()),
             dir: &outcome.dir,
+            timing: Some(outcome.timing),
         };
         let roles = &outcome.controller.setup().roles;
         crate::report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;

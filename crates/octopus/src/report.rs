@@ -17,6 +17,8 @@ pub struct RunInfo<'a> {
     pub mode: &'static str,
     pub energyplus: Option<String>,
     pub dir: &'a Path,
+    /// Where the wall time went, when Octopus spawned EnergyPlus itself.
+    pub timing: Option<crate::simulation::Timing>,
 }
 
 fn comfort_json(stats: &ComfortStats) -> serde_json::Value {
@@ -44,6 +46,12 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
         "exchanges": session.exchanges,
         "clamped": session.clamped,
         "session_wall_s": session.wall.as_secs_f64(),
+        "timing": info.timing.map(|t| json!({
+            "prepare_s": t.prepare_s,
+            "until_connected_s": t.until_connected_s,
+            "session_s": t.session_s,
+            "after_session_s": t.after_session_s,
+        })),
     })
 }
 
@@ -212,6 +220,7 @@ mod tests {
             mode: "run",
             energyplus: Some("25.2.0".into()),
             dir,
+            timing: None,
         }
     }
 

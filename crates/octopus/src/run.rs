@@ -34,6 +34,9 @@ pub(crate) fn resolve(common: &Common) -> Result<Resolved> {
     if let Some(seconds) = common.first_message_timeout {
         config.timeouts.first_message_s = Some(seconds);
     }
+    if common.energyplus_output {
+        config.energyplus.keep_output = Some(true);
+    }
     let controller = match common.controller.as_deref() {
         Some("rule-based") => ControllerEntry::RuleBased,
         Some("setback") => {
@@ -93,6 +96,7 @@ pub async fn command(args: RunArgs) -> Result<()> {
         mode: "run",
         energyplus: Some(outcome.energyplus.version.to_string()),
         dir: &outcome.dir,
+        timing: Some(outcome.timing),
     };
     finish(&info, &outcome.controller, &outcome.session, args.common.json)
 }

@@ -53,7 +53,12 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     };
     let python = locate_validator_python().await?;
     let period_choice = args.common.period.clone().or_else(|| config.period.clone());
-    let (copy, period) = controllable_model(model, period_choice.as_deref(), energyplus.as_ref())?;
+    let (copy, period) = controllable_model(
+        model,
+        period_choice.as_deref(),
+        energyplus.as_ref(),
+        config.energyplus.keep_output.unwrap_or(false),
+    )?;
     let (policy, label) = policy(&resolved.controller, model, None)?;
     let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
@@ -112,6 +117,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
         mode: "serve",
         energyplus: energyplus.map(|e| e.version.to_string()),
         dir: &dir,
+        timing: None,
     };
     finish(&info, &controller, &served.summary, args.common.json)
 }

@@ -56,6 +56,7 @@ pub(crate) fn controllable_model(
     model: &Model,
     period: Option<&str>,
     energyplus: Option<&EnergyPlus>,
+    keep_output: bool,
 ) -> Result<(String, Period)> {
     let text =
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
@@ -103,6 +104,7 @@ pub(crate) fn controllable_model(
         }),
         north_axis_deg: model.north_axis_deg,
         shading_every_timestep: slat_needs_timestep_shading(model, &text)?,
+        quiet_output: !keep_output,
     };
     let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
         .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
@@ -200,6 +202,22 @@ pub struct Outcome<P> {
     pub controller_label: String,
     pub period: Period,
     pub energyplus: EnergyPlus,
+    pub timing: Timing,
+}
+
+/// Where a run's wall time went, in seconds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Timing {
+    /// Ours, before EnergyPlus starts: EnergyPlus and the validator found,
+    /// the weather read, the model copied and its names checked.
+    pub prepare_s: f64,
+    /// EnergyPlus's start-up until it connects (the variables.cfg check,
+    /// its input processing and the first warm-up day).
+    pub until_connected_s: f64,
+    /// The session: warm-up and every exchange.
+    pub session_s: f64,
+    /// From the end of the simulation to EnergyPlus's exit.
+    pub after_session_s: f64,
 }
 
 /// A simulation made ready: EnergyPlus found, the controllable copy written
@@ -276,7 +294,12 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
     let python = locate_validator_python().await?;
-    let (copy, period) = controllable_model(&model, period.as_deref(), Some(&energyplus))?;
+    let (copy, period) = controllable_model(
+        &model,
+        period.as_deref(),
+        Some(&energyplus),
+        config.energyplus.keep_output.unwrap_or(false),
+    )?;
     Ok(Prepared {
         energyplus,
         python,
@@ -319,10 +342,19 @@ pub async fn execute<P: Policy>(
 /// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
 /// controller to the end of the run period.
 pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Result<Outcome<Box<dyn Policy>>> {
+    let started = std::time::Instant::now();
     let prepared = prepare(simulation, Some(&controller)).await?;
     let (policy, controller_label) = policy(&controller, &prepared.model, Some(&prepared.forecast))?;
     let mut controller = BuildingController::new(prepared.setup()?, policy);
+    let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
+    let timing = Timing {
+        prepare_s,
+        until_connected_s: report.until_connected.as_secs_f64(),
+        session_s: report.summary.wall.as_secs_f64(),
+        after_session_s: report.after_session.as_secs_f64(),
+    };
+    tracing::info!(?timing, "run timing");
     Ok(Outcome {
         controller,
         session: report.summary,
@@ -331,5 +363,6 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
         controller_label,
         period: prepared.period,
         energyplus: prepared.energyplus,
+        timing,
     })
 }
