@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # Wall time of a month (January) co-simulated with `octopus run` against the
 # same IDF run standalone by EnergyPlus, where the ExternalInterface
-# schedules become constant schedules at their initial values. Prints each
-# run and the medians; RUNS=n sets the repetitions, MODEL=office benchmarks
-# the OCTOPUS office instead of the test zone.
+# schedules become constant schedules at their initial values. Standalone
+# EnergyPlus writes all its output files, as it does by default; co-simulated
+# runs write only eplusout.err (the default) or everything
+# (--energyplus-output). Prints each run, the medians, and where one quiet
+# co-simulated run's time went; RUNS=n sets the repetitions, MODEL=office
+# benchmarks the OCTOPUS office instead of the test zone.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -36,7 +39,7 @@ PY
 
 now() { date +%s.%N; }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
-: > "$scratch/standalone.times"; : > "$scratch/cosim.times"
+: > "$scratch/standalone.times"; : > "$scratch/cosim.times"; : > "$scratch/cosim-output.times"
 for i in $(seq "$runs"); do
   start=$(now)
   (cd "$scratch" && "$energyplus" -w "$weather" -d "standalone-$i" standalone.idf > /dev/null)
@@ -44,7 +47,12 @@ for i in $(seq "$runs"); do
   start=$(now)
   target/release/octopus run --model "$model.toml" --controller "$controller" --period january --out "$scratch/cosim-$i" > /dev/null
   echo "$(now) - $start" | bc -l >> "$scratch/cosim.times"
+  start=$(now)
+  target/release/octopus run --model "$model.toml" --controller "$controller" --period january --energyplus-output --out "$scratch/cosim-output-$i" > /dev/null
+  echo "$(now) - $start" | bc -l >> "$scratch/cosim-output.times"
 done
+target/release/octopus run --model "$model.toml" --controller "$controller" --period january --json --out "$scratch/timed" | tail -1 |
+  .venv/bin/python3 -c 'import json, sys; t = json.load(sys.stdin)["timing"]; print("one quiet run: " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()))'
 # Where the co-simulated time goes: the time stamps of one recorded session
 # split each exchange into the server's turn (EnergyPlus's line in, reply
 # out) and EnergyPlus's turn (reply out, next line in).
@@ -61,6 +69,10 @@ print(f"server's turn: median {statistics.median(turns['E'])*1e6:.1f} us, {sum(t
 PY
 standalone=$(median < "$scratch/standalone.times")
 cosim=$(median < "$scratch/cosim.times")
+cosim_output=$(median < "$scratch/cosim-output.times")
 echo "standalone runs (s): $(tr '\n' ' ' < "$scratch/standalone.times")"
 echo "co-simulated runs (s): $(tr '\n' ' ' < "$scratch/cosim.times")"
-printf 'median standalone %.3f s, co-simulated %.3f s, ratio %.2f (goal < 1.3)\n' "$standalone" "$cosim" "$(echo "$cosim / $standalone" | bc -l)"
+echo "co-simulated runs with EnergyPlus's output files (s): $(tr '\n' ' ' < "$scratch/cosim-output.times")"
+printf 'median standalone %.3f s, co-simulated %.3f s (ratio %.2f, goal < 1.3), with output files %.3f s (ratio %.2f)\n' \
+  "$standalone" "$cosim" "$(echo "$cosim / $standalone" | bc -l)" "$cosim_output" "$(echo "$cosim_output / $standalone" | bc -l)"
+

@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # A soak: EPISODES back-to-back training episodes of a small BDQ network on
 # the office (two January days each, varied weather), printing every 50
-# episodes the trainer's resident memory, open file descriptors, child
-# processes (zombies counted apart) and seconds per episode. Flat figures
-# mean nothing leaks.
+# episodes (EVERY=n: every n) the trainer's resident memory, open file
+# descriptors, child processes (zombies counted apart) and seconds per
+# episode. The replay buffer holds 4096 transitions, full after 22 episodes,
+# so that from then on flat figures mean nothing leaks.
 #   scripts/soak.sh [EPISODES]      (default 300)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 episodes="${1:-300}"
+every="${EVERY:-50}"   # report every this many episodes
 scripts/setup.sh > /dev/null
 cargo build --release --quiet -p octopus
 scratch="$(mktemp -d)"
@@ -19,6 +21,7 @@ trunk = [64, 32]
 branch_hidden = 32
 batch_size = 32
 learning_starts = 64
+buffer_capacity = 4096
 [training]
 periods = ["1/9-1/10"]
 checkpoint_every = 25
@@ -32,7 +35,7 @@ printf '%8s %10s %6s %9s %8s %12s\n' episodes rss_mib fds children zombies s_per
 reported=0
 while kill -0 "$pid" 2> /dev/null; do
   done_episodes=$(( $( (wc -l < "$csv") 2> /dev/null || echo 1) - 1 ))
-  if (( done_episodes >= reported + 50 || (done_episodes == 1 && reported == 0) )); then
+  if (( done_episodes >= reported + every || (done_episodes == 1 && reported == 0) )); then
     rss=$(awk '/^VmRSS/ {printf "%.1f", $2 / 1024}' "/proc/$pid/status")
     fds=$(ls "/proc/$pid/fd" | wc -l)
     # (ps exits 1 when the trainer has no child at that moment.)

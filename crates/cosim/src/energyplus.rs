@@ -199,7 +199,14 @@ fn find_on_path(program: &str) -> Option<PathBuf> {
 
 /// The Python that runs the stand-in validator: `$OCTOPUS_PYTHON`, the
 /// project venv's, then `python3` on PATH; the first that imports lxml.
+/// Found once a process: the check starts a Python (about 60 ms), and a
+/// training run prepares a thousand episodes.
 pub async fn locate_validator_python() -> Result<PathBuf, RunError> {
+    static FOUND: tokio::sync::OnceCell<PathBuf> = tokio::sync::OnceCell::const_new();
+    FOUND.get_or_try_init(find_validator_python).await.cloned()
+}
+
+async fn find_validator_python() -> Result<PathBuf, RunError> {
     let mut candidates = Vec::new();
     if let Some(python) = std::env::var_os("OCTOPUS_PYTHON") {
         candidates.push(PathBuf::from(python));

@@ -2,7 +2,7 @@
 //! controllable copy, the weather (varied or not), the run period, the
 //! controller, and EnergyPlus spawned on them.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use octopus_building::{
@@ -68,11 +68,8 @@ pub(crate) fn controllable_model(
                 .canonicalize()
                 .ok()
                 .and_then(|b| b.parent().map(|d| d.join("SetupOutputVariables.csv")));
-            match csv.and_then(|path| std::fs::read_to_string(path).ok()) {
-                Some(csv) => Some(
-                    octopus_idf::VariableDictionary::from_setup_csv(&csv)
-                        .context("cannot read SetupOutputVariables.csv")?,
-                ),
+            match csv.filter(|path| path.is_file()) {
+                Some(path) => Some(variable_dictionary(&path)?),
                 None => {
                     tracing::warn!(
                         "no SetupOutputVariables.csv beside EnergyPlus; sensor variable names are not checked"
@@ -106,9 +103,26 @@ pub(crate) fn controllable_model(
         shading_every_timestep: slat_needs_timestep_shading(model, &text)?,
         quiet_output: !keep_output,
     };
-    let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_ref())
+    let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_deref())
         .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
     Ok((copy, period))
+}
+
+/// EnergyPlus's output variable names, read once a process (0.9 MB of CSV
+/// that every episode of a training run would otherwise parse again).
+fn variable_dictionary(path: &Path) -> Result<std::sync::Arc<octopus_idf::VariableDictionary>> {
+    type Cache = std::sync::Mutex<std::collections::HashMap<PathBuf, std::sync::Arc<octopus_idf::VariableDictionary>>>;
+    static READ: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
+    let mut read = READ.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(dictionary) = read.get(path) {
+        return Ok(dictionary.clone());
+    }
+    let csv = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let dictionary = std::sync::Arc::new(
+        octopus_idf::VariableDictionary::from_setup_csv(&csv).context("cannot read SetupOutputVariables.csv")?,
+    );
+    read.insert(path.to_owned(), dictionary.clone());
+    Ok(dictionary)
 }
 
 /// Whether the copy must update shading every time step: the controller
