@@ -191,8 +191,9 @@ async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checke
 }
 
 /// Kills the EnergyPlus of `dir` (its command line names the folder) in
-/// the middle of a three-day episode: once its time-step output has grown to
-/// about half of the 94 kB the three days write.
+/// the middle of a three-day episode: once its time-step output (asked for
+/// with `keep_output`) has grown to about half of the 94 kB the three days
+/// write.
 async fn kill_energyplus_midway(dir: PathBuf) {
     let eso = dir.join("eplusout.eso");
     let mut waited = Duration::ZERO;
@@ -212,6 +213,8 @@ async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on()
     let mut request = request(Kind::DdqnHvac, 2, &out, false);
     request.config.training.periods = vec!["1/9-1/11".into()];
     request.config.training.save_replay = true;
+    // EnergyPlus's eplusout.eso is what shows how far the episode is.
+    request.config.energyplus.keep_output = Some(true);
     let killer = tokio::spawn(kill_energyplus_midway(out.join("episodes").join("0000")));
     let trained = train::train(request).await.expect("training goes on after the kill");
     killer.await.expect("EnergyPlus was killed mid-episode");
