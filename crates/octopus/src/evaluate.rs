@@ -7,7 +7,7 @@ use anyhow::{ensure, Context, Result};
 use octopus_building::Summary;
 
 use crate::cli::{CompareArgs, EvalArgs, Scenario};
-use crate::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, CALENDAR_YEAR, HELD_OUT_SEEDS_FROM};
+use crate::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, HELD_OUT_SEEDS_FROM};
 use crate::report::RunInfo;
 use crate::run::{default_run_dir, finish};
 use crate::simulation::{simulate, Simulation};
@@ -63,17 +63,8 @@ pub async fn eval_command(args: EvalArgs) -> Result<()> {
         ControllerEntry::Agent { checkpoint: args.checkpoint.clone() },
     )
     .await?;
-    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
-    let info = RunInfo {
-        model: &model_name,
-        weather: &outcome.weather_label,
-        period: &period_label,
-        controller: &outcome.controller_label,
-        mode: "eval",
-        energyplus: Some(outcome.energyplus.version.to_string()),
-        dir: &outcome.dir,
-        timing: Some(outcome.timing),
-    };
+    let period_label = outcome.period_label();
+    let info = RunInfo::of(&outcome, &model_name, &period_label, "eval");
     finish(&info, &outcome.controller, &outcome.session, args.json)
 }
 
@@ -128,17 +119,8 @@ pub async fn compare(
         )
         .await?;
         let summary = outcome.controller.summary();
-        let period = format!("{} {}", outcome.period.name, crate::config::CALENDAR_YEAR);
-        let info = crate::report::RunInfo {
-            model: &model.name,
-            weather: &outcome.weather_label,
-            period: &period,
-            controller: &outcome.controller_label,
-            mode: "compare",
-            energyplus: Some(outcome.energyplus.version.to_string()),
-            dir: &outcome.dir,
-            timing: Some(outcome.timing),
-        };
+        let period = outcome.period_label();
+        let info = RunInfo::of(&outcome, &model.name, &period, "compare");
         let roles = &outcome.controller.setup().roles;
         crate::report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;
         rows.push((name, summary));

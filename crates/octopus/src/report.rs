@@ -21,6 +21,28 @@ pub struct RunInfo<'a> {
     pub timing: Option<crate::simulation::Timing>,
 }
 
+impl<'a> RunInfo<'a> {
+    /// The report of a simulation Octopus ran itself; `period` is the
+    /// outcome's [`Outcome::period_label`](crate::simulation::Outcome::period_label).
+    pub fn of<P>(
+        outcome: &'a crate::simulation::Outcome<P>,
+        model: &'a str,
+        period: &'a str,
+        mode: &'static str,
+    ) -> RunInfo<'a> {
+        RunInfo {
+            model,
+            weather: &outcome.weather_label,
+            period,
+            controller: &outcome.controller_label,
+            mode,
+            energyplus: Some(outcome.energyplus.version.to_string()),
+            dir: &outcome.dir,
+            timing: Some(outcome.timing),
+        }
+    }
+}
+
 fn comfort_json(stats: &ComfortStats) -> serde_json::Value {
     json!({ "mean": stats.mean, "std": stats.std, "violation_rate": stats.violation_rate, "occupied_steps": stats.steps })
 }

@@ -10,7 +10,7 @@ use octopus_building::{BuildingController, Policy};
 use octopus_control::Setback;
 
 use crate::cli::{Common, RunArgs};
-use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model, CALENDAR_YEAR};
+use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model};
 use crate::report::{self, RunInfo};
 use crate::simulation::{simulate, Simulation};
 
@@ -87,17 +87,8 @@ pub async fn command(args: RunArgs) -> Result<()> {
         controller,
     )
     .await?;
-    let period_label = format!("{} {CALENDAR_YEAR}", outcome.period.name);
-    let info = RunInfo {
-        model: &model_name,
-        weather: &outcome.weather_label,
-        period: &period_label,
-        controller: &outcome.controller_label,
-        mode: "run",
-        energyplus: Some(outcome.energyplus.version.to_string()),
-        dir: &outcome.dir,
-        timing: Some(outcome.timing),
-    };
+    let period_label = outcome.period_label();
+    let info = RunInfo::of(&outcome, &model_name, &period_label, "run");
     finish(&info, &outcome.controller, &outcome.session, args.common.json)
 }
 

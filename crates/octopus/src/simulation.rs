@@ -219,6 +219,13 @@ pub struct Outcome<P> {
     pub timing: Timing,
 }
 
+impl<P> Outcome<P> {
+    /// The run period as reports name it (`January 2017`).
+    pub fn period_label(&self) -> String {
+        format!("{} {CALENDAR_YEAR}", self.period.name)
+    }
+}
+
 /// Where a run's wall time went, in seconds.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Timing {
