@@ -108,6 +108,22 @@ pub(crate) fn controllable_model(
     Ok((copy, period))
 }
 
+/// A weather file, read once a process: a training run starts every
+/// episode from the same 1.6 MB file.
+fn weather_file(path: &Path) -> Result<std::sync::Arc<octopus_weather::Epw>> {
+    type Cache = std::sync::Mutex<std::collections::HashMap<PathBuf, std::sync::Arc<octopus_weather::Epw>>>;
+    static READ: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
+    let mut read = READ.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(epw) = read.get(path) {
+        return Ok(epw.clone());
+    }
+    let epw = std::sync::Arc::new(
+        octopus_weather::Epw::read(path).context("cannot read the weather file (choose one with --weather)")?,
+    );
+    read.insert(path.to_owned(), epw.clone());
+    Ok(epw)
+}
+
 /// EnergyPlus's output variable names, read once a process (0.9 MB of CSV
 /// that every episode of a training run would otherwise parse again).
 fn variable_dictionary(path: &Path) -> Result<std::sync::Arc<octopus_idf::VariableDictionary>> {
@@ -298,10 +314,9 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
         warm_up_at_fixed_values(&mut model, controller)?;
     }
     let (mut weather, mut weather_label) = config::weather(&weather, &config::project_root());
-    let mut epw =
-        octopus_weather::Epw::read(&weather).context("cannot read the weather file (choose one with --weather)")?;
+    let mut epw = weather_file(&weather)?;
     if let Some((variation, seed)) = weather_variation {
-        epw = variation.apply(&epw, seed);
+        epw = std::sync::Arc::new(variation.apply(&epw, seed));
         let varied = dir.with_extension("epw");
         if let Some(parent) = varied.parent() {
             std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
