@@ -86,6 +86,10 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         .with_context(|| format!("[training] state does not fit {}", model.name))?;
     let state_names: Vec<String> = encoder.items().iter().map(|item| item.name().to_owned()).collect();
     let variation = training.weather_variation.variation()?;
+    ensure!(
+        variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
+        "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
+    );
     let (agent, mut done) = if resume {
         let (agent, state) = checkpoint::load(&checkpoint_dir)
             .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
@@ -107,10 +111,6 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             state_names.join(", "),
             training.history,
             branches
-        );
-        ensure!(
-            variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
-            "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
         );
         tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
         (agent, state.episodes)
