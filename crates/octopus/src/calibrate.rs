@@ -15,7 +15,7 @@ use octopus_calibrate::{FieldRef, Fit, Outcome, Parameter, Score, Target, HOURLY
 use serde::Deserialize;
 
 use crate::cli::CalibrateArgs;
-use crate::config::{load_model, ConfigFile, ControllerEntry, Model};
+use crate::config::{load_model, weather_relative_to, ConfigFile, ControllerEntry, Model};
 use crate::simulation::{simulate, Simulation};
 
 /// The calibration file.
@@ -176,7 +176,7 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
             let measured = read_measured(&base.join(&entry.csv))?;
             let case = Case {
                 label: "measured".into(),
-                weather: weather(base, &entry.weather),
+                weather: weather_relative_to(base, &entry.weather),
                 period: entry.period.clone(),
                 criteria: vec![],
             };
@@ -464,19 +464,10 @@ fn case(base: &Path, entry: &CaseEntry) -> Result<Case> {
     ensure!(!criteria.is_empty(), "case {label} has no target");
     Ok(Case {
         label: label.replace(' ', "-"),
-        weather: weather(base, &entry.weather),
+        weather: weather_relative_to(base, &entry.weather),
         period: entry.period.clone(),
         criteria,
     })
-}
-
-/// A bundled weather name stays a name; a path is relative to the file.
-fn weather(base: &Path, choice: &str) -> String {
-    if crate::config::WEATHER.iter().any(|(name, _, _)| *name == choice) {
-        choice.to_owned()
-    } else {
-        base.join(choice).to_string_lossy().into_owned()
-    }
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {

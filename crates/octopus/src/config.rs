@@ -274,9 +274,7 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
         *path = base.join(&*path);
     }
     if let Some(weather) = &mut config.weather {
-        if !WEATHER.iter().any(|(name, _, _)| name == weather) {
-            *weather = base.join(&*weather).to_string_lossy().into_owned();
-        }
+        *weather = weather_relative_to(base, weather);
     }
     Ok(config)
 }
@@ -403,6 +401,16 @@ pub fn project_root() -> PathBuf {
         .flatten()
         .find_map(|start| start.ancestors().find(|dir| dir.join("energyplus_models").is_dir()).map(Path::to_owned))
         .unwrap_or_else(|| PathBuf::from("."))
+}
+
+/// A weather choice written in a file in `base`: a bundled name stays a
+/// name, a path is taken relative to the file.
+pub fn weather_relative_to(base: &Path, choice: &str) -> String {
+    if WEATHER.iter().any(|(name, _, _)| *name == choice) {
+        choice.to_owned()
+    } else {
+        base.join(choice).to_string_lossy().into_owned()
+    }
 }
 
 /// A weather choice: a bundled name or a path to an EPW.

@@ -3,6 +3,7 @@
 //! controller, and EnergyPlus spawned on them.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::{Context, Result};
 use octopus_building::{
@@ -108,37 +109,35 @@ pub(crate) fn controllable_model(
     Ok((copy, period))
 }
 
-/// A weather file, read once a process: a training run starts every
-/// episode from the same 1.6 MB file.
-fn weather_file(path: &Path) -> Result<std::sync::Arc<octopus_weather::Epw>> {
-    type Cache = std::sync::Mutex<std::collections::HashMap<PathBuf, std::sync::Arc<octopus_weather::Epw>>>;
-    static READ: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
-    let mut read = READ.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if let Some(epw) = read.get(path) {
-        return Ok(epw.clone());
+/// Files read once a process, by path: a training run prepares a thousand
+/// episodes from the same inputs.
+type ReadOnce<T> = std::sync::OnceLock<std::sync::Mutex<std::collections::HashMap<PathBuf, Arc<T>>>>;
+
+fn read_once<T>(cache: &'static ReadOnce<T>, path: &Path, read: impl FnOnce(&Path) -> Result<T>) -> Result<Arc<T>> {
+    let mut cached = cache.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
+    if let Some(value) = cached.get(path) {
+        return Ok(value.clone());
     }
-    let epw = std::sync::Arc::new(
-        octopus_weather::Epw::read(path).context("cannot read the weather file (choose one with --weather)")?,
-    );
-    read.insert(path.to_owned(), epw.clone());
-    Ok(epw)
+    let value = Arc::new(read(path)?);
+    cached.insert(path.to_owned(), value.clone());
+    Ok(value)
 }
 
-/// EnergyPlus's output variable names, read once a process (0.9 MB of CSV
-/// that every episode of a training run would otherwise parse again).
-fn variable_dictionary(path: &Path) -> Result<std::sync::Arc<octopus_idf::VariableDictionary>> {
-    type Cache = std::sync::Mutex<std::collections::HashMap<PathBuf, std::sync::Arc<octopus_idf::VariableDictionary>>>;
-    static READ: std::sync::OnceLock<Cache> = std::sync::OnceLock::new();
-    let mut read = READ.get_or_init(Default::default).lock().unwrap_or_else(|poisoned| poisoned.into_inner());
-    if let Some(dictionary) = read.get(path) {
-        return Ok(dictionary.clone());
-    }
-    let csv = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let dictionary = std::sync::Arc::new(
-        octopus_idf::VariableDictionary::from_setup_csv(&csv).context("cannot read SetupOutputVariables.csv")?,
-    );
-    read.insert(path.to_owned(), dictionary.clone());
-    Ok(dictionary)
+/// A weather file (1.6 MB of EPW).
+fn weather_file(path: &Path) -> Result<Arc<octopus_weather::Epw>> {
+    static READ: ReadOnce<octopus_weather::Epw> = std::sync::OnceLock::new();
+    read_once(&READ, path, |path| {
+        octopus_weather::Epw::read(path).context("cannot read the weather file (choose one with --weather)")
+    })
+}
+
+/// EnergyPlus's output variable names (0.9 MB of CSV).
+fn variable_dictionary(path: &Path) -> Result<Arc<octopus_idf::VariableDictionary>> {
+    static READ: ReadOnce<octopus_idf::VariableDictionary> = std::sync::OnceLock::new();
+    read_once(&READ, path, |path| {
+        let csv = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        octopus_idf::VariableDictionary::from_setup_csv(&csv).context("cannot read SetupOutputVariables.csv")
+    })
 }
 
 /// Whether the copy must update shading every time step: the controller
@@ -316,7 +315,7 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     let (mut weather, mut weather_label) = config::weather(&weather, &config::project_root());
     let mut epw = weather_file(&weather)?;
     if let Some((variation, seed)) = weather_variation {
-        epw = std::sync::Arc::new(variation.apply(&epw, seed));
+        epw = Arc::new(variation.apply(&epw, seed));
         let varied = dir.with_extension("epw");
         if let Some(parent) = varied.parent() {
             std::fs::create_dir_all(parent).with_context(|| format!("cannot create {}", parent.display()))?;
