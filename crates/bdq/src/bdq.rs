@@ -71,6 +71,13 @@ pub struct Hyperparameters {
     pub updates_per_step: f64,
     /// Gaussian exploration σ on the normalised action scale (BDQ).
     pub exploration_sigma: f64,
+    /// σ after `exploration_sigma_steps` environment steps, annealed
+    /// linearly from `exploration_sigma`; None keeps σ constant (the
+    /// paper's). A constant σ keeps every branch perturbed at every step,
+    /// so the returns the values learn are those of a noisy policy and one
+    /// branch's effect drowns in the others' noise.
+    pub exploration_sigma_end: Option<f64>,
+    pub exploration_sigma_steps: u64,
     /// ε-greedy from `epsilon_start` to `epsilon_end` over `epsilon_steps` (DDQN).
     pub epsilon_start: f64,
     pub epsilon_end: f64,
@@ -97,6 +104,8 @@ impl Default for Hyperparameters {
             n_step: 1,
             updates_per_step: 1.0,
             exploration_sigma: 0.2,
+            exploration_sigma_end: None,
+            exploration_sigma_steps: 100_000,
             epsilon_start: 1.0,
             epsilon_end: 0.05,
             epsilon_steps: 50_000,
@@ -314,6 +323,11 @@ pub struct Agent {
     /// Transitions observed and learning steps taken, over all episodes.
     pub env_steps: u64,
     pub learn_steps: u64,
+    /// Environment and learning steps when this process's replay first
+    /// held enough to learn: the replay ratio counts from here, so a run
+    /// resumed without its replay does not owe the updates it could not
+    /// take while the buffer refilled.
+    pace_from: Option<(u64, u64)>,
     device: Device,
 }
 
@@ -360,6 +374,7 @@ impl Agent {
             replay,
             env_steps: 0,
             learn_steps: 0,
+            pace_from: None,
             device,
         })
     }
@@ -402,22 +417,33 @@ impl Agent {
         self.hp.epsilon_start + (self.hp.epsilon_end - self.hp.epsilon_start) * progress
     }
 
+    /// BDQ's Gaussian σ after `env_steps` steps.
+    pub fn sigma(&self) -> f64 {
+        let start = self.hp.exploration_sigma;
+        let Some(end) = self.hp.exploration_sigma_end else { return start };
+        let progress = (self.env_steps as f64 / self.hp.exploration_sigma_steps.max(1) as f64).min(1.0);
+        start + (end - start) * progress
+    }
+
     /// The training-time action: the greedy one, perturbed.
     pub fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
         let greedy = self.greedy(state);
         match self.exploration {
-            Exploration::Gaussian => greedy
-                .iter()
-                .zip(&self.branch_sizes)
-                .map(|(&index, &n)| {
-                    if n == 1 {
-                        return 0;
-                    }
-                    let scale = (n - 1) as f64;
-                    let noise: f64 = rng.sample::<f64, _>(StandardNormal) * self.hp.exploration_sigma;
-                    ((index as f64 / scale + noise).clamp(0.0, 1.0) * scale).round() as usize
-                })
-                .collect(),
+            Exploration::Gaussian => {
+                let sigma = self.sigma();
+                greedy
+                    .iter()
+                    .zip(&self.branch_sizes)
+                    .map(|(&index, &n)| {
+                        if n == 1 {
+                            return 0;
+                        }
+                        let scale = (n - 1) as f64;
+                        let noise: f64 = rng.sample::<f64, _>(StandardNormal) * sigma;
+                        ((index as f64 / scale + noise).clamp(0.0, 1.0) * scale).round() as usize
+                    })
+                    .collect()
+            }
             Exploration::EpsilonGreedy => {
                 if rng.random::<f64>() < self.epsilon() {
                     self.branch_sizes.iter().map(|&n| rng.random_range(0..n as usize)).collect()
@@ -429,23 +455,26 @@ impl Agent {
     }
 
     /// Stores a transition and, once enough are stored, takes the learning
-    /// steps the replay ratio owes: `⌊(env_steps − learning_starts) ·
-    /// updates_per_step⌋` in all, so that a resumed run keeps the same pace.
-    /// Returns the last step's statistics, if one was taken.
-    pub fn observe(&mut self, transition: Transition) -> Option<LearnStats> {
+    /// steps the replay ratio owes: `updates_per_step` per environment
+    /// step from the one that filled the buffer to `learning_starts` on.
+    /// Returns the last step's statistics and how many steps were taken,
+    /// if any.
+    pub fn observe(&mut self, transition: Transition) -> Option<(LearnStats, u64)> {
         self.replay.push(transition);
         self.env_steps += 1;
         let starts = self.hp.learning_starts.max(self.hp.batch_size);
         if self.replay.len() < starts {
             return None;
         }
-        let owed =
-            ((self.env_steps + 1).saturating_sub(starts as u64) as f64 * self.hp.updates_per_step).floor() as u64;
+        let (env_from, learn_from) = *self.pace_from.get_or_insert((self.env_steps, self.learn_steps));
+        let owed = learn_from + ((self.env_steps + 1 - env_from) as f64 * self.hp.updates_per_step).floor() as u64;
         let mut stats = None;
+        let mut taken = 0;
         while self.learn_steps < owed {
             stats = Some(self.learn());
+            taken += 1;
         }
-        stats
+        stats.map(|stats| (stats, taken))
     }
 
     /// One gradient step on a prioritized minibatch.
@@ -686,6 +715,51 @@ mod tests {
         assert!(trunk.abs().max().double_value(&[]) > bound * 0.5, "spread over the range");
         assert_eq!(variables["trunk1.bias"].abs().sum(Kind::Float).double_value(&[]), 0.0);
         assert_eq!(agent.q_values(&[0.5; 10]).iter().map(Vec::len).collect::<Vec<_>>(), [5, 3]);
+    }
+
+    #[test]
+    fn gaussian_sigma_anneals_only_when_an_end_is_given() {
+        let hp =
+            Hyperparameters { trunk: [8, 8], branch_hidden: 4, exploration_sigma: 0.2, ..Hyperparameters::default() };
+        let constant = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+        let annealing = Hyperparameters { exploration_sigma_end: Some(0.04), exploration_sigma_steps: 1000, ..hp };
+        let mut agent = Agent::new(2, &[3], Exploration::Gaussian, annealing).unwrap();
+        assert_eq!(constant.sigma(), 0.2);
+        // (environment steps, σ)
+        for (steps, sigma) in [(0, 0.2), (500, 0.12), (1000, 0.04), (5000, 0.04)] {
+            agent.env_steps = steps;
+            assert!((agent.sigma() - sigma).abs() < 1e-12, "{steps} steps: σ {}", agent.sigma());
+        }
+    }
+
+    #[test]
+    fn regression_a_resumed_run_without_replay_does_not_burst_the_updates_it_missed() {
+        let hp = Hyperparameters {
+            trunk: [8, 8],
+            branch_hidden: 4,
+            batch_size: 8,
+            learning_starts: 64,
+            updates_per_step: 0.5,
+            ..Hyperparameters::default()
+        };
+        let transition = || Transition {
+            state: vec![0.5; 2],
+            actions: vec![1],
+            reward: -1.0,
+            next_state: vec![0.5; 2],
+            terminated: false,
+            horizon: 1,
+        };
+        let mut agent = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+        let taken: u64 = (0..200).filter_map(|_| agent.observe(transition())).map(|(_, n)| n).sum();
+        // From the 64th transition on, one update every second step.
+        assert_eq!((agent.learn_steps, taken), (68, 68));
+        // The same counters in a fresh process with an empty buffer.
+        let mut resumed = Agent::new(2, &[3], Exploration::Gaussian, hp).unwrap();
+        (resumed.env_steps, resumed.learn_steps) = (200, 68);
+        let per_call: Vec<u64> = (0..164).filter_map(|_| resumed.observe(transition())).map(|(_, n)| n).collect();
+        assert!(per_call.iter().all(|&n| n == 1), "{per_call:?}");
+        assert_eq!(resumed.learn_steps, 68 + 50);
     }
 
     /// A bandit with several branches: every step is a whole episode

@@ -107,9 +107,9 @@ impl AgentPolicy {
             terminated: false,
             horizon,
         });
-        if let Some(learnt) = learnt {
-            self.stats.learn_steps += 1;
-            self.loss_sum += learnt.loss;
+        if let Some((learnt, updates)) = learnt {
+            self.stats.learn_steps += updates;
+            self.loss_sum += learnt.loss * updates as f64;
         }
         self.stats.learner_time += started.elapsed();
     }

@@ -16,6 +16,13 @@
 //! distance outside its range, never negative. Norm(x) = min(x / x_max, 1).
 //! Comfort terms count only in occupied steps (someone is in the zone);
 //! energy counts in every step.
+//!
+//! Octopus adds one optional term the paper has not: a fixed penalty κ_i
+//! for each occupied step whose comfort term i is outside its range,
+//! `R −= Σ κ_i·[x_i > 0]`. The paper's terms grow with the distance
+//! outside the band, so a step just past the edge costs almost nothing
+//! and an agent learns to sit there; the comfort the paper reports is the
+//! share of such steps. κ = 0 (the default) is the paper's reward.
 
 use crate::roles::Sensor;
 
@@ -43,6 +50,9 @@ pub struct RewardConfig {
     pub ranges: ComfortRanges,
     /// Norm's x_max for E (kWh per step), Tc, Vc (lux) and Ic (ppm).
     pub scale: [f64; 4],
+    /// κ for Tc, Vc and Ic: the penalty of an occupied step outside the
+    /// range, on top of its distance term; 0 is the paper's reward.
+    pub violation_penalty: [f64; 3],
 }
 
 impl Default for RewardConfig {
@@ -51,6 +61,7 @@ impl Default for RewardConfig {
             weights: [2.0, 3.0, 1.0, 1.0],
             ranges: ComfortRanges::default(),
             scale: [5.0, 2.5, 500.0, 1000.0],
+            violation_penalty: [0.0; 3],
         }
     }
 }
@@ -112,7 +123,16 @@ impl RewardConfig {
         let norm = |x: f64, scale: f64| (x / scale).min(1.0);
         let [w1, w2, w3, w4] = self.weights;
         let [s1, s2, s3, s4] = self.scale;
-        let reward = -(w1 * norm(energy_kwh, s1) + w2 * norm(thermal, s2) + w3 * norm(visual, s3) + w4 * norm(air, s4));
+        let violations: f64 = [thermal, visual, air]
+            .iter()
+            .zip(self.violation_penalty)
+            .map(|(&term, penalty)| if term > 0.0 { penalty } else { 0.0 })
+            .sum();
+        let reward = -(w1 * norm(energy_kwh, s1)
+            + w2 * norm(thermal, s2)
+            + w3 * norm(visual, s3)
+            + w4 * norm(air, s4)
+            + violations);
         RewardTerms { energy_kwh, thermal, visual, air, reward }
     }
 }
@@ -263,6 +283,25 @@ mod tests {
             assert!((terms.visual - visual).abs() < 1e-12, "{step:?}: {terms:?}");
             assert!((terms.air - air).abs() < 1e-12, "{step:?}: {terms:?}");
             assert!((terms.reward - reward).abs() < 1e-12, "{step:?}: {} vs {reward}", terms.reward);
+        }
+    }
+
+    #[test]
+    fn each_occupied_step_outside_a_range_pays_its_violation_penalty() {
+        let config = RewardConfig { violation_penalty: [1.0, 0.5, 0.25], ..RewardConfig::default() };
+        let paper = RewardConfig::default();
+        // (step, the penalties it pays on top of the paper's reward)
+        let cases = [
+            (step(true, 0.5, 500.0, 1000.0, 0.5, 0.0), 0.0),
+            (step(true, 0.51, 700.0, 800.0, 0.5, 0.0), 1.0),
+            (step(true, -0.2, 499.0, 800.0, 0.5, 0.0), 0.5),
+            (step(true, -0.9, 1200.0, 1001.0, 0.5, 0.0), 1.75),
+            // Nobody in: no comfort term, so no penalty either.
+            (step(false, -2.0, 0.0, 2000.0, 0.5, 0.0), 0.0),
+        ];
+        for (step, penalties) in cases {
+            let extra = paper.terms(&step).reward - config.terms(&step).reward;
+            assert!((extra - penalties).abs() < 1e-12, "{step:?}: {extra} vs {penalties}");
         }
     }
 

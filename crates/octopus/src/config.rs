@@ -242,6 +242,8 @@ pub fn fixed_actuation(values: &BTreeMap<String, f64>) -> Result<Actuation> {
 pub struct RewardEntry {
     pub weights: Option<[f64; 4]>,
     pub scale: Option<[f64; 4]>,
+    /// κ for the thermal, visual and air terms (see `RewardConfig`).
+    pub violation_penalty: Option<[f64; 3]>,
     pub pmv: Option<f64>,
     pub illuminance_lux: Option<[f64; 2]>,
     pub co2_ppm: Option<[f64; 2]>,
@@ -258,10 +260,15 @@ impl RewardEntry {
         let config = RewardConfig {
             weights: self.weights.unwrap_or(defaults.weights),
             scale: self.scale.unwrap_or(defaults.scale),
+            violation_penalty: self.violation_penalty.unwrap_or(defaults.violation_penalty),
             ranges,
         };
         ensure!(config.scale.iter().all(|s| s.is_finite() && *s > 0.0), "[reward] scale must be positive");
         ensure!(config.weights.iter().all(|w| w.is_finite() && *w >= 0.0), "[reward] weights must be non-negative");
+        ensure!(
+            config.violation_penalty.iter().all(|p| p.is_finite() && *p >= 0.0),
+            "[reward] violation_penalty must be non-negative"
+        );
         Ok(config)
     }
 }
