@@ -8,7 +8,7 @@
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
 #
 # RUNS (default runs/experiments) holds the training runs and comparisons;
-# MAIN_EPISODES (80 for BDQ; DDQN-HVAC gets 60) and SWEEP_EPISODES (30) set
+# MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
 # the budgets; JOBS (default 2) trainings run at once, each on one libtorch
 # thread.
 set -euo pipefail
@@ -21,8 +21,8 @@ runs="${RUNS:-runs/experiments}"
 experiments=energyplus_models/octopus_office/experiments
 results=energyplus_models/octopus_office/results
 main_episodes="${MAIN_EPISODES:-80}"
-ddqn_episodes="${DDQN_EPISODES:-60}"
-sweep_episodes="${SWEEP_EPISODES:-30}"
+ddqn_episodes="${DDQN_EPISODES:-$main_episodes}"
+sweep_episodes="${SWEEP_EPISODES:-24}"
 jobs="${JOBS:-2}"
 mkdir -p "$runs"
 export OMP_NUM_THREADS=1
