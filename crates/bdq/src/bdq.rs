@@ -78,7 +78,10 @@ pub struct Hyperparameters {
     /// branch's effect drowns in the others' noise.
     pub exploration_sigma_end: Option<f64>,
     pub exploration_sigma_steps: u64,
-    /// ε-greedy from `epsilon_start` to `epsilon_end` over `epsilon_steps` (DDQN).
+    /// How the agent explores; None is its kind's (BDQ Gaussian, DDQN
+    /// ε-greedy). In TOML: "gaussian" or "epsilon-greedy".
+    pub exploration: Option<Exploration>,
+    /// ε-greedy from `epsilon_start` to `epsilon_end` over `epsilon_steps`.
     pub epsilon_start: f64,
     pub epsilon_end: f64,
     pub epsilon_steps: u64,
@@ -106,6 +109,7 @@ impl Default for Hyperparameters {
             exploration_sigma: 0.2,
             exploration_sigma_end: None,
             exploration_sigma_steps: 100_000,
+            exploration: None,
             epsilon_start: 1.0,
             epsilon_end: 0.05,
             epsilon_steps: 50_000,
@@ -118,8 +122,13 @@ impl Default for Hyperparameters {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Exploration {
     /// BDQ: a Gaussian around the greedy action in each branch.
+    #[serde(alias = "gaussian")]
     Gaussian,
-    /// DDQN: a uniformly random action with probability ε.
+    /// DDQN: a uniformly random action with probability ε, in each branch
+    /// on its own. With one branch this is plain ε-greedy; with several, a
+    /// step explores one subsystem while the others act greedily, so each
+    /// branch's effect stands out of the others' noise.
+    #[serde(alias = "epsilon-greedy")]
     EpsilonGreedy,
 }
 
@@ -445,11 +454,20 @@ impl Agent {
                     .collect()
             }
             Exploration::EpsilonGreedy => {
-                if rng.random::<f64>() < self.epsilon() {
-                    self.branch_sizes.iter().map(|&n| rng.random_range(0..n as usize)).collect()
-                } else {
-                    greedy
-                }
+                let epsilon = self.epsilon();
+                greedy
+                    .iter()
+                    .zip(&self.branch_sizes)
+                    .map(
+                        |(&index, &n)| {
+                            if rng.random::<f64>() < epsilon {
+                                rng.random_range(0..n as usize)
+                            } else {
+                                index
+                            }
+                        },
+                    )
+                    .collect()
             }
         }
     }
@@ -815,6 +833,39 @@ mod tests {
             "greedy return {greedy_return} (optimum 0), greedy {:?}",
             agent.greedy(&[0.2, 0.4, 0.6, 0.8])
         );
+    }
+
+    #[test]
+    fn bdq_with_epsilon_greedy_per_branch_finds_the_best_joint_action() {
+        let (agent, greedy_return) = learn_bandit(&[11, 9, 7], &[7, 2, 5], Exploration::EpsilonGreedy, 1500);
+        assert!(
+            greedy_return >= -0.05,
+            "greedy return {greedy_return} (optimum 0), greedy {:?}",
+            agent.greedy(&[0.2, 0.4, 0.6, 0.8])
+        );
+    }
+
+    #[test]
+    fn epsilon_greedy_explores_each_branch_on_its_own() {
+        let hp = Hyperparameters {
+            trunk: [8, 8],
+            branch_hidden: 4,
+            epsilon_start: 0.5,
+            epsilon_end: 0.5,
+            ..Hyperparameters::default()
+        };
+        let agent = Agent::new(2, &[50, 50], Exploration::EpsilonGreedy, hp).unwrap();
+        let greedy = agent.greedy(&[0.1, 0.2]);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        let mut one_branch_only = 0;
+        for _ in 0..400 {
+            let moved: Vec<bool> =
+                agent.explore(&[0.1, 0.2], &mut rng).iter().zip(&greedy).map(|(a, g)| a != g).collect();
+            one_branch_only += usize::from(moved[0] != moved[1]);
+        }
+        // Independent branches at ε = 0.5 (and 49 of 50 random picks moving):
+        // about half the steps move exactly one branch; joint ε-greedy, none.
+        assert!((150..250).contains(&one_branch_only), "{one_branch_only} of 400");
     }
 
     #[test]

@@ -127,7 +127,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         );
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
         let hp = config.agent.clone().unwrap_or_default();
-        (Agent::new(encoder.len(), &space.sizes(), kind.exploration(), hp)?, 0)
+        (Agent::new(encoder.len(), &space.sizes(), hp.exploration.unwrap_or(kind.exploration()), hp)?, 0)
     };
     truncate_csv_to(&csv_path, done)?;
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
