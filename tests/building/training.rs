@@ -250,3 +250,44 @@ async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line()
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert_eq!(state.episodes, 1, "the last checkpoint stays");
 }
+
+#[tokio::test]
+async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hours() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut request = request(Kind::Bdq, 1, &out, false);
+    request.config.training.lights_scheduled_shutoff = true;
+    train::train(request).await.expect("training runs");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert!(state.lights_scheduled_shutoff, "the checkpoint records the rule");
+
+    let model = load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap();
+    let dimming = model.roles.actuator_index(octopus_building::Actuator::Dimming).unwrap();
+    let outcome = simulate(
+        Simulation {
+            config: ConfigFile::default(),
+            model,
+            weather: "chicago".into(),
+            weather_variation: None,
+            period: Some("1/10-1/10".into()),
+            dir: scratch.path().join("eval"),
+            energyplus: None,
+            record: None,
+            connect_timeout_s: None,
+            read_timeout_s: None,
+        },
+        ControllerEntry::Agent { checkpoint: out.join("checkpoint") },
+    )
+    .await
+    .expect("greedy evaluation runs");
+    let office_hours = octopus_building::OfficeHours::default();
+    let records = outcome.controller.records();
+    // A record's inputs were chosen at the start of its step, a step earlier.
+    let outside: Vec<f64> = records
+        .iter()
+        .filter(|r| !office_hours.contains(r.clock - chrono::Duration::minutes(15)))
+        .map(|r| r.applied[dimming])
+        .collect();
+    assert_eq!(outside.len(), 96 - 40);
+    assert!(outside.iter().all(|&d| d == 0.0), "{outside:?}");
+}

@@ -33,6 +33,11 @@ pub struct CheckpointState {
     /// state could be chosen hold the paper's fifteen.
     #[serde(default = "paper_state_items")]
     pub state_items: Vec<String>,
+    /// Whether the lights were off outside office hours whatever the agent
+    /// asked (`[training] lights_scheduled_shutoff`); greedy runs apply the
+    /// same rule.
+    #[serde(default)]
+    pub lights_scheduled_shutoff: bool,
     pub env_steps: u64,
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
@@ -240,6 +245,7 @@ mod tests {
             levels: paper_levels(),
             history: 0,
             state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
+            lights_scheduled_shutoff: true,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 2,
@@ -289,6 +295,7 @@ mod tests {
             levels: paper_levels(),
             history: 0,
             state_items: vec!["outdoor_temperature".into()],
+            lights_scheduled_shutoff: false,
             env_steps: 0,
             learn_steps: 0,
             episodes,

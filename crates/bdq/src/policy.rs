@@ -38,6 +38,9 @@ pub struct AgentPolicy {
     /// baseline (lights on the office schedule, blind and window closed), as
     /// the paper sets its baselines.
     baseline: RuleBased,
+    /// Lights off outside the baseline's office hours, whatever the agent
+    /// chose (an energy code's automatic shutoff).
+    lights_scheduled_shutoff: bool,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -74,6 +77,7 @@ impl AgentPolicy {
             previous: None,
             pending: VecDeque::new(),
             baseline: RuleBased::default(),
+            lights_scheduled_shutoff: false,
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -83,6 +87,12 @@ impl AgentPolicy {
     /// Called after every decision with the number of decisions so far.
     pub fn on_step(&mut self, callback: impl FnMut(u64) + Send + 'static) {
         self.on_step = Some(Box::new(callback));
+    }
+
+    /// Turns the lights off outside office hours whatever the agent
+    /// chooses; the agent's lighting branch then acts within them.
+    pub fn set_lights_scheduled_shutoff(&mut self, on: bool) {
+        self.lights_scheduled_shutoff = on;
     }
 
     pub fn set_training(&mut self, training: bool, seed: u64) {
@@ -157,6 +167,9 @@ impl Policy for AgentPolicy {
             if let Some(value) = chosen.get(role) {
                 actuation.set(role, value);
             }
+        }
+        if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
+            actuation.dimming = Some(0.0);
         }
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {

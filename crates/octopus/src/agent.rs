@@ -100,5 +100,7 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         encoder.len(),
         space.sizes()
     );
-    Ok((AgentPolicy::new(agent, encoder, space, false, 0), state.kind))
+    let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
+    policy.set_lights_scheduled_shutoff(state.lights_scheduled_shutoff);
+    Ok((policy, state.kind))
 }

@@ -342,6 +342,11 @@ pub struct TrainingEntry {
     /// spread evenly over the paper's range (15–31.25 °C, dimming 0–1,
     /// 1–180°, opening 0–1). The paper's are 66, 33, 33, 33.
     pub levels: [usize; 4],
+    /// Lights off outside office hours whatever the agent asks, as the
+    /// automatic shutoff that energy codes require of offices (ASHRAE 90.1
+    /// §9.4.1.1) and the rule-based baseline does; the agent dims within
+    /// office hours. Off by default: the paper's agent learns the shutoff.
+    pub lights_scheduled_shutoff: bool,
     /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
@@ -415,6 +420,7 @@ impl Default for TrainingEntry {
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
             levels: octopus_bdq::checkpoint::paper_levels(),
+            lights_scheduled_shutoff: false,
             keep_episode_output: false,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
             weather_variation: VariationEntry::default(),

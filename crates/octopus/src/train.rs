@@ -117,6 +117,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             branches,
             training.levels
         );
+        ensure!(
+            state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
+            "the checkpoint in {} was trained with lights_scheduled_shutoff = {}; the configuration asks for {}",
+            out.display(),
+            state.lights_scheduled_shutoff,
+            training.lights_scheduled_shutoff
+        );
         tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
         (agent, state.episodes)
     } else {
@@ -151,6 +158,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
 
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
+    policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
     while done < episodes {
         let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
@@ -252,6 +260,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 levels: training.levels,
                 history: training.history,
                 state_items: &state_names,
+                lights_scheduled_shutoff: training.lights_scheduled_shutoff,
             };
             save_checkpoint(&checkpoint_dir, &mut policy.agent, &layout, done, training.save_replay)?;
         }
@@ -267,10 +276,11 @@ struct Layout<'a> {
     levels: [usize; 4],
     history: usize,
     state_items: &'a [String],
+    lights_scheduled_shutoff: bool,
 }
 
 fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes: u64, with_replay: bool) -> Result<()> {
-    let Layout { kind, branches, levels, history, state_items } = *layout;
+    let Layout { kind, branches, levels, history, state_items, lights_scheduled_shutoff } = *layout;
     let state = CheckpointState {
         kind: kind.name().into(),
         hyperparameters: agent.hp.clone(),
@@ -281,6 +291,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         levels,
         history,
         state_items: state_items.to_vec(),
+        lights_scheduled_shutoff,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,
