@@ -1,6 +1,7 @@
 # One training service per experiment configuration: the paper's sweeps (the
 # five reward-weight rows and the four-step subsystem ablation), the main
-# table's agents and the paper's own settings. Each writes its own
+# table's agents, the paper's own settings and two steps of the settings
+# table between the paper's and ours. Each writes its own
 # run folder under ./runs/sweep on the host. With a bigger machine:
 #   docker compose up --build              # every service at once
 #   docker compose up rho-2-3-1-1          # one of them
@@ -60,3 +61,9 @@ services:
   paper-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/paper-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/paper-chicago", "--quiet"]
+  settings-penalty-annealed-gaussian:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-annealed-gaussian.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-annealed-gaussian", "--quiet"]
+  settings-penalty-epsilon-per-branch:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-epsilon-per-branch.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-epsilon-per-branch", "--quiet"]

@@ -3,6 +3,7 @@
 #
 #   scripts/experiments.sh train-main   one BDQ and one DDQN-HVAC per city (ours-CITY.toml)
 #   scripts/experiments.sh train-sweep  the subsystem ablation, the reward rows and the paper's settings
+#   scripts/experiments.sh train-settings  the two steps between the paper's settings and ours
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
@@ -62,6 +63,12 @@ case "${1:-}" in
     done
     in_parallel
     ;;
+  train-settings)
+    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch; do
+      queue+=("train bdq $experiments/$name.toml $main_episodes $name")
+    done
+    in_parallel
+    ;;
   train-sweep)
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago; do
       queue+=("train bdq $experiments/$name.toml $sweep_episodes $name")
@@ -77,7 +84,9 @@ case "${1:-}" in
       done
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
-    for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago; do
+    for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
+        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch; do
+      [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
       for period in january july; do
@@ -96,8 +105,15 @@ case "${1:-}" in
         rm -rf "$runs/sweep/$link-$period/setback" "$runs/sweep/$link-$period/ddqn-hvac"
       done
       sweep+=("$runs/sweep/ablation-hlbw-$period")
-      for name in rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-3-1-1 rho-2-5-1-1 settings-paper settings-ours; do
+      for name in rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-3-1-1 rho-2-5-1-1; do
         sweep+=("$runs/sweep/$name-$period")
+      done
+      # The settings table, the paper's first and ours last; the steps
+      # between are there when they were run (and previous-ours when a
+      # comparison of an earlier agent was put beside them).
+      for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
+          settings-penalty-epsilon-per-branch settings-ours; do
+        [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
     "$octopus" report "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs/paper-chicago" \
@@ -106,7 +122,7 @@ case "${1:-}" in
     # episodes.csv and every comparison's summary.json.
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
-    for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/ablation-* "$runs"/rho-* "$runs/paper-chicago"; do
+    for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
     done
     for comparison in "$runs"/main-{chicago,merced}-{january,july} "${sweep[@]}"; do
