@@ -140,12 +140,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
     eprintln!(
-        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions)",
+        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions){}",
         state_names.join(", "),
         training.history + 1,
         encoder.len(),
         space.sizes(),
-        space.joint_size()
+        space.joint_size(),
+        if training.lights_scheduled_shutoff { ", lights off outside office hours" } else { "" }
     );
 
     let bars = MultiProgress::new();
