@@ -11,7 +11,8 @@
 //! A comparison's folder name sorts it: `ablation-LABEL` goes to the
 //! subsystem ablation, `rho-LABEL` to the reward-weight table,
 //! `settings-LABEL` to the table of settings (the paper's against ours),
-//! any other name to the main table.
+//! `heldout-LABEL` to the main table's twin on weather no agent trained on
+//! (`compare --weather-seed`), any other name to the main table.
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -111,6 +112,8 @@ pub struct Runs {
     pub ablation: Vec<Comparison>,
     pub rho: Vec<Comparison>,
     pub settings: Vec<Comparison>,
+    /// The main table's cases on held-out weather.
+    pub held_out: Vec<Comparison>,
 }
 
 pub fn command(args: ReportArgs) -> Result<()> {
@@ -148,6 +151,8 @@ pub fn read_runs(folders: &[PathBuf]) -> Result<Runs> {
             runs.rho.push(Comparison { name: label.to_owned(), ..comparison });
         } else if let Some(label) = name.strip_prefix("settings-") {
             runs.settings.push(Comparison { name: label.to_owned(), ..comparison });
+        } else if name.starts_with("heldout-") {
+            runs.held_out.push(comparison);
         } else {
             runs.main.push(comparison);
         }
@@ -278,8 +283,10 @@ pub fn readme(runs: &Runs, figures: &[PathBuf], notes: Option<&str>) -> String {
     if let Some(notes) = notes {
         let _ = writeln!(text, "{}\n", notes.trim_end());
     }
-    main_table(&mut text, &runs.main);
-    savings_table(&mut text, &runs.main);
+    main_table(&mut text, &runs.main, "Human comfort and energy (the paper's Table of comfort and energy)");
+    savings_table(&mut text, &runs.main, "BDQ's energy saving");
+    main_table(&mut text, &runs.held_out, "Human comfort and energy on held-out weather");
+    savings_table(&mut text, &runs.held_out, "BDQ's energy saving on held-out weather");
     subsystem_table(&mut text, "Subsystem ablation", &runs.ablation);
     subsystem_table(&mut text, "Reward weights ρ", &runs.rho);
     subsystem_table(&mut text, "Settings: the paper's and ours", &runs.settings);
@@ -294,11 +301,11 @@ pub fn readme(runs: &Runs, figures: &[PathBuf], notes: Option<&str>) -> String {
     text
 }
 
-fn main_table(text: &mut String, comparisons: &[Comparison]) {
+fn main_table(text: &mut String, comparisons: &[Comparison], title: &str) {
     if comparisons.is_empty() {
         return;
     }
-    let _ = writeln!(text, "## Human comfort and energy (the paper's Table of comfort and energy)\n");
+    let _ = writeln!(text, "## {title}\n");
     let _ = writeln!(
         text,
         "Greedy runs on the unperturbed TMY3 unless the case says otherwise. PMV, illuminance (lux) and \
@@ -341,12 +348,12 @@ fn main_table(text: &mut String, comparisons: &[Comparison]) {
     let _ = writeln!(text);
 }
 
-fn savings_table(text: &mut String, comparisons: &[Comparison]) {
+fn savings_table(text: &mut String, comparisons: &[Comparison], title: &str) {
     let with_bdq: Vec<&Comparison> = comparisons.iter().filter(|c| c.get("bdq").is_some()).collect();
     if with_bdq.is_empty() {
         return;
     }
-    let _ = writeln!(text, "## BDQ's energy saving\n");
+    let _ = writeln!(text, "## {title}\n");
     let _ = writeln!(text, "| case | vs rule-based | vs DDQN-HVAC | vs setback | PMV viol. − rule-based | lux viol. | CO2 viol. | target |");
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|");
     let mut sums = [0.0; 3];
@@ -682,6 +689,8 @@ mod tests {
         comparison(&main, &[("rule-based", 2000.0, 0.04), ("ddqn-hvac", 1800.0, 0.05), ("bdq", 1620.0, 0.06)]);
         let ablation = scratch.path().join("ablation-h");
         comparison(&ablation, &[("rule-based", 2000.0, 0.04), ("bdq", 1900.0, 0.05)]);
+        let held_out = scratch.path().join("heldout-chicago-january");
+        comparison(&held_out, &[("rule-based", 2100.0, 0.04), ("ddqn-hvac", 1900.0, 0.05), ("bdq", 1995.0, 0.06)]);
         let training = scratch.path().join("bdq-run");
         std::fs::create_dir_all(&training).unwrap();
         std::fs::write(
@@ -691,8 +700,9 @@ mod tests {
         )
         .unwrap();
 
-        let runs = read_runs(&[main, ablation, training]).unwrap();
+        let runs = read_runs(&[main, ablation, held_out, training]).unwrap();
         assert_eq!((runs.main.len(), runs.ablation.len(), runs.rho.len(), runs.training.len()), (1, 1, 0, 1));
+        assert_eq!(runs.held_out.len(), 1);
         let comparison = &runs.main[0];
         assert_eq!(
             comparison.controllers.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(),
@@ -720,6 +730,9 @@ mod tests {
         assert!(text.contains("| *paper, average* | +14.3 % | +8.1 % |"), "{text}");
         assert!(text.contains("| h | Chicago O'Hare TMY3, January 2017 | 1900 | +5.0 % |"), "{text}");
         assert!(text.contains("energy met"), "19 % and 10 % meet 14 % and 8 %: {text}");
+        let held_out = &text[text.find("## BDQ's energy saving on held-out weather").expect("a held-out table")..];
+        assert!(held_out.contains("| +5.0 % | -5.0 % |"), "{held_out}");
+        assert!(held_out.contains("energy **missed**"), "{held_out}");
     }
 
     #[test]
