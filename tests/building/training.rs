@@ -41,6 +41,28 @@ fn request(kind: Kind, episodes: u64, out: &Path, resume: bool) -> TrainRequest 
     }
 }
 
+/// A greedy run of the agent in `checkpoint` on the office, January 10,
+/// through the same path as `octopus eval`.
+async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus::Outcome<Box<dyn octopus_building::Policy>> {
+    simulate(
+        Simulation {
+            config: ConfigFile::default(),
+            model: load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap(),
+            weather: "chicago".into(),
+            weather_variation: None,
+            period: Some("1/10-1/10".into()),
+            dir: dir.to_owned(),
+            energyplus: None,
+            record: None,
+            connect_timeout_s: None,
+            read_timeout_s: None,
+        },
+        ControllerEntry::Agent { checkpoint: checkpoint.to_owned() },
+    )
+    .await
+    .expect("greedy evaluation runs")
+}
+
 fn csv_episodes(out: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     text.lines().skip(1).map(|l| l.split(',').next().unwrap().to_owned()).collect()
@@ -61,25 +83,7 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
         let expected_branches: &[usize] = if kind == Kind::Bdq { &[66, 33, 33, 33] } else { &[66] };
         assert_eq!(state.branch_sizes, expected_branches);
 
-        // Greedy evaluation from the checkpoint, through the same path as
-        // `octopus eval`.
-        let outcome = simulate(
-            Simulation {
-                config: ConfigFile::default(),
-                model: load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap(),
-                weather: "chicago".into(),
-                weather_variation: None,
-                period: Some("1/10-1/10".into()),
-                dir: scratch.path().join(format!("{}-eval", kind.name())),
-                energyplus: None,
-                record: None,
-                connect_timeout_s: None,
-                read_timeout_s: None,
-            },
-            ControllerEntry::Agent { checkpoint: out.join("checkpoint") },
-        )
-        .await
-        .expect("greedy evaluation runs");
+        let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join(format!("{}-eval", kind.name()))).await;
         assert_eq!(outcome.controller.summary().steps, 96);
         // The evaluation acted as the saved agent's greedy policy does: the
         // same states (from the second recorded step on, when the history
@@ -261,25 +265,8 @@ async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hou
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert!(state.lights_scheduled_shutoff, "the checkpoint records the rule");
 
-    let model = load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap();
-    let dimming = model.roles.actuator_index(octopus_building::Actuator::Dimming).unwrap();
-    let outcome = simulate(
-        Simulation {
-            config: ConfigFile::default(),
-            model,
-            weather: "chicago".into(),
-            weather_variation: None,
-            period: Some("1/10-1/10".into()),
-            dir: scratch.path().join("eval"),
-            energyplus: None,
-            record: None,
-            connect_timeout_s: None,
-            read_timeout_s: None,
-        },
-        ControllerEntry::Agent { checkpoint: out.join("checkpoint") },
-    )
-    .await
-    .expect("greedy evaluation runs");
+    let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
+    let dimming = outcome.controller.setup().roles.actuator_index(octopus_building::Actuator::Dimming).unwrap();
     let office_hours = octopus_building::OfficeHours::default();
     let records = outcome.controller.records();
     // A record's inputs were chosen at the start of its step, a step earlier.
