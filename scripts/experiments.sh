@@ -76,8 +76,10 @@ case "${1:-}" in
     in_parallel
     ;;
   compare)
+    # A comparison folder is the script's own: a rerun replaces it.
     for city in chicago merced; do
       for period in january july; do
+        rm -rf "$runs/main-$city-$period" "$runs/heldout-$city-$period"
         "$octopus" compare --bdq "$runs/$city-bdq/checkpoint" --ddqn "$runs/$city-ddqn-hvac/checkpoint" \
           --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --json \
           --out "$runs/main-$city-$period" | tail -1 > "$runs/main-$city-$period.json"
@@ -94,6 +96,7 @@ case "${1:-}" in
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
       for period in january july; do
+        rm -rf "$runs/sweep/$label-$period"
         "$octopus" compare --bdq "$runs/$name/checkpoint" --config "$experiments/$name.toml" --weather chicago \
           --period "$period" --out "$runs/sweep/$label-$period" > /dev/null
       done
