@@ -735,10 +735,14 @@ mod tests {
         assert_eq!(agent.q_values(&[0.5; 10]).iter().map(Vec::len).collect::<Vec<_>>(), [5, 3]);
     }
 
+    /// A network small enough for tests that learn little or nothing.
+    fn tiny() -> Hyperparameters {
+        Hyperparameters { trunk: [8, 8], branch_hidden: 4, ..Hyperparameters::default() }
+    }
+
     #[test]
     fn gaussian_sigma_anneals_only_when_an_end_is_given() {
-        let hp =
-            Hyperparameters { trunk: [8, 8], branch_hidden: 4, exploration_sigma: 0.2, ..Hyperparameters::default() };
+        let hp = Hyperparameters { exploration_sigma: 0.2, ..tiny() };
         let constant = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
         let annealing = Hyperparameters { exploration_sigma_end: Some(0.04), exploration_sigma_steps: 1000, ..hp };
         let mut agent = Agent::new(2, &[3], Exploration::Gaussian, annealing).unwrap();
@@ -752,14 +756,7 @@ mod tests {
 
     #[test]
     fn regression_a_resumed_run_without_replay_does_not_burst_the_updates_it_missed() {
-        let hp = Hyperparameters {
-            trunk: [8, 8],
-            branch_hidden: 4,
-            batch_size: 8,
-            learning_starts: 64,
-            updates_per_step: 0.5,
-            ..Hyperparameters::default()
-        };
+        let hp = Hyperparameters { batch_size: 8, learning_starts: 64, updates_per_step: 0.5, ..tiny() };
         let transition = || Transition {
             state: vec![0.5; 2],
             actions: vec![1],
@@ -826,34 +823,21 @@ mod tests {
 
     #[test]
     fn bdq_finds_the_best_joint_action_of_a_branched_bandit() {
-        // 11 × 9 × 7 = 693 joint actions; BDQ learns each branch on its own.
-        let (agent, greedy_return) = learn_bandit(&[11, 9, 7], &[7, 2, 5], Exploration::Gaussian, 1500);
-        assert!(
-            greedy_return >= -0.05,
-            "greedy return {greedy_return} (optimum 0), greedy {:?}",
-            agent.greedy(&[0.2, 0.4, 0.6, 0.8])
-        );
-    }
-
-    #[test]
-    fn bdq_with_epsilon_greedy_per_branch_finds_the_best_joint_action() {
-        let (agent, greedy_return) = learn_bandit(&[11, 9, 7], &[7, 2, 5], Exploration::EpsilonGreedy, 1500);
-        assert!(
-            greedy_return >= -0.05,
-            "greedy return {greedy_return} (optimum 0), greedy {:?}",
-            agent.greedy(&[0.2, 0.4, 0.6, 0.8])
-        );
+        // 11 × 9 × 7 = 693 joint actions; BDQ learns each branch on its own,
+        // whether it explores with Gaussian noise or ε-greedy per branch.
+        for exploration in [Exploration::Gaussian, Exploration::EpsilonGreedy] {
+            let (agent, greedy_return) = learn_bandit(&[11, 9, 7], &[7, 2, 5], exploration, 1500);
+            assert!(
+                greedy_return >= -0.05,
+                "{exploration:?}: greedy return {greedy_return} (optimum 0), greedy {:?}",
+                agent.greedy(&[0.2, 0.4, 0.6, 0.8])
+            );
+        }
     }
 
     #[test]
     fn epsilon_greedy_explores_each_branch_on_its_own() {
-        let hp = Hyperparameters {
-            trunk: [8, 8],
-            branch_hidden: 4,
-            epsilon_start: 0.5,
-            epsilon_end: 0.5,
-            ..Hyperparameters::default()
-        };
+        let hp = Hyperparameters { epsilon_start: 0.5, epsilon_end: 0.5, ..tiny() };
         let agent = Agent::new(2, &[50, 50], Exploration::EpsilonGreedy, hp).unwrap();
         let greedy = agent.greedy(&[0.1, 0.2]);
         let mut rng = rand::rngs::StdRng::seed_from_u64(3);
