@@ -64,6 +64,11 @@ pub struct Hyperparameters {
     pub learning_starts: usize,
     /// Steps per transition's return (n-step targets); 1 is the paper's.
     pub n_step: usize,
+    /// Each branch bootstraps from its own next-state value instead of the
+    /// branches' mean (Tavakoli et al.'s "independent" targets; the mean is
+    /// theirs and the paper's), so that one branch's errors stay out of
+    /// the others' targets.
+    pub independent_targets: bool,
     /// Learning steps per environment step (the replay ratio), counted from
     /// `learning_starts` on: 1 is the paper's, 0.25 learns every fourth
     /// step, 2 twice a step. Chosen by learning curves (see the office's
@@ -105,6 +110,7 @@ impl Default for Hyperparameters {
             priority_beta_steps: 2_000_000,
             learning_starts: 1000,
             n_step: 1,
+            independent_targets: false,
             updates_per_step: 1.0,
             exploration_sigma: 0.2,
             exploration_sigma_end: None,
@@ -149,14 +155,32 @@ pub fn averaged_double_q_target(
     online_next: &[Tensor],
     target_next: &[Tensor],
 ) -> Tensor {
-    let evaluated: Vec<Tensor> = online_next
+    let mean = Tensor::stack(&double_q_values(online_next, target_next), 0).mean_dim(0, false, Kind::Float);
+    let discounts = Tensor::from(gamma).pow(horizons);
+    rewards + discounts * (1.0 - terminated) * mean
+}
+
+/// The independent double-Q targets, one per branch:
+/// `y_d = r + γ^h (1 − terminated) Q⁻_d(s', argmax_a Q_d(s', a))`.
+pub fn independent_double_q_targets(
+    rewards: &Tensor,
+    terminated: &Tensor,
+    gamma: f64,
+    horizons: &Tensor,
+    online_next: &[Tensor],
+    target_next: &[Tensor],
+) -> Vec<Tensor> {
+    let discounts = Tensor::from(gamma).pow(horizons) * (1.0 - terminated);
+    double_q_values(online_next, target_next).iter().map(|value| rewards + &discounts * value).collect()
+}
+
+/// `Q⁻_d(s', argmax_a Q_d(s', a))` for each branch, `[batch]` each.
+fn double_q_values(online_next: &[Tensor], target_next: &[Tensor]) -> Vec<Tensor> {
+    online_next
         .iter()
         .zip(target_next)
         .map(|(online, target)| target.gather(1, &online.argmax(1, true), false).squeeze_dim(1))
-        .collect();
-    let mean = Tensor::stack(&evaluated, 0).mean_dim(0, false, Kind::Float);
-    let discounts = Tensor::from(gamma).pow(horizons);
-    rewards + discounts * (1.0 - terminated) * mean
+        .collect()
 }
 
 /// Xavier (Glorot) uniform weights and zero biases.
@@ -522,16 +546,35 @@ impl Agent {
         let both = self.online.forward(&Tensor::cat(&[&states, &next_states], 0));
         let (q, online_next): (Vec<Tensor>, Vec<Tensor>) =
             both.iter().map(|branch| (branch.narrow(0, 0, size), branch.narrow(0, size, size).detach())).unzip();
-        let targets = tch::no_grad(|| {
+        let targets: Vec<Tensor> = tch::no_grad(|| {
             let target_next = self.target.forward(&next_states);
-            averaged_double_q_target(&rewards, &terminated, self.hp.gamma, &horizons, &online_next, &target_next)
+            if self.hp.independent_targets {
+                independent_double_q_targets(
+                    &rewards,
+                    &terminated,
+                    self.hp.gamma,
+                    &horizons,
+                    &online_next,
+                    &target_next,
+                )
+            } else {
+                let shared = averaged_double_q_target(
+                    &rewards,
+                    &terminated,
+                    self.hp.gamma,
+                    &horizons,
+                    &online_next,
+                    &target_next,
+                );
+                (0..q.len()).map(|_| shared.shallow_clone()).collect()
+            }
         });
 
         let mut branch_losses = Vec::with_capacity(q.len());
         let mut abs_td = Tensor::zeros([size], (Kind::Float, self.device));
-        for (d, branch) in q.iter().enumerate() {
+        for (d, (branch, target)) in q.iter().zip(&targets).enumerate() {
             let taken = branch.gather(1, &actions.narrow(1, d as i64, 1), false).squeeze_dim(1);
-            let td = &targets - taken;
+            let td = target - taken;
             abs_td += td.abs().detach();
             branch_losses.push((&weights * td.square()).mean(Kind::Float));
         }
@@ -644,7 +687,7 @@ mod tests {
     }
 
     #[test]
-    fn the_target_averages_double_q_values_over_branches() {
+    fn the_target_averages_double_q_values_over_branches_or_keeps_each_its_own() {
         // Two branches, one transition. The online network picks action 2
         // in branch 0 and action 0 in branch 1; the target network values
         // those at 4 and 1: y = 1 + 0.5 · (4 + 1) / 2 = 2.25.
@@ -669,6 +712,17 @@ mod tests {
             &target,
         );
         assert_eq!(values(&y), [1.3125]);
+        // Independent targets: each branch its own double-Q value,
+        // y_0 = 1 + 0.5 · 4 = 3 and y_1 = 1 + 0.5 · 1 = 1.5.
+        let ys = independent_double_q_targets(
+            &Tensor::from_slice(&[1.0f32]),
+            &Tensor::from_slice(&[0.0f32]),
+            0.5,
+            &Tensor::from_slice(&[1.0f32]),
+            &online,
+            &target,
+        );
+        assert_eq!(ys.iter().map(values).collect::<Vec<_>>(), [[3.0], [1.5]]);
     }
 
     #[test]
