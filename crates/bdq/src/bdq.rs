@@ -693,35 +693,16 @@ mod tests {
         // those at 4 and 1: y = 1 + 0.5 · (4 + 1) / 2 = 2.25.
         let online = [tensor(&[&[0.0, 1.0, 9.0]]), tensor(&[&[5.0, 3.0]])];
         let target = [tensor(&[&[7.0, 7.0, 4.0]]), tensor(&[&[1.0, 8.0]])];
-        let y = averaged_double_q_target(
-            &Tensor::from_slice(&[1.0f32]),
-            &Tensor::from_slice(&[0.0f32]),
-            0.5,
-            &Tensor::from_slice(&[1.0f32]),
-            &online,
-            &target,
-        );
+        let (reward, running) = (Tensor::from_slice(&[1.0f32]), Tensor::from_slice(&[0.0f32]));
+        let span = |steps: f32| Tensor::from_slice(&[steps]);
+        let y = averaged_double_q_target(&reward, &running, 0.5, &span(1.0), &online, &target);
         assert_eq!(values(&y), [2.25]);
         // Spanning three steps, it discounts by 0.5³: y = 1 + 0.125 · 2.5.
-        let y = averaged_double_q_target(
-            &Tensor::from_slice(&[1.0f32]),
-            &Tensor::from_slice(&[0.0f32]),
-            0.5,
-            &Tensor::from_slice(&[3.0f32]),
-            &online,
-            &target,
-        );
+        let y = averaged_double_q_target(&reward, &running, 0.5, &span(3.0), &online, &target);
         assert_eq!(values(&y), [1.3125]);
         // Independent targets: each branch its own double-Q value,
         // y_0 = 1 + 0.5 · 4 = 3 and y_1 = 1 + 0.5 · 1 = 1.5.
-        let ys = independent_double_q_targets(
-            &Tensor::from_slice(&[1.0f32]),
-            &Tensor::from_slice(&[0.0f32]),
-            0.5,
-            &Tensor::from_slice(&[1.0f32]),
-            &online,
-            &target,
-        );
+        let ys = independent_double_q_targets(&reward, &running, 0.5, &span(1.0), &online, &target);
         assert_eq!(ys.iter().map(values).collect::<Vec<_>>(), [[3.0], [1.5]]);
     }
 
