@@ -77,16 +77,19 @@ case "${1:-}" in
     ;;
   compare)
     # A comparison folder is the script's own: a rerun replaces it.
+    # main_case CITY PERIOD OUT [ARGS]: both agents of CITY beside the baselines.
+    main_case() {
+      local city=$1 period=$2 out=$3
+      shift 3
+      rm -rf "$out"
+      "$octopus" compare --bdq "$runs/$city-bdq/checkpoint" --ddqn "$runs/$city-ddqn-hvac/checkpoint" \
+        --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --out "$out" "$@"
+    }
     for city in chicago merced; do
       for period in january july; do
-        rm -rf "$runs/main-$city-$period" "$runs/heldout-$city-$period"
-        "$octopus" compare --bdq "$runs/$city-bdq/checkpoint" --ddqn "$runs/$city-ddqn-hvac/checkpoint" \
-          --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --json \
-          --out "$runs/main-$city-$period" | tail -1 > "$runs/main-$city-$period.json"
+        main_case "$city" "$period" "$runs/main-$city-$period" --json | tail -1 > "$runs/main-$city-$period.json"
         # The same case on weather no agent trained on (training seeds stay below 1,000,000).
-        "$octopus" compare --bdq "$runs/$city-bdq/checkpoint" --ddqn "$runs/$city-ddqn-hvac/checkpoint" \
-          --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --weather-seed 1000000 \
-          --out "$runs/heldout-$city-$period" > /dev/null
+        main_case "$city" "$period" "$runs/heldout-$city-$period" --weather-seed 1000000 > /dev/null
       done
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
@@ -123,8 +126,9 @@ case "${1:-}" in
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
-    "$octopus" report "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs/paper-chicago" \
-      "$runs"/main-{chicago,merced}-{january,july} "$runs"/heldout-{chicago,merced}-{january,july} "${sweep[@]}" --notes energyplus_models/octopus_office/experiments-notes.md --out "$results"
+    cases=("$runs"/main-{chicago,merced}-{january,july} "$runs"/heldout-{chicago,merced}-{january,july})
+    "$octopus" report "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs/paper-chicago" "${cases[@]}" "${sweep[@]}" \
+      --notes energyplus_models/octopus_office/experiments-notes.md --out "$results"
     # What the tables rest on, small enough to commit: every training run's
     # episodes.csv and every comparison's summary.json.
     rm -rf "$results/data"
@@ -132,7 +136,7 @@ case "${1:-}" in
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
     done
-    for comparison in "$runs"/main-{chicago,merced}-{january,july} "$runs"/heldout-{chicago,merced}-{january,july} "${sweep[@]}"; do
+    for comparison in "${cases[@]}" "${sweep[@]}"; do
       for summary in "$comparison"/*/summary.json; do
         target="$results/data/comparisons/$(basename "$comparison")"
         mkdir -p "$target"

@@ -168,6 +168,9 @@ impl Policy for AgentPolicy {
                 actuation.set(role, value);
             }
         }
+        // The transition keeps the lighting branch's own choice: outside
+        // office hours it changes nothing, so that branch learns no
+        // preference there.
         if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
             actuation.dimming = Some(0.0);
         }

@@ -120,10 +120,11 @@ pub fn command(args: ReportArgs) -> Result<()> {
     let runs = read_runs(&args.runs)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
     let figures = draw_figures(&runs, &args.out)?;
-    let notes = match &args.notes {
-        Some(path) => Some(std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?),
-        None => None,
-    };
+    let notes = args
+        .notes
+        .as_ref()
+        .map(|path| std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display())))
+        .transpose()?;
     let readme = readme(&runs, &figures, notes.as_deref());
     let path = args.out.join("README.md");
     std::fs::write(&path, readme).with_context(|| format!("cannot write {}", path.display()))?;
