@@ -10,7 +10,7 @@ RUN apt-get update \
 
 WORKDIR /octopus
 COPY . .
-RUN scripts/setup.sh && cargo build --release --locked -p octopus
+RUN scripts/setup.sh && cargo build --release --locked -p octopus -p octopus-agents
 
 ENTRYPOINT ["/octopus/target/release/octopus"]
 CMD ["run"]

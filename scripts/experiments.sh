@@ -16,7 +16,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus
+cargo build --release --quiet -p octopus -p octopus-agents
 octopus="$root/target/release/octopus"
 runs="${RUNS:-runs/experiments}"
 experiments=energyplus_models/octopus_office/experiments

@@ -12,7 +12,7 @@ cd "$root"
 episodes="${1:-300}"
 every="${EVERY:-50}"   # report every this many episodes
 scripts/setup.sh > /dev/null
-cargo build --release --quiet -p octopus
+cargo build --release --quiet -p octopus -p octopus-agents
 scratch="$(mktemp -d)"
 cat > "$scratch/soak.toml" <<TOML
 model = "$root/energyplus_models/octopus_office/octopus_office.toml"

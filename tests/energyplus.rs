@@ -206,6 +206,58 @@ async fn the_java_stand_in_really_validates_variables_cfg_against_the_dtd() {
     assert!(!other.status.success(), "the stand-in runs nothing but the validator");
 }
 
+/// Runs the stand-in `java` of `home` on `file` as EnergyPlus does.
+fn java(home: &BcvtbHome, file: &Path) -> std::process::Output {
+    std::process::Command::new(home.bin.join("java"))
+        .arg("-jar")
+        .arg(home.home.join("lib/xml/build/jar/DTDValidator.jar"))
+        .arg(file)
+        .arg(home.home.join("lib/xml/"))
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn the_java_stand_in_passes_the_copy_octopus_validated_without_a_python() {
+    // No Python at all behind this stand-in: only the shortcut can pass.
+    let scratch = tempfile::tempdir().unwrap();
+    let home = BcvtbHome::create(scratch.path(), Path::new("/nonexistent/python3")).unwrap();
+    let spec = test_zone_spec();
+    let good = octopus_bcvtb::config::variables_cfg(&octopus_bcvtb::config::Variables {
+        inputs: spec.inputs.iter().map(|i| i.input.clone()).collect(),
+        outputs: spec.outputs.clone(),
+    });
+    let file = scratch.path().join("variables.cfg");
+    std::fs::write(&file, &good).unwrap();
+    assert!(!java(&home, &file).status.success(), "nothing validated yet, and no Python to validate with");
+    home.mark_validated(&good).unwrap();
+    assert!(java(&home, &file).status.success(), "the validated copy passes at once");
+    std::fs::write(&file, good.replace("ZONE ONE", "ZONE TWO")).unwrap();
+    assert!(!java(&home, &file).status.success(), "an edited file is validated again");
+}
+
+#[tokio::test]
+async fn a_validator_python_without_lxml_is_named_before_the_session() {
+    let energyplus = energyplus().await;
+    let scratch = tempfile::tempdir().unwrap();
+    // The venv's Python without its site-packages: no lxml.
+    let python = scratch.path().join("python-without-lxml");
+    std::fs::write(&python, format!("#!/bin/sh\nexec '{}' -I -S \"$@\"\n", validator_python().await.display()))
+        .unwrap();
+    std::fs::set_permissions(&python, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let idf = test_zone_idf(scratch.path(), 1, |text| text);
+    let mut plan = plan(&idf, &scratch.path().join("run"), &energyplus);
+    // A variables.cfg no other test writes, so that this process has not
+    // validated it before.
+    plan.wiring.spec.outputs.reverse();
+    let error =
+        run_energyplus(&energyplus, &plan, &python, &mut Setback::office_default()).await.expect_err("no lxml, no run");
+    let message = error.to_string();
+    assert!(matches!(error, RunError::NoValidator { .. }), "{error:?}");
+    assert!(message.contains("cannot import lxml") && message.contains("python-without-lxml"), "{message}");
+    assert!(!still_running(&plan.dir.to_string_lossy()));
+}
+
 #[tokio::test]
 async fn a_controller_that_does_not_fit_fails_before_energyplus_starts() {
     let energyplus = energyplus().await;

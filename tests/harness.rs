@@ -130,7 +130,7 @@ pub async fn energyplus() -> EnergyPlus {
 
 /// The Python that validates variables.cfg; panics like [`energyplus`].
 pub async fn validator_python() -> PathBuf {
-    match octopus_cosim::energyplus::locate_validator_python().await {
+    match octopus_cosim::energyplus::locate_validator_python() {
         Ok(python) => python,
         Err(error) => panic!("these tests need the variables.cfg validator: {error}"),
     }

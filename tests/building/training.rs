@@ -5,11 +5,11 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use octopus::agent::{self, Kind};
 use octopus::config::TrainingEntry;
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::train::{self, TrainRequest};
 use octopus::{simulate, Simulation};
+use octopus_agents::train::{self, TrainRequest};
+use octopus_agents::{self as agent, Kind};
 use octopus_bdq::checkpoint;
 use octopus_building_tests::repo_root;
 
@@ -17,13 +17,16 @@ use octopus_building_tests::repo_root;
 /// January day per episode.
 fn tiny() -> ConfigFile {
     ConfigFile {
-        agent: Some(octopus_bdq::Hyperparameters {
-            trunk: [32, 16],
-            branch_hidden: 16,
-            batch_size: 16,
-            learning_starts: 16,
-            ..Default::default()
-        }),
+        agent: Some(
+            toml::Table::try_from(octopus_bdq::Hyperparameters {
+                trunk: [32, 16],
+                branch_hidden: 16,
+                batch_size: 16,
+                learning_starts: 16,
+                ..Default::default()
+            })
+            .expect("hyperparameters are a TOML table"),
+        ),
         training: TrainingEntry { periods: vec!["1/9-1/9".into()], checkpoint_every: 1, ..TrainingEntry::default() },
         ..ConfigFile::default()
     }
@@ -44,6 +47,7 @@ fn request(kind: Kind, episodes: u64, out: &Path, resume: bool) -> TrainRequest 
 /// A greedy run of the agent in `checkpoint` on the office, January 10,
 /// through the same path as `octopus eval`.
 async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus::Outcome<Box<dyn octopus_building::Policy>> {
+    octopus_agents::register();
     simulate(
         Simulation {
             config: ConfigFile::default(),

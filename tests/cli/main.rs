@@ -1,5 +1,4 @@
-//! The `octopus` binary as a person runs it.
+//! The `octopus` binary as a person runs it (the agent commands' tests are
+//! under tests/agents, in octopus-agents).
 
-mod agents;
-mod compose;
 mod serve;

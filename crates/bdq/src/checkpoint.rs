@@ -50,7 +50,7 @@ pub struct CheckpointState {
 
 /// The paper's 66 setpoints and 33 levels of each other branch.
 pub fn paper_levels() -> [usize; 4] {
-    [66, 33, 33, 33]
+    octopus_building::ActionConfig::default().levels()
 }
 
 fn paper_state_items() -> Vec<String> {

@@ -123,6 +123,14 @@ impl Default for ActionConfig {
     }
 }
 
+impl ActionConfig {
+    /// Levels per branch (hvac, lighting, blind, window): the paper's
+    /// [66, 33, 33, 33] for the default.
+    pub fn levels(&self) -> [usize; 4] {
+        [self.hvac.count, self.lighting.count, self.blind.count, self.window.count]
+    }
+}
+
 /// The branches a building and a configuration give the agent, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActionSpace {
@@ -203,6 +211,7 @@ mod tests {
     fn the_full_building_has_the_papers_joint_action_count() {
         let space = ActionSpace::new(ActionConfig::default(), &roles(&Actuator::ALL));
         assert_eq!(space.sizes(), [66, 33, 33, 33]);
+        assert_eq!(ActionConfig::default().levels(), [66, 33, 33, 33]);
         assert_eq!(space.joint_size(), 2_371_842);
     }
 

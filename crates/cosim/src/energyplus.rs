@@ -86,6 +86,10 @@ pub enum RunError {
         "no Python with lxml to validate variables.cfg (tried {tried}); run `{SETUP_COMMAND}` or set $OCTOPUS_PYTHON"
     )]
     NoValidator { tried: String },
+    #[error("{} is not valid against the BCVTB DTD: {errors}", file.display())]
+    InvalidVariables { file: PathBuf, errors: String },
+    #[error("the variables.cfg validator did not finish within {0:?}")]
+    ValidatorTimedOut(Duration),
     #[error("{what} {}", path.display())]
     Io { what: &'static str, path: PathBuf, source: io::Error },
     #[error("the controller does not fit the building")]
@@ -197,16 +201,11 @@ fn find_on_path(program: &str) -> Option<PathBuf> {
     std::env::split_paths(&path).map(|dir| dir.join(program)).find(|candidate| candidate.is_file())
 }
 
-/// The Python that runs the stand-in validator: `$OCTOPUS_PYTHON`, the
-/// project venv's, then `python3` on PATH; the first that imports lxml.
-/// Found once a process: the check starts a Python (about 60 ms), and a
-/// training run prepares a thousand episodes.
-pub async fn locate_validator_python() -> Result<PathBuf, RunError> {
-    static FOUND: tokio::sync::OnceCell<PathBuf> = tokio::sync::OnceCell::const_new();
-    FOUND.get_or_try_init(find_validator_python).await.cloned()
-}
-
-async fn find_validator_python() -> Result<PathBuf, RunError> {
+/// The Python that runs the stand-in validator: `$OCTOPUS_PYTHON`, else the
+/// project venv's, else `python3` on PATH; the first that exists. Whether it
+/// has lxml shows at the first validation ([`validate_variables_cfg`]),
+/// which says so: probing it here would start a Python for nothing.
+pub fn locate_validator_python() -> Result<PathBuf, RunError> {
     let mut candidates = Vec::new();
     if let Some(python) = std::env::var_os("OCTOPUS_PYTHON") {
         candidates.push(PathBuf::from(python));
@@ -215,19 +214,54 @@ async fn find_validator_python() -> Result<PathBuf, RunError> {
         candidates.push(venv.join("bin").join("python3"));
     }
     candidates.extend(find_on_path("python3"));
-    for python in &candidates {
-        let imports = Command::new(python)
-            .args(["-c", "import lxml.etree"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .status()
-            .await;
-        if matches!(imports, Ok(status) if status.success()) {
-            return Ok(python.clone());
-        }
+    if let Some(python) = candidates.iter().find(|python| python.is_file()) {
+        return Ok(python.clone());
     }
     let tried = candidates.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ");
     Err(RunError::NoValidator { tried: if tried.is_empty() { "none found".into() } else { tried } })
+}
+
+/// How long the validator may take (a Python start-up and one small file).
+const VALIDATOR_TIMEOUT: Duration = Duration::from_secs(60);
+
+/// Validates the `variables.cfg` of `prepared` with `python`, as the stand-in
+/// `java` would, and records it as validated so that `java` passes it at
+/// once. A content validated before in this process is not validated again
+/// (a training run writes the same file every episode). Runs while
+/// EnergyPlus starts: EnergyPlus asks `java` only after reading its input,
+/// and should it ask sooner, `java` validates the file itself.
+pub async fn validate_variables_cfg(prepared: &PreparedDir, python: &Path) -> Result<(), RunError> {
+    static VALID: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
+    let file = prepared.dir.join("variables.cfg");
+    let text = variables_cfg(&prepared.variables);
+    let known = VALID.lock().map(|valid| valid.contains(&text)).unwrap_or(false);
+    if !known {
+        let mut command = Command::new(python);
+        command.args(prepared.bcvtb.validator_args(&file)).stdin(Stdio::null()).kill_on_drop(true);
+        let output = match timeout(VALIDATOR_TIMEOUT, command.output()).await {
+            Ok(Ok(output)) => output,
+            Ok(Err(source)) => {
+                return Err(RunError::Io { what: "cannot run the validator", path: python.to_owned(), source })
+            }
+            Err(_) => return Err(RunError::ValidatorTimedOut(VALIDATOR_TIMEOUT)),
+        };
+        let said = String::from_utf8_lossy(&output.stderr).trim().to_owned();
+        match output.status.code() {
+            Some(0) => {}
+            Some(crate::bcvtb_home::NO_LXML_EXIT) => {
+                return Err(RunError::NoValidator { tried: format!("{} ({said})", python.display()) })
+            }
+            _ => return Err(RunError::InvalidVariables { file, errors: said }),
+        }
+        if let Ok(mut valid) = VALID.lock() {
+            valid.push(text.clone());
+        }
+    }
+    prepared.bcvtb.mark_validated(&text).map_err(|source| RunError::Io {
+        what: "cannot write the validated copy of",
+        path: file,
+        source,
+    })
 }
 
 /// A working directory made ready for EnergyPlus, with the listener whose
@@ -398,6 +432,10 @@ pub async fn run_energyplus(
         source,
     })?;
 
+    if let Err(error) = validate_variables_cfg(&prepared, python).await {
+        reap(&mut child).await;
+        return Err(error);
+    }
     let recorder = match &plan.record {
         Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
         None => None,

@@ -177,8 +177,10 @@ pub struct ConfigFile {
     pub timeouts: TimeoutsEntry,
     #[serde(default)]
     pub energyplus: EnergyPlusEntry,
-    /// `[agent]`: the agents' hyperparameters (see `octopus_bdq::Hyperparameters`).
-    pub agent: Option<octopus_bdq::Hyperparameters>,
+    /// `[agent]`: the agents' hyperparameters, kept as a table here: they
+    /// are `octopus_bdq::Hyperparameters`, which `octopus-agents` reads
+    /// (this crate links no libtorch).
+    pub agent: Option<toml::Table>,
     #[serde(default)]
     pub training: TrainingEntry,
 }
@@ -321,6 +323,11 @@ pub fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Res
     Ok((config, model))
 }
 
+/// The state items a `[training] state` list names.
+pub fn state_items(names: &[String]) -> Result<Vec<StateItem>> {
+    octopus_building::state_items(names).context("[training] state")
+}
+
 /// `[training]`: what the episodes run on.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
@@ -419,7 +426,7 @@ impl Default for TrainingEntry {
             save_replay: false,
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
-            levels: octopus_bdq::checkpoint::paper_levels(),
+            levels: octopus_building::ActionConfig::default().levels(),
             lights_scheduled_shutoff: false,
             keep_episode_output: false,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),

@@ -2,32 +2,41 @@
 //! itself (that is `cli`) and handing plain runtime types to the library
 //! crates. `config` holds the configuration types and depends on no command;
 //! `simulation` is the one co-simulation every command runs.
+//!
+//! This crate links no libtorch, so that `run`, `serve`, `calibrate` and
+//! `report` start in milliseconds. The agent commands (`train`, `eval`,
+//! `compare`, and `run`/`serve` with a trained agent) live in the
+//! `octopus-agents` crate; the `octopus` binary hands them to the
+//! `octopus-agents` binary ([`handoff`]).
 
-pub mod agent;
 pub mod calibrate;
 pub mod cli;
 pub mod config;
-pub mod evaluate;
+pub mod handoff;
 pub mod report;
 pub mod results;
 pub mod run;
 pub mod serve;
 pub mod simulation;
-pub mod train;
 
-use anyhow::Result;
+use anyhow::{bail, Result};
 
 pub use cli::{Cli, Command};
 pub use simulation::{execute, prepare, simulate, Outcome, Prepared, Simulation};
 
 pub async fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    run_command(cli.command).await
+}
+
+/// Runs one command; the agent commands only through `octopus-agents`.
+pub async fn run_command(command: Command) -> Result<()> {
+    match command {
         Command::Run(args) => run::command(args).await,
         Command::Serve(args) => serve::command(args).await,
-        Command::Train(args) => train::command(args).await,
-        Command::Eval(args) => evaluate::eval_command(args).await,
-        Command::Compare(args) => evaluate::compare_command(args).await,
         Command::Calibrate(args) => calibrate::command(args).await,
         Command::Report(args) => results::command(args),
+        Command::Train(_) | Command::Eval(_) | Command::Compare(_) => {
+            bail!("train, eval and compare run trained agents: they are octopus-agents' commands (it links libtorch)")
+        }
     }
 }

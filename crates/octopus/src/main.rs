@@ -9,7 +9,12 @@ async fn main() -> std::process::ExitCode {
         .with_writer(std::io::stderr)
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
-    match octopus::run(cli).await {
+    let result = if octopus::handoff::needs_agents(&cli.command) {
+        Err(octopus::handoff::exec_agents_binary(std::env::args_os().skip(1)))
+    } else {
+        octopus::run(cli).await
+    };
+    match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(error) => {
             eprintln!("octopus: error: {error:#}");

@@ -86,7 +86,7 @@ impl Comparison {
 
     /// The fraction of `baseline`'s energy that `controller` saves.
     pub fn saved(&self, controller: &str, baseline: &str) -> Option<f64> {
-        crate::evaluate::saving(self.get(controller)?.summary.energy_kwh, self.get(baseline)?.summary.energy_kwh)
+        saving(self.get(controller)?.summary.energy_kwh, self.get(baseline)?.summary.energy_kwh)
     }
 
     /// "Chicago O'Hare TMY3, January 2017".
@@ -114,6 +114,12 @@ pub struct Runs {
     pub settings: Vec<Comparison>,
     /// The main table's cases on held-out weather.
     pub held_out: Vec<Comparison>,
+}
+
+/// The fraction of a baseline's energy that a controller using `ours`
+/// saves; None when the baseline used none.
+pub fn saving(ours_kwh: f64, baseline_kwh: f64) -> Option<f64> {
+    (baseline_kwh > 0.0).then(|| (baseline_kwh - ours_kwh) / baseline_kwh)
 }
 
 pub fn command(args: ReportArgs) -> Result<()> {

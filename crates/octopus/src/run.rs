@@ -14,13 +14,13 @@ use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, 
 use crate::report::{self, RunInfo};
 use crate::simulation::{simulate, Simulation};
 
-pub(crate) struct Resolved {
-    pub(crate) config: ConfigFile,
-    pub(crate) model: Model,
-    pub(crate) controller: ControllerEntry,
+pub struct Resolved {
+    pub config: ConfigFile,
+    pub model: Model,
+    pub controller: ControllerEntry,
 }
 
-pub(crate) fn resolve(common: &Common) -> Result<Resolved> {
+pub fn resolve(common: &Common) -> Result<Resolved> {
     let mut config = match &common.config {
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
@@ -96,7 +96,7 @@ pub async fn command(args: RunArgs) -> Result<()> {
     finish(&info, &outcome.controller, &outcome.session, args.common.json)
 }
 
-pub(crate) fn finish<P: Policy>(
+pub fn finish<P: Policy>(
     info: &RunInfo<'_>,
     controller: &BuildingController<P>,
     session: &octopus_cosim::SessionSummary,
@@ -112,7 +112,7 @@ pub(crate) fn finish<P: Policy>(
     Ok(())
 }
 
-pub(crate) fn default_run_dir(model: &str) -> PathBuf {
+pub fn default_run_dir(model: &str) -> PathBuf {
     let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
     PathBuf::from("runs").join(format!("{model}-{}-{}", now.as_secs(), std::process::id()))
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{ensure, Context, Result};
 use octopus_building::BuildingController;
-use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prepared};
+use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prepared, validate_variables_cfg};
 use octopus_cosim::EnergyPlus;
 
 use crate::cli::{Common, ServeArgs};
@@ -51,7 +51,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
             None
         }
     };
-    let python = locate_validator_python().await?;
+    let python = locate_validator_python()?;
     let period_choice = args.common.period.clone().or_else(|| config.period.clone());
     let (copy, period) = controllable_model(
         model,
@@ -63,6 +63,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
+    validate_variables_cfg(&prepared, &python).await?;
     let dir = prepared.dir.clone();
     let idf = dir.join("in.idf");
     std::fs::write(&idf, copy).with_context(|| format!("cannot write {}", idf.display()))?;

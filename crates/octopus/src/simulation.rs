@@ -3,9 +3,9 @@
 //! controller, and EnergyPlus spawned on them.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use octopus_building::{
     BuildingController, BuildingSetup, FixedPolicy, HourlyTemperature, InWireOrder, OfficeHours, Policy, RuleBased,
     RuleBasedSetback,
@@ -14,7 +14,6 @@ use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
 use octopus_cosim::{EnergyPlus, ModelInput, RunPlan, Wiring};
 
-use crate::agent;
 use crate::config::{
     self, fixed_actuation, parse_period, seconds, session_options, ConfigFile, ControllerEntry, Model, Period,
     CALENDAR_YEAR,
@@ -211,12 +210,28 @@ pub(crate) fn policy(
             let layout = model.session_spec().layout();
             (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
         }
-        ControllerEntry::Agent { checkpoint } => {
-            let (mut policy, kind) = agent::greedy_policy(checkpoint, model)?;
-            policy.set_forecast(forecast.cloned());
-            (Box::new(policy), format!("{kind} ({})", checkpoint.display()))
-        }
+        ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
+            Some(load) => load(checkpoint, model, forecast)?,
+            None => bail!(
+                "a trained agent ({}) needs the octopus-agents binary, which links libtorch; this one does not",
+                checkpoint.display()
+            ),
+        },
     })
+}
+
+/// Loads a trained agent's checkpoint as a greedy policy for `model`, with
+/// its label for reports.
+pub type AgentLoader = fn(&Path, &Model, Option<&HourlyTemperature>) -> Result<(Box<dyn Policy>, String)>;
+
+/// This crate links no libtorch, so it knows no agent: `octopus-agents`
+/// registers its loader at start-up, and the `octopus` binary hands every
+/// command that needs one to that binary before it gets here.
+static AGENT_LOADER: OnceLock<AgentLoader> = OnceLock::new();
+
+/// Lets `ControllerEntry::Agent` run; the first registration stays.
+pub fn register_agent_loader(load: AgentLoader) {
+    let _ = AGENT_LOADER.set(load);
 }
 
 /// One co-simulation of a building, as `octopus run` does it.
@@ -342,7 +357,7 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     let explicit = energyplus.as_deref().or(config.energyplus.path.as_deref());
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
-    let python = locate_validator_python().await?;
+    let python = locate_validator_python()?;
     let (copy, period) = controllable_model(
         &model,
         period.as_deref(),

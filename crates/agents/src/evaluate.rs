@@ -7,11 +7,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{ensure, Context, Result};
 use octopus_building::{RuleBasedSetback, Summary};
 
-use crate::cli::{CompareArgs, EvalArgs, Scenario};
-use crate::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, HELD_OUT_SEEDS_FROM};
-use crate::report::RunInfo;
-use crate::run::{default_run_dir, finish};
-use crate::simulation::{simulate, Simulation};
+use octopus::cli::{CompareArgs, EvalArgs, Scenario};
+use octopus::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, HELD_OUT_SEEDS_FROM};
+use octopus::report::{self, RunInfo};
+use octopus::results::saving;
+use octopus::run::{default_run_dir, finish};
+use octopus::simulation::{simulate, Simulation};
 
 /// A scenario with its defaults filled in.
 struct ScenarioChoice {
@@ -99,12 +100,6 @@ pub struct Compared {
     pub json: serde_json::Value,
 }
 
-/// The fraction of a baseline's energy that a controller using `ours`
-/// saves; None when the baseline used none.
-pub fn saving(ours_kwh: f64, baseline_kwh: f64) -> Option<f64> {
-    (baseline_kwh > 0.0).then(|| (baseline_kwh - ours_kwh) / baseline_kwh)
-}
-
 /// What `controller` saves of `baseline`'s energy; None when either is missing.
 pub fn saved(compared: &[Compared], controller: &str, baseline: &str) -> Option<f64> {
     let energy = |name: &str| compared.iter().find(|c| c.name == name).map(|c| c.summary.energy_kwh);
@@ -165,8 +160,8 @@ pub async fn compare(
         let period = outcome.period_label();
         let info = RunInfo::of(&outcome, &model.name, &period, "compare");
         let roles = &outcome.controller.setup().roles;
-        crate::report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;
-        let json = crate::report::summary_json(&info, &summary, &outcome.session);
+        report::write(&outcome.dir, &info, &summary, &outcome.session, roles, outcome.controller.records())?;
+        let json = report::summary_json(&info, &summary, &outcome.session);
         rows.push(Compared { name, summary, json });
     }
     Ok(rows)

@@ -1,13 +1,22 @@
-//! The trained agents that ship with the office, as a new user meets them:
-//! `compare --json` runs them beside the baselines and prints one JSON
-//! object whose savings agree with its own energies, and an agent is refused,
-//! with what differs, by a building it was not trained for.
+//! The trained agents that ship with the office, as a new user meets them,
+//! through the `octopus` binary, which hands agent commands to
+//! `octopus-agents`: `compare --json` runs them beside the baselines and
+//! prints one JSON object whose savings agree with its own energies, and an
+//! agent is refused, with what differs, by a building it was not trained for.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// The `octopus` binary beside this package's `octopus-agents`: the
+/// workspace's `cargo test` builds both (scripts/test.sh).
+fn octopus() -> PathBuf {
+    let octopus = Path::new(env!("CARGO_BIN_EXE_octopus-agents")).with_file_name("octopus");
+    assert!(octopus.is_file(), "{} is missing: run the workspace's tests (scripts/test.sh)", octopus.display());
+    octopus
 }
 
 fn agents(city: &str) -> PathBuf {
@@ -19,7 +28,7 @@ fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
     let scratch = tempfile::tempdir().unwrap();
     for city in ["chicago", "merced"] {
         let out = scratch.path().join(city);
-        let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+        let output = Command::new(octopus())
             .current_dir(repo())
             .args(["compare", "--bdq"])
             .arg(agents(city).join("bdq"))
@@ -52,7 +61,7 @@ fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
 
 #[test]
 fn a_shipped_agent_is_refused_by_a_building_it_was_not_trained_for() {
-    let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+    let output = Command::new(octopus())
         .current_dir(repo())
         .args(["eval", "--checkpoint"])
         .arg(agents("chicago").join("bdq"))
@@ -64,4 +73,27 @@ fn a_shipped_agent_is_refused_by_a_building_it_was_not_trained_for() {
     assert!(!output.status.success());
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("does not fit") && stderr.contains("needs the occupants sensor"), "{stderr}");
+}
+
+#[test]
+fn octopus_links_no_libtorch_and_octopus_agents_does() {
+    let needed = |binary: &Path| {
+        let output = Command::new("ldd").arg(binary).output().expect("ldd runs");
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    let octopus = needed(&octopus());
+    assert!(!octopus.contains("libtorch") && !octopus.contains("libc10"), "{octopus}");
+    let agents = needed(Path::new(env!("CARGO_BIN_EXE_octopus-agents")));
+    assert!(agents.contains("libtorch_cpu"), "{agents}");
+}
+
+#[test]
+fn an_agent_command_without_octopus_agents_says_what_is_missing() {
+    let scratch = tempfile::tempdir().unwrap();
+    let lonely = scratch.path().join("octopus");
+    std::fs::copy(octopus(), &lonely).unwrap();
+    let output = Command::new(&lonely).args(["eval", "--checkpoint", "ck"]).output().expect("octopus runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("octopus-agents") && stderr.contains("cargo build --release"), "{stderr}");
 }

@@ -14,10 +14,11 @@ use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
 use octopus_building::{BuildingController, Policy, Summary};
 
-use crate::agent::{action_config, state_items, Kind};
-use crate::cli::TrainArgs;
-use crate::config::{load_config_and_model, ConfigFile, Model, HELD_OUT_SEEDS_FROM};
-use crate::simulation::{execute, prepare, Simulation};
+use octopus::cli::TrainArgs;
+use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, HELD_OUT_SEEDS_FROM};
+use octopus::simulation::{execute, prepare, Simulation};
+
+use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
@@ -133,7 +134,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             out.display()
         );
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-        let hp = config.agent.clone().unwrap_or_default();
+        let hp = hyperparameters(&config)?;
         (Agent::new(encoder.len(), &space.sizes(), hp.exploration.unwrap_or(kind.exploration()), hp)?, 0)
     };
     truncate_csv_to(&csv_path, done)?;

@@ -1,19 +1,61 @@
-//! What the agent commands share: the two agents, their action spaces, the
-//! state layout, and loading a trained agent as a greedy policy.
+//! Octopus's agent commands: `train`, `eval` and `compare`, and `run` or
+//! `serve` with a trained agent. This is the one part of the command that
+//! links libtorch; the `octopus` binary, which does not, hands these
+//! commands to the `octopus-agents` binary built from this crate.
+//!
+//! Here live what the agent commands share: the two agents, their action
+//! spaces, the hyperparameters read from `[agent]`, and a trained agent
+//! loaded as a greedy policy (registered with the `octopus` library, which
+//! knows no agent).
+
+pub mod evaluate;
+pub mod train;
 
 use std::path::Path;
 
 use anyhow::{bail, ensure, Context, Result};
+use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
-use octopus_bdq::{AgentPolicy, Exploration};
-use octopus_building::{ActionConfig, StateItem};
+use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
+use octopus_building::{ActionConfig, HourlyTemperature, Policy};
+use serde::Deserialize as _;
 
-use crate::config::{Model, TrainingEntry};
+/// Runs a parsed command line with the agents available: the agent commands
+/// here, every other command through the `octopus` library.
+pub async fn run(cli: octopus::Cli) -> Result<()> {
+    register();
+    match cli.command {
+        octopus::Command::Train(args) => train::command(args).await,
+        octopus::Command::Eval(args) => evaluate::eval_command(args).await,
+        octopus::Command::Compare(args) => evaluate::compare_command(args).await,
+        command => octopus::run_command(command).await,
+    }
+}
 
-/// The state items a `[training] state` list names.
-pub fn state_items(names: &[String]) -> Result<Vec<StateItem>> {
-    octopus_building::state_items(names).context("[training] state")
+/// Lets the `octopus` library run trained agents (`run --controller bdq`,
+/// `ControllerEntry::Agent`); idempotent.
+pub fn register() {
+    octopus::simulation::register_agent_loader(load_greedy);
+}
+
+fn load_greedy(
+    checkpoint: &Path,
+    model: &Model,
+    forecast: Option<&HourlyTemperature>,
+) -> Result<(Box<dyn Policy>, String)> {
+    let (mut policy, kind) = greedy_policy(checkpoint, model)?;
+    policy.set_forecast(forecast.cloned());
+    Ok((Box::new(policy), format!("{kind} ({})", checkpoint.display())))
+}
+
+/// The `[agent]` table of a configuration as hyperparameters; the defaults
+/// without one.
+pub fn hyperparameters(config: &ConfigFile) -> Result<Hyperparameters> {
+    match &config.agent {
+        None => Ok(Hyperparameters::default()),
+        Some(table) => Hyperparameters::deserialize(toml::Value::Table(table.clone())).context("invalid [agent]"),
+    }
 }
 
 /// The two agents.

@@ -72,7 +72,8 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         let loaded = octopus::config::load_config(&root().join(&config)).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         let model = loaded.model.clone().expect("the configuration names the model");
         octopus::config::load_model(&model).unwrap_or_else(|e| panic!("{name}: {e:#}"));
-        octopus::agent::state_items(&loaded.training.state).unwrap();
+        octopus::config::state_items(&loaded.training.state).unwrap();
+        octopus_agents::hyperparameters(&loaded).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         configs.insert(config);
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main

@@ -1,4 +1,4 @@
-//! This package's binaries link libtorch through octopus-bdq; torch-sys sets
+//! This package's binary links libtorch through octopus-bdq; torch-sys sets
 //! no rpath, so set one from the folder octopus-bdq reports.
 fn main() {
     let lib = std::env::var("DEP_OCTOPUS_LIBTORCH_LIB").expect("octopus-bdq reports where libtorch lives");
