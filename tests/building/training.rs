@@ -117,6 +117,39 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
 }
 
 #[tokio::test]
+async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values() {
+    let scratch = tempfile::tempdir().unwrap();
+    let ddqn = scratch.path().join("ddqn");
+    train::train(request(Kind::DdqnHvac, 1, &ddqn, false)).await.expect("DDQN-HVAC trains");
+    let from = ddqn.join("checkpoint");
+
+    let bdq = scratch.path().join("bdq");
+    let mut warm = request(Kind::Bdq, 1, &bdq, false);
+    warm.config.training.warm_start = Some(from.clone());
+    // No update in this episode, so that the saved weights are the start's.
+    warm.config.agent.as_mut().unwrap().insert("learning_starts".into(), 1_000_000.into());
+    train::train(warm).await.expect("the warm-started BDQ trains");
+    let (ddqn_agent, _) = checkpoint::load(&from).unwrap();
+    let (bdq_agent, state) = checkpoint::load(&bdq.join("checkpoint")).unwrap();
+    assert_eq!(bdq_agent.learn_steps, 0);
+    let provenance = state.warm_started_from.expect("the checkpoint says where it started");
+    assert!(provenance.starts_with("ddqn-hvac of 1 episodes in") && provenance.ends_with("checkpoint"), "{provenance}");
+    for probe in [vec![0.0; state.state_size], vec![0.5; state.state_size], vec![-1.0; state.state_size]] {
+        assert_eq!(bdq_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch is DDQN-HVAC's");
+    }
+
+    // Another network shape cannot start from it, and says why.
+    let mut misfit = request(Kind::Bdq, 1, &scratch.path().join("misfit"), false);
+    misfit.config.training.warm_start = Some(from);
+    misfit.config.agent.as_mut().unwrap().insert("trunk".into(), toml::Value::Array(vec![24.into(), 16.into()]));
+    let error = format!("{:#}", train::train(misfit).await.expect_err("a different trunk is refused"));
+    assert!(
+        error.contains("warm_start") && error.contains("trunk [32, 16]") && error.contains("trunk [24, 16]"),
+        "{error}"
+    );
+}
+
+#[tokio::test]
 async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");

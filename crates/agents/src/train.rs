@@ -15,7 +15,7 @@ use octopus_bdq::{Agent, AgentPolicy};
 use octopus_building::{BuildingController, Policy, Summary};
 
 use octopus::cli::TrainArgs;
-use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, HELD_OUT_SEEDS_FROM};
+use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
 use octopus::simulation::{execute, prepare, Simulation};
 
 use crate::{action_config, hyperparameters, Kind};
@@ -91,6 +91,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
         "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
     );
+    let mut warm_started_from = None;
     let (agent, mut done) = if resume {
         let (agent, state) = checkpoint::load(&checkpoint_dir)
             .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
@@ -126,6 +127,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             training.lights_scheduled_shutoff
         );
         tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
+        warm_started_from = state.warm_started_from.clone();
         (agent, state.episodes)
     } else {
         ensure!(
@@ -135,7 +137,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         );
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
         let hp = hyperparameters(&config)?;
-        (Agent::new(encoder.len(), &space.sizes(), hp.exploration.unwrap_or(kind.exploration()), hp)?, 0)
+        let mut agent = Agent::new(encoder.len(), &space.sizes(), hp.exploration.unwrap_or(kind.exploration()), hp)?;
+        if let Some(from) = &training.warm_start {
+            warm_started_from = Some(warm_start(&mut agent, from, &state_names, &branches, &training)?);
+        }
+        (agent, 0)
     };
     truncate_csv_to(&csv_path, done)?;
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
@@ -263,12 +269,59 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 history: training.history,
                 state_items: &state_names,
                 lights_scheduled_shutoff: training.lights_scheduled_shutoff,
+                warm_started_from: warm_started_from.as_deref(),
             };
             save_checkpoint(&checkpoint_dir, &mut policy.agent, &layout, done, training.save_replay)?;
         }
     }
     overall.finish();
     Ok(Trained { episodes: done, env_steps: policy.agent.env_steps, learn_steps: policy.agent.learn_steps })
+}
+
+/// Starts `agent` from the trained agent in `from` (`[training]
+/// warm_start`) after checking that its state, network sizes and branches
+/// agree with this run's; returns the provenance the checkpoint records.
+fn warm_start(
+    agent: &mut Agent,
+    from: &Path,
+    state_names: &[String],
+    branches: &[String],
+    training: &TrainingEntry,
+) -> Result<String> {
+    let source = checkpoint::read_state(from)
+        .with_context(|| format!("[training] warm_start: no trained agent in {}", from.display()))?;
+    let hp = &agent.hp;
+    let shared_branches = source.branches.len().min(branches.len());
+    ensure!(
+        source.state_items == state_names
+            && source.history == training.history
+            && source.hyperparameters.trunk == hp.trunk
+            && source.hyperparameters.branch_hidden == hp.branch_hidden
+            && source.branches[..shared_branches] == branches[..shared_branches]
+            && source.branch_sizes[..shared_branches]
+                == agent.branch_sizes[..shared_branches].iter().map(|&n| n as usize).collect::<Vec<_>>(),
+        "[training] warm_start: the agent in {} has state [{}] with history {}, trunk {:?}, branch width {} and \
+         branches {:?} of {:?} levels; this run has [{}] with history {}, trunk {:?}, branch width {} and branches \
+         {:?} of {:?}",
+        from.display(),
+        source.state_items.join(", "),
+        source.history,
+        source.hyperparameters.trunk,
+        source.hyperparameters.branch_hidden,
+        source.branches,
+        source.branch_sizes,
+        state_names.join(", "),
+        training.history,
+        hp.trunk,
+        hp.branch_hidden,
+        branches,
+        agent.branch_sizes
+    );
+    let untouched = checkpoint::warm_start(agent, from)
+        .with_context(|| format!("[training] warm_start: cannot copy the weights in {}", from.display()))?;
+    let provenance = format!("{} of {} episodes in {}", source.kind, source.episodes, from.display());
+    eprintln!("octopus train: starting from the {provenance}; initial weights kept: {}", untouched.join(", "));
+    Ok(provenance)
 }
 
 /// What a checkpoint records of the agent's shape, besides its weights.
@@ -279,10 +332,11 @@ struct Layout<'a> {
     history: usize,
     state_items: &'a [String],
     lights_scheduled_shutoff: bool,
+    warm_started_from: Option<&'a str>,
 }
 
 fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes: u64, with_replay: bool) -> Result<()> {
-    let Layout { kind, branches, levels, history, state_items, lights_scheduled_shutoff } = *layout;
+    let Layout { kind, branches, levels, history, state_items, lights_scheduled_shutoff, warm_started_from } = *layout;
     let state = CheckpointState {
         kind: kind.name().into(),
         hyperparameters: agent.hp.clone(),
@@ -298,6 +352,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         learn_steps: agent.learn_steps,
         episodes,
         optimizer_steps: agent.optimizer_steps(),
+        warm_started_from: warm_started_from.map(str::to_owned),
     };
     checkpoint::save(dir, agent, &state, with_replay)
         .with_context(|| format!("cannot write the checkpoint {}", dir.display()))

@@ -46,6 +46,10 @@ pub struct CheckpointState {
     /// before Adam's state was saved.
     #[serde(default)]
     pub optimizer_steps: i64,
+    /// The trained agent this one started from (`[training] warm_start`),
+    /// as `KIND of EPISODES episodes in DIR`; None when it started afresh.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub warm_started_from: Option<String>,
 }
 
 /// The paper's 66 setpoints and 33 levels of each other branch.
@@ -159,20 +163,51 @@ fn replace(dir: &Path, staging: &Path) -> Result<(), CheckpointError> {
     Ok(())
 }
 
-/// Reads a checkpoint back into a new agent, replay buffer included when
-/// saved. A save stopped between its two renames left the previous
-/// checkpoint at `dir.old`: that one is read then.
-pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
+/// The folder a checkpoint is read from: `dir`, or `dir.old` when a save
+/// stopped between its two renames left the previous checkpoint there.
+fn readable(dir: &Path) -> PathBuf {
     let old = dir.with_extension("old");
-    let dir = if !dir.exists() && old.join(STATE).exists() { old.as_path() } else { dir };
-    let path = dir.join(STATE);
+    if !dir.exists() && old.join(STATE).exists() {
+        old
+    } else {
+        dir.to_owned()
+    }
+}
+
+/// A checkpoint's `state.json`, without its weights.
+pub fn read_state(dir: &Path) -> Result<CheckpointState, CheckpointError> {
+    let path = readable(dir).join(STATE);
     let text = fs::read_to_string(&path).map_err(|source| CheckpointError::Io {
         what: "cannot read",
         path: path.clone(),
         source,
     })?;
-    let state: CheckpointState = serde_json::from_str(&text)
-        .map_err(|e| CheckpointError::Invalid { path: path.clone(), reason: e.to_string() })?;
+    serde_json::from_str(&text).map_err(|e| CheckpointError::Invalid { path, reason: e.to_string() })
+}
+
+/// Starts `agent` from the trained checkpoint in `dir`: each online weight
+/// with the same name and shape there is copied, and the target network set
+/// to the online one; the optimiser and the counters start afresh. From a
+/// DDQN-HVAC checkpoint on the same state and network sizes, a BDQ agent
+/// gets the trunk, the value head and the HVAC branch (branch 0 in both),
+/// and its other branches keep their initial weights. Returns the names of
+/// those left as initialised. The caller checks that the layouts agree.
+pub fn warm_start(agent: &mut Agent, dir: &Path) -> Result<Vec<String>, CheckpointError> {
+    let path = readable(dir).join(ONLINE);
+    let (online, _, _) = agent.stores_mut();
+    let mut untouched = online.load_partial(&path).map_err(|source| CheckpointError::Torch { path, source })?;
+    agent.sync_target();
+    untouched.sort();
+    Ok(untouched)
+}
+
+/// Reads a checkpoint back into a new agent, replay buffer included when
+/// saved. A save stopped between its two renames left the previous
+/// checkpoint at `dir.old`: that one is read then.
+pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
+    let state = read_state(dir)?;
+    let dir = readable(dir);
+    let dir = dir.as_path();
     let mut agent = Agent::new(state.state_size, &state.branch_sizes, state.exploration, state.hyperparameters.clone())
         .map_err(|source| CheckpointError::Torch { path: dir.to_owned(), source })?;
     let (online, target, adam) = agent.stores_mut();
@@ -250,6 +285,7 @@ mod tests {
             learn_steps: agent.learn_steps,
             episodes: 2,
             optimizer_steps: agent.optimizer_steps(),
+            warm_started_from: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");
@@ -283,6 +319,60 @@ mod tests {
     }
 
     #[test]
+    fn a_warm_start_from_a_one_branch_agent_takes_its_trunk_value_and_first_branch() {
+        let mut ddqn = Agent::new(3, &[5], Exploration::EpsilonGreedy, small()).unwrap();
+        for i in 0..12 {
+            ddqn.observe(Transition {
+                state: vec![i as f32 / 12.0, 0.5, 0.1],
+                actions: vec![i % 5],
+                reward: -(i as f32) / 10.0,
+                next_state: vec![0.3, 0.2, 0.1],
+                terminated: false,
+                horizon: 1,
+            });
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ddqn");
+        let state = CheckpointState {
+            kind: "ddqn-hvac".into(),
+            hyperparameters: small(),
+            exploration: Exploration::EpsilonGreedy,
+            state_size: 3,
+            branch_sizes: vec![5],
+            branches: vec!["hvac".into()],
+            levels: paper_levels(),
+            history: 0,
+            state_items: vec!["outdoor_temperature".into()],
+            lights_scheduled_shutoff: true,
+            env_steps: ddqn.env_steps,
+            learn_steps: ddqn.learn_steps,
+            episodes: 1,
+            optimizer_steps: ddqn.optimizer_steps(),
+            warm_started_from: None,
+        };
+        save(&path, &mut ddqn, &state, false).unwrap();
+
+        let mut bdq = Agent::new(3, &[5, 4], Exploration::EpsilonGreedy, small()).unwrap();
+        let probe = [0.25, 0.5, 0.75];
+        let weights = |agent: &Agent, name: &str| {
+            Vec::<f32>::try_from(agent.online_store().variables()[name].flatten(0, -1)).unwrap()
+        };
+        let lighting_before = weights(&bdq, "branch1_out.weight");
+        assert_ne!(bdq.q_values(&probe)[0], ddqn.q_values(&probe)[0], "different initial weights");
+        let untouched = warm_start(&mut bdq, &path).unwrap();
+        assert_eq!(
+            untouched,
+            ["branch1_hidden.bias", "branch1_hidden.weight", "branch1_out.bias", "branch1_out.weight"]
+        );
+        // Q_0 = V + A_0 − mean A_0: the DDQN's own values.
+        assert_eq!(bdq.q_values(&probe)[0], ddqn.q_values(&probe)[0]);
+        assert_eq!(weights(&bdq, "branch1_out.weight"), lighting_before);
+        assert_eq!(weights(&bdq, "trunk1.weight"), weights(&ddqn, "trunk1.weight"));
+        assert_eq!((bdq.env_steps, bdq.learn_steps, bdq.optimizer_steps()), (0, 0, 0));
+        assert_eq!(read_state(&path).unwrap(), state);
+    }
+
+    #[test]
     fn a_full_disk_while_saving_leaves_the_previous_checkpoint_whole() {
         let mut agent = Agent::new(3, &[5, 4], Exploration::Gaussian, small()).unwrap();
         let state = |episodes| CheckpointState {
@@ -300,6 +390,7 @@ mod tests {
             learn_steps: 0,
             episodes,
             optimizer_steps: 0,
+            warm_started_from: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");

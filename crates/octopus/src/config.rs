@@ -301,7 +301,8 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
     let mut config: ConfigFile = toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    for path in [&mut config.model, &mut config.energyplus.path].into_iter().flatten() {
+    for path in [&mut config.model, &mut config.energyplus.path, &mut config.training.warm_start].into_iter().flatten()
+    {
         *path = base.join(&*path);
     }
     if let Some(weather) = &mut config.weather {
@@ -358,6 +359,12 @@ pub struct TrainingEntry {
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
     pub keep_episode_output: bool,
+    /// A trained agent's checkpoint to start from instead of random weights
+    /// (relative to the configuration file): each weight of the same name and
+    /// shape is copied, so a BDQ agent on a DDQN-HVAC checkpoint with the same
+    /// state and network sizes starts with its trunk, value head and HVAC
+    /// branch. None: start afresh. A resumed run ignores it.
+    pub warm_start: Option<PathBuf>,
     /// The state items, by name: the paper's fifteen sensor roles, and any
     /// of occupants, daylight_illuminance, co2, occupied, hour_sin,
     /// hour_cos, weekday, outdoor_temperature_next_hour.
@@ -429,6 +436,7 @@ impl Default for TrainingEntry {
             levels: octopus_building::ActionConfig::default().levels(),
             lights_scheduled_shutoff: false,
             keep_episode_output: false,
+            warm_start: None,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
             weather_variation: VariationEntry::default(),
         }
