@@ -24,6 +24,31 @@ use anyhow::{bail, Result};
 pub use cli::{Cli, Command};
 pub use simulation::{execute, prepare, simulate, Outcome, Prepared, Simulation};
 
+/// Tracing to stderr as both binaries start it: `OCTOPUS_LOG` filters
+/// (default `warn`), colours only on a terminal.
+pub fn start_tracing() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("OCTOPUS_LOG")
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .init();
+}
+
+/// A command's exit: the error chain on stderr (`{:#}`) and a failure
+/// status, or success.
+pub fn exit_code(result: Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("octopus: error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
 pub async fn run(cli: Cli) -> Result<()> {
     run_command(cli.command).await
 }
