@@ -1,8 +1,9 @@
 # One training service per experiment configuration: the paper's sweeps (the
 # five reward-weight rows and the four-step subsystem ablation), the main
-# table's agents, BDQ started from the shipped DDQN-HVAC agents, the paper's
-# own settings and two steps of the settings table between the paper's and
-# ours. Each writes its own run folder under ./runs/sweep on the host. With a bigger machine:
+# table's agents, the paper's own settings, two steps of the settings table
+# between the paper's and ours, and one after ours (BDQ started from the
+# shipped DDQN-HVAC agent). Each writes its own run folder under
+# ./runs/sweep on the host. With a bigger machine:
 #   docker compose up --build              # every service at once
 #   docker compose up rho-2-3-1-1          # one of them
 #   EPISODES=200 docker compose up         # a smaller budget
@@ -58,18 +59,15 @@ services:
   ours-merced-ddqn-hvac:
     <<: *octopus
     command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ours-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/merced-ddqn-hvac", "--quiet"]
-  warm-chicago-bdq:
-    <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/warm-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/warm-chicago-bdq", "--quiet"]
-  warm-merced-bdq:
-    <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/warm-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/warm-merced-bdq", "--quiet"]
   paper-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/paper-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/paper-chicago", "--quiet"]
   settings-penalty-annealed-gaussian:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-annealed-gaussian.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-annealed-gaussian", "--quiet"]
+  settings-warm-start:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]
   settings-penalty-epsilon-per-branch:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-epsilon-per-branch.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-epsilon-per-branch", "--quiet"]

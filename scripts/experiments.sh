@@ -3,7 +3,9 @@
 #
 #   scripts/experiments.sh train-main   one BDQ and one DDQN-HVAC per city (ours-CITY.toml)
 #   scripts/experiments.sh train-sweep  the subsystem ablation, the reward rows and the paper's settings
-#   scripts/experiments.sh train-settings  the two steps between the paper's settings and ours
+#   scripts/experiments.sh train-settings  the steps between the paper's settings and ours, and the
+#                                      warm start after ours (run it after ship: it starts from the
+#                                      shipped DDQN-HVAC agent)
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
@@ -64,7 +66,7 @@ case "${1:-}" in
     in_parallel
     ;;
   train-settings)
-    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch; do
+    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -94,7 +96,7 @@ case "${1:-}" in
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
-        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch; do
+        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -122,7 +124,7 @@ case "${1:-}" in
       # between are there when they were run (and previous-ours when a
       # comparison of an earlier agent was put beside them).
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
-          settings-penalty-epsilon-per-branch settings-ours; do
+          settings-penalty-epsilon-per-branch settings-ours settings-warm-start; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
@@ -155,7 +157,7 @@ case "${1:-}" in
     done
     ;;
   *)
-    sed -n '2,14p' "$0" >&2
+    sed -n '2,16p' "$0" >&2
     exit 2
     ;;
 esac

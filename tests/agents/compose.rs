@@ -77,9 +77,9 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         configs.insert(config);
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main
-    // table's four agents, two BDQ agents started from DDQN-HVAC's, the
-    // paper's settings and two steps between them and ours.
-    assert_eq!(services.len(), 18);
+    // table's four agents, the paper's settings, two steps between them and
+    // ours and one after ours.
+    assert_eq!(services.len(), 17);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))
