@@ -1,8 +1,8 @@
 # One training service per experiment configuration: the paper's sweeps (the
 # five reward-weight rows and the four-step subsystem ablation), the main
 # table's agents, the paper's own settings, two steps of the settings table
-# between the paper's and ours, and one after ours (BDQ started from the
-# shipped DDQN-HVAC agent). Each writes its own run folder under
+# between the paper's and ours, and two after ours (BDQ started from the
+# shipped DDQN-HVAC agent, free or with the copied weights fixed). Each writes its own run folder under
 # ./runs/sweep on the host. With a bigger machine:
 #   docker compose up --build              # every service at once
 #   docker compose up rho-2-3-1-1          # one of them
@@ -68,6 +68,9 @@ services:
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]
+  settings-warm-start-frozen:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start-frozen.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start-frozen", "--quiet"]
   settings-penalty-epsilon-per-branch:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-epsilon-per-branch.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-epsilon-per-branch", "--quiet"]

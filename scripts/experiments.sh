@@ -66,7 +66,8 @@ case "${1:-}" in
     in_parallel
     ;;
   train-settings)
-    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start; do
+    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start \
+        settings-warm-start-frozen; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -96,7 +97,8 @@ case "${1:-}" in
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
-        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start; do
+        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start \
+        settings-warm-start-frozen; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -124,7 +126,7 @@ case "${1:-}" in
       # between are there when they were run (and previous-ours when a
       # comparison of an earlier agent was put beside them).
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
-          settings-penalty-epsilon-per-branch settings-ours settings-warm-start; do
+          settings-penalty-epsilon-per-branch settings-ours settings-warm-start settings-warm-start-frozen; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done

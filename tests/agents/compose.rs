@@ -78,8 +78,8 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main
     // table's four agents, the paper's settings, two steps between them and
-    // ours and one after ours.
-    assert_eq!(services.len(), 17);
+    // ours and two after ours.
+    assert_eq!(services.len(), 18);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))

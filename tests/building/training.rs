@@ -138,6 +138,23 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
         assert_eq!(bdq_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch is DDQN-HVAC's");
     }
 
+    // Frozen, the copied weights stay DDQN-HVAC's while the other branches learn.
+    let frozen = scratch.path().join("frozen");
+    let mut warm = request(Kind::Bdq, 1, &frozen, false);
+    warm.config.training.warm_start = Some(from.clone());
+    warm.config.training.warm_start_frozen = true;
+    train::train(warm).await.expect("the frozen warm start trains");
+    let (frozen_agent, state) = checkpoint::load(&frozen.join("checkpoint")).unwrap();
+    assert!(frozen_agent.learn_steps > 0);
+    assert!(
+        state.frozen.contains(&"trunk1.weight".to_owned()) && state.frozen.contains(&"branch0_out.bias".to_owned())
+    );
+    assert!(!state.frozen.iter().any(|name| name.starts_with("branch1")), "{:?}", state.frozen);
+    for probe in [vec![0.0; state.state_size], vec![0.5; state.state_size]] {
+        assert_eq!(frozen_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch did not move");
+        assert_ne!(frozen_agent.q_values(&probe)[1], bdq_agent.q_values(&probe)[1], "the lighting branch learnt");
+    }
+
     // Another network shape cannot start from it, and says why.
     let mut misfit = request(Kind::Bdq, 1, &scratch.path().join("misfit"), false);
     misfit.config.training.warm_start = Some(from);

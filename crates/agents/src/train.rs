@@ -92,6 +92,10 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
     );
     let mut warm_started_from = None;
+    ensure!(
+        !training.warm_start_frozen || training.warm_start.is_some(),
+        "[training] warm_start_frozen needs warm_start: the agent to start from"
+    );
     let (agent, mut done) = if resume {
         let (agent, state) = checkpoint::load(&checkpoint_dir)
             .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
@@ -321,6 +325,12 @@ fn warm_start(
         .with_context(|| format!("[training] warm_start: cannot copy the weights in {}", from.display()))?;
     let provenance = format!("{} of {} episodes in {}", source.kind, source.episodes, from.display());
     eprintln!("octopus train: starting from the {provenance}; initial weights kept: {}", untouched.join(", "));
+    if training.warm_start_frozen {
+        let copied: Vec<String> =
+            agent.online_store().variables().into_keys().filter(|name| !untouched.contains(name)).collect();
+        agent.freeze(&copied)?;
+        eprintln!("octopus train: the copied weights stay fixed: {}", agent.frozen().join(", "));
+    }
     Ok(provenance)
 }
 
@@ -353,6 +363,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         episodes,
         optimizer_steps: agent.optimizer_steps(),
         warm_started_from: warm_started_from.map(str::to_owned),
+        frozen: agent.frozen().to_vec(),
     };
     checkpoint::save(dir, agent, &state, with_replay)
         .with_context(|| format!("cannot write the checkpoint {}", dir.display()))

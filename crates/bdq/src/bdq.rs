@@ -361,6 +361,8 @@ pub struct Agent {
     /// resumed without its replay does not owe the updates it could not
     /// take while the buffer refilled.
     pace_from: Option<(u64, u64)>,
+    /// Online weights kept fixed (`freeze`): learning updates the others.
+    frozen: Vec<String>,
     device: Device,
 }
 
@@ -408,8 +410,35 @@ impl Agent {
             env_steps: 0,
             learn_steps: 0,
             pace_from: None,
+            frozen: Vec::new(),
             device,
         })
+    }
+
+    /// Keeps the named online weights fixed from now on: no gradient
+    /// reaches them, so the optimiser leaves them as they are (a BDQ agent
+    /// whose trunk, value head and HVAC branch came from a trained DDQN-HVAC
+    /// agent then learns only its other branches). Unknown names are an
+    /// error that names them.
+    pub fn freeze(&mut self, names: &[String]) -> Result<(), tch::TchError> {
+        let variables = self.online_store.variables();
+        let unknown: Vec<&String> = names.iter().filter(|name| !variables.contains_key(*name)).collect();
+        if !unknown.is_empty() {
+            return Err(tch::TchError::Kind(format!("no online weights named {unknown:?} to freeze")));
+        }
+        for name in names {
+            let _ = variables[name].set_requires_grad(false);
+            if !self.frozen.contains(name) {
+                self.frozen.push(name.clone());
+            }
+        }
+        self.frozen.sort();
+        Ok(())
+    }
+
+    /// The online weights kept fixed, by name.
+    pub fn frozen(&self) -> &[String] {
+        &self.frozen
     }
 
     fn states(&self, rows: &[&[f32]]) -> Tensor {
@@ -667,6 +696,8 @@ impl SeedMix for rand::rngs::StdRng {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::BTreeMap;
+
     use super::*;
     use rand::SeedableRng;
 
@@ -773,6 +804,43 @@ mod tests {
     /// A network small enough for tests that learn little or nothing.
     fn tiny() -> Hyperparameters {
         Hyperparameters { trunk: [8, 8], branch_hidden: 4, ..Hyperparameters::default() }
+    }
+
+    #[test]
+    fn frozen_weights_stay_as_they_are_while_the_others_learn() {
+        let hp = Hyperparameters { batch_size: 4, learning_starts: 4, ..tiny() };
+        let mut agent = Agent::new(2, &[3, 2], Exploration::EpsilonGreedy, hp).unwrap();
+        let frozen: Vec<String> =
+            ["trunk1.weight", "trunk1.bias", "trunk2.weight", "trunk2.bias", "branch0_out.weight"]
+                .map(String::from)
+                .to_vec();
+        agent.freeze(&frozen).unwrap();
+        assert!(agent.freeze(&["trunk3.weight".to_owned()]).is_err(), "an unknown name is refused");
+        let weights = |agent: &Agent| -> BTreeMap<String, Vec<f32>> {
+            agent
+                .online_store()
+                .variables()
+                .into_iter()
+                .map(|(name, t)| (name, Vec::<f32>::try_from(t.flatten(0, -1)).unwrap()))
+                .collect()
+        };
+        let before = weights(&agent);
+        for i in 0..12 {
+            agent.observe(Transition {
+                state: vec![i as f32 / 12.0, 0.5],
+                actions: vec![i % 3, i % 2],
+                reward: -(i as f32),
+                next_state: vec![0.3, 0.2],
+                terminated: false,
+                horizon: 1,
+            });
+        }
+        assert!(agent.learn_steps > 0);
+        let after = weights(&agent);
+        for (name, values) in &after {
+            let same = values == &before[name];
+            assert_eq!(same, frozen.contains(name), "{name}: frozen {}", frozen.contains(name));
+        }
     }
 
     #[test]

@@ -50,6 +50,10 @@ pub struct CheckpointState {
     /// as `KIND of EPISODES episodes in DIR`; None when it started afresh.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub warm_started_from: Option<String>,
+    /// Online weights kept fixed while learning (`[training]
+    /// warm_start_frozen`), by name; reloaded agents keep them fixed too.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub frozen: Vec<String>,
 }
 
 /// The paper's 66 setpoints and 33 levels of each other branch.
@@ -219,6 +223,7 @@ pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
         }
         store.load(&path).map_err(|source| CheckpointError::Torch { path: path.clone(), source })?;
     }
+    agent.freeze(&state.frozen).map_err(|source| CheckpointError::Torch { path: dir.to_owned(), source })?;
     agent.env_steps = state.env_steps;
     agent.learn_steps = state.learn_steps;
     agent.set_optimizer_steps(state.optimizer_steps);
@@ -286,6 +291,7 @@ mod tests {
             episodes: 2,
             optimizer_steps: agent.optimizer_steps(),
             warm_started_from: None,
+            frozen: Vec::new(),
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");
@@ -349,6 +355,7 @@ mod tests {
             episodes: 1,
             optimizer_steps: ddqn.optimizer_steps(),
             warm_started_from: None,
+            frozen: Vec::new(),
         };
         save(&path, &mut ddqn, &state, false).unwrap();
 
@@ -391,6 +398,7 @@ mod tests {
             episodes,
             optimizer_steps: 0,
             warm_started_from: None,
+            frozen: Vec::new(),
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");

@@ -365,6 +365,11 @@ pub struct TrainingEntry {
     /// state and network sizes starts with its trunk, value head and HVAC
     /// branch. None: start afresh. A resumed run ignores it.
     pub warm_start: Option<PathBuf>,
+    /// Keep the weights the warm start copied fixed, so that only the
+    /// branches it did not fill learn (a BDQ agent on DDQN-HVAC's trunk,
+    /// value head and HVAC branch learns its lighting, blind and window
+    /// branches). Needs `warm_start`.
+    pub warm_start_frozen: bool,
     /// The state items, by name: the paper's fifteen sensor roles, and any
     /// of occupants, daylight_illuminance, co2, occupied, hour_sin,
     /// hour_cos, weekday, outdoor_temperature_next_hour.
@@ -437,6 +442,7 @@ impl Default for TrainingEntry {
             lights_scheduled_shutoff: false,
             keep_episode_output: false,
             warm_start: None,
+            warm_start_frozen: false,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
             weather_variation: VariationEntry::default(),
         }
