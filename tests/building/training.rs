@@ -138,7 +138,8 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
         assert_eq!(bdq_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch is DDQN-HVAC's");
     }
 
-    // Frozen, the copied weights stay DDQN-HVAC's while the other branches learn.
+    // Frozen, the trunk and HVAC branch stay DDQN-HVAC's (its setpoint
+    // choices, the Q level shifted by the value head) while the rest learns.
     let frozen = scratch.path().join("frozen");
     let mut warm = request(Kind::Bdq, 1, &frozen, false);
     warm.config.training.warm_start = Some(from.clone());
@@ -149,9 +150,16 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
     assert!(
         state.frozen.contains(&"trunk1.weight".to_owned()) && state.frozen.contains(&"branch0_out.bias".to_owned())
     );
-    assert!(!state.frozen.iter().any(|name| name.starts_with("branch1")), "{:?}", state.frozen);
-    for probe in [vec![0.0; state.state_size], vec![0.5; state.state_size]] {
-        assert_eq!(frozen_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch did not move");
+    assert!(
+        !state.frozen.iter().any(|name| name.starts_with("branch1") || name.starts_with("value_")),
+        "{:?}",
+        state.frozen
+    );
+    for probe in [vec![0.0; state.state_size], vec![0.5; state.state_size], vec![-1.0; state.state_size]] {
+        let (ours, theirs) = (&frozen_agent.q_values(&probe)[0], &ddqn_agent.q_values(&probe)[0]);
+        let shift = ours[0] - theirs[0];
+        assert!(ours.iter().zip(theirs).all(|(a, b)| (a - b - shift).abs() < 1e-4), "the HVAC advantages did not move");
+        assert_eq!(frozen_agent.greedy(&probe)[0], ddqn_agent.greedy(&probe)[0]);
         assert_ne!(frozen_agent.q_values(&probe)[1], bdq_agent.q_values(&probe)[1], "the lighting branch learnt");
     }
 

@@ -326,8 +326,16 @@ fn warm_start(
     let provenance = format!("{} of {} episodes in {}", source.kind, source.episodes, from.display());
     eprintln!("octopus train: starting from the {provenance}; initial weights kept: {}", untouched.join(", "));
     if training.warm_start_frozen {
-        let copied: Vec<String> =
-            agent.online_store().variables().into_keys().filter(|name| !untouched.contains(name)).collect();
+        // The value head learns on: the greedy action of a copied branch
+        // depends on the trunk and its advantages alone, while the level of
+        // every Q must follow the rewards of the subsystems added (frozen,
+        // it left the TD errors as large as in the first episode).
+        let copied: Vec<String> = agent
+            .online_store()
+            .variables()
+            .into_keys()
+            .filter(|name| !untouched.contains(name) && !name.starts_with("value_"))
+            .collect();
         agent.freeze(&copied)?;
         eprintln!("octopus train: the copied weights stay fixed: {}", agent.frozen().join(", "));
     }

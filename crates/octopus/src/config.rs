@@ -365,10 +365,10 @@ pub struct TrainingEntry {
     /// state and network sizes starts with its trunk, value head and HVAC
     /// branch. None: start afresh. A resumed run ignores it.
     pub warm_start: Option<PathBuf>,
-    /// Keep the weights the warm start copied fixed, so that only the
-    /// branches it did not fill learn (a BDQ agent on DDQN-HVAC's trunk,
-    /// value head and HVAC branch learns its lighting, blind and window
-    /// branches). Needs `warm_start`.
+    /// Keep the trunk and branches the warm start copied fixed, so that the
+    /// copied branches act as they did (a BDQ agent on DDQN-HVAC's trunk and
+    /// HVAC branch keeps its setpoint policy) and only the value head and
+    /// the other branches learn. Needs `warm_start`.
     pub warm_start_frozen: bool,
     /// The state items, by name: the paper's fifteen sensor roles, and any
     /// of occupants, daylight_illuminance, co2, occupied, hour_sin,
