@@ -3,14 +3,16 @@
 # the office (two January days each, varied weather), printing every 50
 # episodes (EVERY=n: every n) the trainer's resident memory, open file
 # descriptors, child processes (zombies counted apart) and seconds per
-# episode. The replay buffer holds 4096 transitions, full after 22 episodes,
-# so that from then on flat figures mean nothing leaks.
+# episode. The replay buffer holds 4096 transitions (CAPACITY=n: n), full
+# after 22 episodes, so that from then on flat figures mean nothing leaks;
+# a larger CAPACITY shows what each stored transition costs.
 #   scripts/soak.sh [EPISODES]      (default 300)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 episodes="${1:-300}"
 every="${EVERY:-50}"   # report every this many episodes
+capacity="${CAPACITY:-4096}"
 scripts/setup.sh > /dev/null
 cargo build --release --quiet -p octopus -p octopus-agents
 scratch="$(mktemp -d)"
@@ -21,7 +23,7 @@ trunk = [64, 32]
 branch_hidden = 32
 batch_size = 32
 learning_starts = 64
-buffer_capacity = 4096
+buffer_capacity = $capacity
 [training]
 periods = ["1/9-1/10"]
 checkpoint_every = 25
