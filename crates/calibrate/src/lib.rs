@@ -164,10 +164,15 @@ pub struct Score {
     pub aims: Vec<String>,
 }
 
+/// A criterion's ratio to its tolerance is met at 1 or below; NaN is not.
+fn within(ratio: f64) -> bool {
+    ratio <= 1.0
+}
+
 impl Score {
     /// Must criteria missed (a NaN ratio, from a failed statistic, is a miss).
     pub fn misses(&self) -> usize {
-        self.criteria.iter().filter(|(name, _, ratio)| !(*ratio <= 1.0) && !self.aims.contains(name)).count()
+        self.criteria.iter().filter(|(name, _, ratio)| !within(*ratio) && !self.aims.contains(name)).count()
     }
 
     /// Σ ratio²: how far off the point is overall.

@@ -438,9 +438,13 @@ fn parameter(entry: &ParameterEntry) -> Result<Parameter> {
     Ok(Parameter { name: entry.name.clone(), class: entry.object_type.clone(), objects, fields, values })
 }
 
+/// A case's statistic: its name, its target if the case sets one, and how
+/// to read it from a run's summary.
+type Statistic<'a> = (&'static str, &'a Option<TargetEntry>, fn(&Summary) -> f64);
+
 fn case(base: &Path, entry: &CaseEntry) -> Result<Case> {
     let label = format!("{} {}", entry.weather, entry.period);
-    let statistics: [(&str, &Option<TargetEntry>, fn(&Summary) -> f64); 5] = [
+    let statistics: [Statistic<'_>; 5] = [
         ("PMV mean", &entry.pmv_mean, |s| s.pmv.mean),
         ("PMV violation", &entry.pmv_violation, |s| s.pmv.violation_rate),
         ("illuminance mean", &entry.illuminance_mean, |s| s.illuminance.mean),
