@@ -4,9 +4,10 @@
 # schedules become constant schedules at their initial values. Standalone
 # EnergyPlus writes all its output files, as it does by default; co-simulated
 # runs write only eplusout.err (the default) or everything
-# (--energyplus-output). Prints each run, the medians, and where one quiet
-# co-simulated run's time went; RUNS=n sets the repetitions, MODEL=office
-# benchmarks the OCTOPUS office instead of the test zone.
+# (--energyplus-output). Prints each run, the medians, where one quiet
+# co-simulated run's time went, and EnergyPlus's own CPU time co-simulated
+# and standalone on the same controllable copy; RUNS=n sets the repetitions,
+# MODEL=office benchmarks the OCTOPUS office instead of the test zone.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -23,7 +24,10 @@ case "${MODEL:-test_zone}" in
   *) echo "MODEL must be test_zone or office" >&2; exit 2 ;;
 esac
 
-.venv/bin/python3 - "$root/$model.idf" "$scratch/standalone.idf" <<'PY'
+# standalone_copy IDF OUT: IDF with its ExternalInterface schedules made
+# constant at their initial values, for EnergyPlus alone.
+standalone_copy() {
+  .venv/bin/python3 - "$1" "$2" <<'PY'
 import re, sys
 text = open(sys.argv[1]).read()
 text = re.sub(r"^ExternalInterface,\s*PtolemyServer;", "", text, flags=re.M)
@@ -36,6 +40,8 @@ text = re.sub(r"^ExternalInterface:Schedule,((?:[^;!]|![^\n]*)*);", constant, te
 assert not re.search(r"^ExternalInterface", text, re.M)
 open(sys.argv[2], "w").write(text)
 PY
+}
+standalone_copy "$root/$model.idf" "$scratch/standalone.idf"
 
 now() { date +%s.%N; }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
@@ -67,6 +73,35 @@ print(f"server's turn: median {statistics.median(turns['E'])*1e6:.1f} us, {sum(t
       f"EnergyPlus's turn: median {statistics.median(turns['S'])*1e6:.1f} us, {sum(turns['S']):.3f} s in all "
       f"(first line after {stamps[0][1]:.3f} s of warm-up)")
 PY
+# EnergyPlus's own CPU time, co-simulated (through a wrapper that records
+# its child's usage) and standalone on the same controllable copy with the
+# ExternalInterface schedules made constant: what the exchange costs
+# EnergyPlus itself, apart from any wait for the server.
+cat > "$scratch/energyplus-cpu" <<SH
+#!/bin/sh
+exec "$root/.venv/bin/python3" -c 'import resource, subprocess, sys
+code = subprocess.call(sys.argv[2:])
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+if "--version" not in sys.argv:
+    open(sys.argv[1], "a").write(f"{usage.ru_utime:.3f} {usage.ru_stime:.3f}\\n")
+sys.exit(code)' "$scratch/cosim.cpu" "$energyplus" "\$@"
+SH
+chmod +x "$scratch/energyplus-cpu"
+for i in $(seq "$runs"); do
+  target/release/octopus run --model "$model.toml" --controller "$controller" --period january \
+    --energyplus "$scratch/energyplus-cpu" --out "$scratch/cpu-$i" > /dev/null
+done
+standalone_copy "$scratch/cpu-1/in.idf" "$scratch/copy.idf"
+for i in $(seq "$runs"); do
+  (cd "$scratch" && "$root/.venv/bin/python3" -c 'import resource, subprocess, sys
+subprocess.call(sys.argv[1:], stdout=subprocess.DEVNULL)
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(f"{usage.ru_utime:.3f} {usage.ru_stime:.3f}")' "$energyplus" -w "$weather" -d "copy-$i" copy.idf >> "$scratch/copy.cpu")
+done
+cpu_median() { awk -v c="$2" '{print $c}' "$1" | median; }
+printf "EnergyPlus's own CPU (median): co-simulated %.3f s user + %.3f s system; standalone on the same copy %.3f s + %.3f s\n" \
+  "$(cpu_median "$scratch/cosim.cpu" 1)" "$(cpu_median "$scratch/cosim.cpu" 2)" \
+  "$(cpu_median "$scratch/copy.cpu" 1)" "$(cpu_median "$scratch/copy.cpu" 2)"
 standalone=$(median < "$scratch/standalone.times")
 cosim=$(median < "$scratch/cosim.times")
 cosim_output=$(median < "$scratch/cosim-output.times")
