@@ -167,7 +167,15 @@ impl Recorder {
         if self.timestamps {
             write!(self.out, "@{:.6} ", self.started.elapsed().as_secs_f64())?;
         }
-        writeln!(self.out, "{}", line.escape_ascii())
+        // Protocol lines are digits, signs, points and spaces, which escape
+        // to themselves: written as they are, the escaping's per-byte
+        // formatting stays out of the timed server's turn.
+        if line.iter().all(|&b| matches!(b, b' '..=b'~') && !matches!(b, b'\'' | b'"' | b'\\')) {
+            self.out.write_all(line)?;
+            self.out.write_all(b"\n")
+        } else {
+            writeln!(self.out, "{}", line.escape_ascii())
+        }
     }
 
     pub fn finish(mut self) -> io::Result<()> {
@@ -179,6 +187,30 @@ impl Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_line_is_written_as_its_ascii_escape_whichever_path_writes_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("session.trace");
+        let lines: [&[u8]; 7] = [
+            b"2 0 3 0 0 9.000000000000000e+02 -1.5 2.25e-03 ",
+            b"2 1 ",
+            b"",
+            b"quote ' and \" inside",
+            b"back\\slash",
+            b"tab\tand bell\x07",
+            &[0x80, 0xff, b'2', b' '],
+        ];
+        let mut recorder = Recorder::create(&path, false).unwrap();
+        for line in lines {
+            recorder.record(Direction::FromServer, line).unwrap();
+        }
+        recorder.finish().unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let written: Vec<&str> = text.lines().skip(1).collect();
+        let expected: Vec<String> = lines.iter().map(|line| format!("S {}", line.escape_ascii())).collect();
+        assert_eq!(written, expected);
+    }
 
     #[test]
     fn lines_round_trip_through_a_trace_file_garbage_included() {
