@@ -97,3 +97,22 @@ fn an_agent_command_without_octopus_agents_says_what_is_missing() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("octopus-agents") && stderr.contains("cargo build --release"), "{stderr}");
 }
+
+#[test]
+fn a_misspelt_agent_setting_is_named_with_its_file_and_leaves_no_run_folder() {
+    let scratch = tempfile::tempdir().unwrap();
+    let config = scratch.path().join("bad.toml");
+    std::fs::write(&config, "[agent]\nlearning_rat = 0.1\n").unwrap();
+    let out = scratch.path().join("run");
+    let output = Command::new(octopus())
+        .args(["train", "--agent", "bdq", "--episodes", "1", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("octopus runs");
+    assert!(!output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("bad.toml") && stderr.contains("unknown field `learning_rat`"), "{stderr}");
+    assert!(!out.exists(), "nothing was written");
+}

@@ -22,6 +22,10 @@ use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    if let Some(path) = &args.config {
+        // Here, so that the error names the file, as load_config's do.
+        hyperparameters(&config).with_context(|| format!("invalid config {}", path.display()))?;
+    }
     let (out, resume) = match (&args.out, &args.resume) {
         (Some(out), None) => (out.clone(), false),
         (None, Some(dir)) => (dir.clone(), true),
@@ -78,6 +82,8 @@ const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_re
 pub async fn train(request: TrainRequest) -> Result<Trained> {
     let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
     let training = config.training.clone();
+    // Before anything is written: a bad [agent] leaves no run folder.
+    let hp = hyperparameters(&config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
     let checkpoint_dir = out.join("checkpoint");
     let csv_path = out.join("episodes.csv");
@@ -140,7 +146,6 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             out.display()
         );
         std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
-        let hp = hyperparameters(&config)?;
         let mut agent = Agent::new(encoder.len(), &space.sizes(), hp.exploration.unwrap_or(kind.exploration()), hp)?;
         if let Some(from) = &training.warm_start {
             warm_started_from = Some(warm_start(&mut agent, from, &state_names, &branches, &training)?);
