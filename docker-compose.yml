@@ -1,6 +1,6 @@
 # One training service per experiment configuration: the paper's sweeps (the
 # five reward-weight rows and the four-step subsystem ablation), the main
-# table's agents, the paper's own settings, two steps of the settings table
+# table's agents, the paper's own settings, three steps of the settings table
 # between the paper's and ours, and two after ours (BDQ started from the
 # shipped DDQN-HVAC agent, free or with the copied weights fixed). Each writes its own run folder under
 # ./runs/sweep on the host. With a bigger machine:
@@ -52,19 +52,22 @@ services:
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ours-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/chicago-bdq", "--quiet"]
   ours-chicago-ddqn-hvac:
     <<: *octopus
-    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ours-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/chicago-ddqn-hvac", "--quiet"]
+    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/chicago-ddqn-hvac", "--quiet"]
   ours-merced-bdq:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ours-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/merced-bdq", "--quiet"]
   ours-merced-ddqn-hvac:
     <<: *octopus
-    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ours-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/merced-ddqn-hvac", "--quiet"]
+    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/merced-ddqn-hvac", "--quiet"]
   paper-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/paper-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/paper-chicago", "--quiet"]
   settings-penalty-annealed-gaussian:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-penalty-annealed-gaussian.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-annealed-gaussian", "--quiet"]
+  settings-ours-epsilon-each-branch:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-ours-epsilon-each-branch.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-ours-epsilon-each-branch", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The experiments of the office's results README, as they were run:
 #
-#   scripts/experiments.sh train-main   one BDQ and one DDQN-HVAC per city (ours-CITY.toml)
+#   scripts/experiments.sh train-main   one BDQ and one DDQN-HVAC per city (ours-CITY.toml, ddqn-CITY.toml)
 #   scripts/experiments.sh train-sweep  the subsystem ablation, the reward rows and the paper's settings
 #   scripts/experiments.sh train-settings  the steps between the paper's settings and ours, and the
 #                                      warm start after ours (run it after ship: it starts from the
@@ -61,13 +61,13 @@ case "${1:-}" in
   train-main)
     for city in chicago merced; do
       queue+=("train bdq $experiments/ours-$city.toml $main_episodes $city-bdq")
-      queue+=("train ddqn-hvac $experiments/ours-$city.toml $ddqn_episodes $city-ddqn-hvac")
+      queue+=("train ddqn-hvac $experiments/ddqn-$city.toml $ddqn_episodes $city-ddqn-hvac")
     done
     in_parallel
     ;;
   train-settings)
-    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start \
-        settings-warm-start-frozen; do
+    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
+        settings-warm-start settings-warm-start-frozen; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -97,8 +97,8 @@ case "${1:-}" in
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
-        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-warm-start \
-        settings-warm-start-frozen; do
+        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
+        settings-warm-start settings-warm-start-frozen; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -126,7 +126,8 @@ case "${1:-}" in
       # between are there when they were run (and previous-ours when a
       # comparison of an earlier agent was put beside them).
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
-          settings-penalty-epsilon-per-branch settings-ours settings-warm-start settings-warm-start-frozen; do
+          settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-ours settings-warm-start \
+          settings-warm-start-frozen; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
