@@ -73,30 +73,28 @@ print(f"server's turn: median {statistics.median(turns['E'])*1e6:.1f} us, {sum(t
       f"EnergyPlus's turn: median {statistics.median(turns['S'])*1e6:.1f} us, {sum(turns['S']):.3f} s in all "
       f"(first line after {stamps[0][1]:.3f} s of warm-up)")
 PY
-# EnergyPlus's own CPU time, co-simulated (through a wrapper that records
-# its child's usage) and standalone on the same controllable copy with the
-# ExternalInterface schedules made constant: what the exchange costs
-# EnergyPlus itself, apart from any wait for the server.
+# EnergyPlus's own CPU time, co-simulated and standalone on the same
+# controllable copy with the ExternalInterface schedules made constant: what
+# the exchange costs EnergyPlus itself, apart from any wait for the server.
+# One wrapper runs EnergyPlus and appends its user and system seconds to
+# $CPU_LOG (octopus passes its environment on to EnergyPlus).
 cat > "$scratch/energyplus-cpu" <<SH
 #!/bin/sh
-exec "$root/.venv/bin/python3" -c 'import resource, subprocess, sys
-code = subprocess.call(sys.argv[2:])
+exec "$root/.venv/bin/python3" -c 'import os, resource, subprocess, sys
+code = subprocess.call(sys.argv[1:])
 usage = resource.getrusage(resource.RUSAGE_CHILDREN)
 if "--version" not in sys.argv:
-    open(sys.argv[1], "a").write(f"{usage.ru_utime:.3f} {usage.ru_stime:.3f}\\n")
-sys.exit(code)' "$scratch/cosim.cpu" "$energyplus" "\$@"
+    open(os.environ["CPU_LOG"], "a").write(f"{usage.ru_utime:.3f} {usage.ru_stime:.3f}\\n")
+sys.exit(code)' "$energyplus" "\$@"
 SH
 chmod +x "$scratch/energyplus-cpu"
 for i in $(seq "$runs"); do
-  target/release/octopus run --model "$model.toml" --controller "$controller" --period january \
-    --energyplus "$scratch/energyplus-cpu" --out "$scratch/cpu-$i" > /dev/null
+  CPU_LOG="$scratch/cosim.cpu" target/release/octopus run --model "$model.toml" --controller "$controller" \
+    --period january --energyplus "$scratch/energyplus-cpu" --out "$scratch/cpu-$i" > /dev/null
 done
 standalone_copy "$scratch/cpu-1/in.idf" "$scratch/copy.idf"
 for i in $(seq "$runs"); do
-  (cd "$scratch" && "$root/.venv/bin/python3" -c 'import resource, subprocess, sys
-subprocess.call(sys.argv[1:], stdout=subprocess.DEVNULL)
-usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-print(f"{usage.ru_utime:.3f} {usage.ru_stime:.3f}")' "$energyplus" -w "$weather" -d "copy-$i" copy.idf >> "$scratch/copy.cpu")
+  (cd "$scratch" && CPU_LOG="$scratch/copy.cpu" ./energyplus-cpu -w "$weather" -d "copy-$i" copy.idf > /dev/null)
 done
 cpu_median() { awk -v c="$2" '{print $c}' "$1" | median; }
 printf "EnergyPlus's own CPU (median): co-simulated %.3f s user + %.3f s system; standalone on the same copy %.3f s + %.3f s\n" \
