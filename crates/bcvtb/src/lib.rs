@@ -22,6 +22,7 @@
 //! time      = double                             ; seconds since the run period's start
 //! value     = double / integer / boolean         ; n-dbl doubles, then n-int integers, then n-bool booleans
 //! double    = ["-" / "+"] mantissa [("e" / "E") ["-" / "+"] 1*DIGIT]
+//!             ; "inf", "infinity" and "nan" are read, then refused as non-finite
 //! integer   = ["-"] 1*DIGIT
 //! boolean   = "0" / "1"
 //! ```

@@ -6,9 +6,8 @@ use std::fmt;
 use nom::branch::alt;
 use nom::bytes::complete::{tag, take_while1};
 use nom::character::complete::{space0, space1};
-use nom::combinator::{all_consuming, opt, recognize};
-use nom::number::complete::recognize_float;
-use nom::sequence::pair;
+use nom::combinator::all_consuming;
+use nom::sequence::preceded;
 use nom::{IResult, Parser};
 
 use crate::message::{ErrorCode, Message, Values};
@@ -157,17 +156,35 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
 
     let (rest, (n_dbl, n_int, n_bool)) = counts(rest).map_err(|_| malformed("three value counts", rest))?;
     let (rest, _) = space1(rest).map_err(|_: nom::Err<nom::error::Error<&[u8]>>| malformed("time", rest))?;
-    let (rest, time) = double(rest).map_err(|_| {
-        if non_finite_literal(rest).is_ok() {
-            DecodeErrorKind::NonFinite { index: None }
-        } else {
-            malformed("time", rest)
-        }
-    })?;
+    let (rest, time) = match double(rest) {
+        Ok((after, time)) if ends_a_field(after) => (after, time),
+        _ => return Err(malformed("time", rest)),
+    };
     if !time.is_finite() {
         return Err(DecodeErrorKind::NonFinite { index: None });
     }
 
+    let counts = (n_dbl, n_int, n_bool);
+    let values = match values_in_place(rest, time, counts) {
+        Some(values) => values,
+        None => values_by_fields(line, rest, time, counts)?,
+    };
+    Ok(Message::Normal(values))
+}
+
+/// `*(1*SP value) *SP` split into fields first, then each field read as
+/// what the counts make it: slower than [`values_in_place`], and it names
+/// the first thing wrong (the count before the fields' forms), with byte
+/// offsets into `line`.
+fn values_by_fields(
+    line: &[u8],
+    input: &[u8],
+    time: f64,
+    (n_dbl, n_int, n_bool): (usize, usize, usize),
+) -> Result<Values, DecodeErrorKind> {
+    let at = |rest: &[u8]| line.len() - rest.len();
+    let malformed = |expected, rest: &[u8]| DecodeErrorKind::Malformed { expected, at: at(rest) };
+    let rest = input;
     let (rest, fields) = fields(rest).map_err(|_| malformed("values separated by spaces", rest))?;
     let declared = n_dbl.saturating_add(n_int).saturating_add(n_bool);
     if fields.len() != declared {
@@ -177,13 +194,10 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
 
     let mut doubles = Vec::with_capacity(n_dbl);
     for (index, field) in fields[..n_dbl].iter().enumerate() {
-        let value = all_consuming(double).parse(field).map(|(_, v)| v).map_err(|_| {
-            if all_consuming(non_finite_literal).parse(field).is_ok() {
-                DecodeErrorKind::NonFinite { index: Some(index) }
-            } else {
-                malformed("double", field_rest(line, field))
-            }
-        })?;
+        let value = all_consuming(double)
+            .parse(field)
+            .map(|(_, v)| v)
+            .map_err(|_| malformed("double", field_rest(line, field)))?;
         if !value.is_finite() {
             return Err(DecodeErrorKind::NonFinite { index: Some(index) });
         }
@@ -208,8 +222,49 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
         })
         .collect::<Result<Vec<_>, _>>()?;
 
-    let values = Values::with_all(time, doubles, integers, booleans).expect("every double was checked to be finite");
-    Ok(Message::Normal(values))
+    Ok(Values::with_all(time, doubles, integers, booleans).expect("every double was checked to be finite"))
+}
+
+/// `n-dbl (1*SP double) n-int (1*SP integer) n-bool (1*SP boolean) *SP`
+/// read where the values stand, each number scanned once: the path every
+/// well-formed line takes. None for any line it does not accept whole,
+/// which `message` then splits into fields to name what is wrong.
+fn values_in_place(input: &[u8], time: f64, (n_dbl, n_int, n_bool): (usize, usize, usize)) -> Option<Values> {
+    // The counts are the peer's word: no more room than the line can fill.
+    let room = |n: usize| n.min(input.len() / 2);
+    let mut rest = input;
+    let mut doubles = Vec::with_capacity(room(n_dbl));
+    for _ in 0..n_dbl {
+        let (after, value) = preceded(space1, double).parse(rest).ok()?;
+        if !value.is_finite() {
+            return None;
+        }
+        doubles.push(value);
+        rest = after;
+    }
+    let mut integers = Vec::with_capacity(room(n_int));
+    for _ in 0..n_int {
+        let (after, value) = preceded(space1, integer).parse(rest).ok()?;
+        integers.push(value);
+        rest = after;
+    }
+    let mut booleans = Vec::with_capacity(room(n_bool));
+    for _ in 0..n_bool {
+        let (after, value) = preceded(space1, boolean).parse(rest).ok()?;
+        booleans.push(value);
+        rest = after;
+    }
+    // A value glued to more characters leaves them where the next space or
+    // the end of the line should be, so a glued field fails here or at the
+    // next field's space.
+    end_of_line(rest).ok()?;
+    Values::with_all(time, doubles, integers, booleans).ok()
+}
+
+/// Whether a field that was just read ends here: at a space, a tab or the
+/// end of the line, not glued to more characters.
+fn ends_a_field(rest: &[u8]) -> bool {
+    rest.first().is_none_or(|&b| b == b' ' || b == b'\t')
 }
 
 /// The suffix of `line` that starts at `field`, for an error offset.
@@ -245,31 +300,18 @@ fn count(input: &[u8]) -> IResult<&[u8], usize> {
     nom::character::complete::usize(input)
 }
 
-/// `double = ["-" / "+"] mantissa [("e" / "E") ["-" / "+"] 1*DIGIT]`
+/// `double = ["-" / "+"] (mantissa [("e" / "E") ["-" / "+"] 1*DIGIT] / "inf" / "infinity" / "nan")`
 ///
-/// Recognised with nom, converted with the standard library, whose parse is
-/// correctly rounded: the decimal string maps to the nearest double exactly.
+/// Recognised and converted in one pass by `fast-float2` (Lemire's
+/// algorithm, correctly rounded like the standard library's parse: the
+/// decimal string maps to the nearest double exactly). The non-finite
+/// spellings C's `printf` writes, in either case, and overflowing decimals
+/// are read here so that the caller refuses them with their own error.
 fn double(input: &[u8]) -> IResult<&[u8], f64> {
-    let (rest, text) = recognize_float(input)?;
-    let text = std::str::from_utf8(text).expect("recognize_float takes ASCII only");
-    match text.parse::<f64>() {
-        Ok(value) => Ok((rest, value)),
+    match fast_float2::parse_partial::<f64, _>(input) {
+        Ok((value, used)) => Ok((&input[used..], value)),
         Err(_) => Err(nom::Err::Error(nom::error::Error::new(input, nom::error::ErrorKind::Float))),
     }
-}
-
-/// What C's `printf` writes for non-finite doubles: `nan`, `-nan`, `inf`,
-/// `-inf`, in either case. Recognised only to name the error.
-fn non_finite_literal(input: &[u8]) -> IResult<&[u8], &[u8]> {
-    recognize(pair(
-        opt(alt((tag("-"), tag("+")))),
-        alt((
-            nom::bytes::complete::tag_no_case("nan"),
-            nom::bytes::complete::tag_no_case("infinity"),
-            nom::bytes::complete::tag_no_case("inf"),
-        )),
-    ))
-    .parse(input)
 }
 
 /// `integer = ["-"] 1*DIGIT`
@@ -351,6 +393,8 @@ mod tests {
             ("2 1 0 0 0", malformed("end of line", 3)),
             ("2 0 1 0", malformed("three value counts", 3)),
             ("2 0 1 0 0", malformed("time", 9)),
+            ("2 0 1 0 0 1e 5", malformed("time", 10)),
+            ("2 0 1 0 0 0x10 5", malformed("time", 10)),
             ("2 0 2 0 0 0 1.0", DecodeErrorKind::CountMismatch { declared: 2, found: 1 }),
             ("2 0 1 0 0 0 1.0 2.0", DecodeErrorKind::CountMismatch { declared: 1, found: 2 }),
             ("2 0 1 0 0 0 abc", malformed("double", 12)),
@@ -361,6 +405,7 @@ mod tests {
             ("2 0 1 0 0 nan 1", DecodeErrorKind::NonFinite { index: None }),
             ("2 0 0 1 0 0 1.5", malformed("integer", 12)),
             ("2 0 0 0 1 0 2", malformed("boolean", 12)),
+            ("2 0 18446744073709551615 0 0 0 1", DecodeErrorKind::CountMismatch { declared: usize::MAX, found: 1 }),
             ("junk 2 0 1 0 0 0 1", malformed("version", 0)),
         ];
         for (line, expected) in cases {
@@ -465,6 +510,30 @@ mod tests {
                 prop_assert_eq!(a.time().to_bits(), b.time().to_bits());
             }
             prop_assert_eq!(decoded.message, message);
+        }
+
+        #[test]
+        fn both_ways_of_reading_the_values_agree(
+            doubles in proptest::collection::vec(
+                prop_oneof![12 => finite().prop_map(|v| format!("{v:e}")), 1 => "[-+0-9.eEinaf]{1,6}|1e400"], 0..6),
+            integers in proptest::collection::vec(prop_oneof![12 => any::<i32>().prop_map(|v| v.to_string()), 1 => "[-+0-9x]{1,4}"], 0..3),
+            booleans in proptest::collection::vec("[01]|[012]{2}", 0..3),
+            separators in proptest::collection::vec(prop_oneof![8 => "[ \t]{1,2}", 1 => Just("\x0c".to_owned()), 1 => Just(String::new())], 12),
+            miscount in prop_oneof![6 => Just((0i64, 0i64)), 1 => (-1i64..=1, -1i64..=1)],
+            trailing in "[ ]{0,2}",
+        ) {
+            let mut input = String::new();
+            for (token, separator) in doubles.iter().chain(&integers).chain(&booleans).zip(&separators) {
+                input.push_str(separator);
+                input.push_str(token);
+            }
+            input.push_str(&trailing);
+            let input = input.as_bytes();
+            let shifted = |n: usize, by: i64| (n as i64 + by).max(0) as usize;
+            let counts = (shifted(doubles.len(), miscount.0), shifted(integers.len(), miscount.1), booleans.len());
+            let in_place = values_in_place(input, 900.0, counts);
+            let by_fields = values_by_fields(input, input, 900.0, counts);
+            prop_assert_eq!(in_place.as_ref(), by_fields.as_ref().ok(), "{:?} {:?}", input.escape_ascii().to_string(), counts);
         }
 
         #[test]

@@ -90,6 +90,12 @@ pub struct Hyperparameters {
     pub epsilon_start: f64,
     pub epsilon_end: f64,
     pub epsilon_steps: u64,
+    /// ε-greedy only: one multiplier of ε per branch, in branch order
+    /// (hvac, lighting, blind, window for BDQ); None is 1 for every
+    /// branch. With `[1, 0.25, 0.25, 0.25]` the setpoint explores at
+    /// DDQN-HVAC's rate while the other three add little to a step's
+    /// chance of exploring somewhere.
+    pub epsilon_scale: Option<Vec<f64>>,
     pub seed: u64,
 }
 
@@ -119,6 +125,7 @@ impl Default for Hyperparameters {
             epsilon_start: 1.0,
             epsilon_end: 0.05,
             epsilon_steps: 50_000,
+            epsilon_scale: None,
             seed: 0,
         }
     }
@@ -384,6 +391,14 @@ impl Agent {
         exploration: Exploration,
         hp: Hyperparameters,
     ) -> Result<Agent, tch::TchError> {
+        if let Some(scale) = &hp.epsilon_scale {
+            if scale.len() != branch_sizes.len() || scale.iter().any(|s| !(0.0..=1.0).contains(s)) {
+                return Err(tch::TchError::Kind(format!(
+                    "epsilon_scale {scale:?} needs one multiplier from 0 to 1 for each of the {} branches",
+                    branch_sizes.len()
+                )));
+            }
+        }
         let device = Device::Cpu;
         tch::manual_seed(hp.seed as i64);
         let branch_sizes: Vec<i64> = branch_sizes.iter().map(|&n| n as i64).collect();
@@ -508,12 +523,14 @@ impl Agent {
             }
             Exploration::EpsilonGreedy => {
                 let epsilon = self.epsilon();
+                let scale = |d: usize| self.hp.epsilon_scale.as_ref().map_or(1.0, |scale| scale[d]);
                 greedy
                     .iter()
                     .zip(&self.branch_sizes)
+                    .enumerate()
                     .map(
-                        |(&index, &n)| {
-                            if rng.random::<f64>() < epsilon {
+                        |(d, (&index, &n))| {
+                            if rng.random::<f64>() < epsilon * scale(d) {
                                 rng.random_range(0..n as usize)
                             } else {
                                 index
@@ -953,6 +970,27 @@ mod tests {
         // Independent branches at ε = 0.5 (and 49 of 50 random picks moving):
         // about half the steps move exactly one branch; joint ε-greedy, none.
         assert!((150..250).contains(&one_branch_only), "{one_branch_only} of 400");
+    }
+
+    #[test]
+    fn epsilon_scale_sets_each_branchs_own_rate() {
+        let hp = Hyperparameters { epsilon_start: 0.8, epsilon_end: 0.8, epsilon_scale: Some(vec![1.0, 0.0]), ..tiny() };
+        let agent = Agent::new(2, &[50, 50], Exploration::EpsilonGreedy, hp.clone()).unwrap();
+        let greedy = agent.greedy(&[0.1, 0.2]);
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        let mut moved = [0; 2];
+        for _ in 0..400 {
+            for (d, (a, g)) in agent.explore(&[0.1, 0.2], &mut rng).iter().zip(&greedy).enumerate() {
+                moved[d] += usize::from(a != g);
+            }
+        }
+        assert!((260..370).contains(&moved[0]), "branch 0 moved {} of 400 times at ε 0.8", moved[0]);
+        assert_eq!(moved[1], 0, "branch 1 has ε × 0 and never explores");
+        for bad in [vec![1.0], vec![1.0, 1.5]] {
+            let hp = Hyperparameters { epsilon_scale: Some(bad.clone()), ..hp.clone() };
+            let error = Agent::new(2, &[50, 50], Exploration::EpsilonGreedy, hp).unwrap_err();
+            assert!(error.to_string().contains("epsilon_scale"), "{bad:?}: {error}");
+        }
     }
 
     #[test]
