@@ -139,7 +139,9 @@ pub struct Recorder {
 impl Recorder {
     /// Creates (or truncates) `path`; `timestamps` adds `@seconds` to each line.
     pub fn create(path: &Path, timestamps: bool) -> io::Result<Recorder> {
-        let mut out = BufWriter::new(File::create(path)?);
+        // A month's trace is a few MB: a large buffer keeps its writes to
+        // disk out of most of the server's turns it records.
+        let mut out = BufWriter::with_capacity(1 << 20, File::create(path)?);
         writeln!(out, "{TRACE_HEADER}")?;
         Ok(Recorder { out, path: path.to_owned(), started: Instant::now(), timestamps })
     }
@@ -165,7 +167,11 @@ impl Recorder {
         let line = line.strip_suffix(b"\n").unwrap_or(line);
         write!(self.out, "{} ", direction.letter())?;
         if self.timestamps {
-            write!(self.out, "@{:.6} ", self.started.elapsed().as_secs_f64())?;
+            // `@seconds` to the microsecond, written from the integer
+            // microseconds: no float formatting inside the turn that the
+            // stamps time.
+            let micros = self.started.elapsed().as_micros();
+            write!(self.out, "@{}.{:06} ", micros / 1_000_000, micros % 1_000_000)?;
         }
         // Protocol lines are digits, signs, points and spaces, which escape
         // to themselves: written as they are, the escaping's per-byte
@@ -236,6 +242,16 @@ mod tests {
                 ]
             );
             assert_eq!(lines.iter().all(|l| l.at.is_some()), timestamps);
+            if timestamps {
+                let stamps: Vec<f64> = lines.iter().map(|l| l.at.unwrap()).collect();
+                assert!(stamps.windows(2).all(|w| w[0] <= w[1]) && stamps[0] < 1.0, "{stamps:?}");
+                let text = std::fs::read_to_string(&path).unwrap();
+                let stamp = text.lines().find(|l| l.starts_with("E ")).unwrap().split(' ').nth(1).unwrap();
+                assert!(
+                    stamp.len() == "@0.000000".len() && stamp.starts_with("@0."),
+                    "seconds to the microsecond: {stamp}"
+                );
+            }
         }
     }
 
