@@ -159,51 +159,93 @@ impl Message {
 /// finite double and EnergyPlus's `strtod` reads it the same way. Every field
 /// is followed by a space, as the reference client does.
 pub fn encode(message: &Message, out: &mut BytesMut) {
-    let mut line = String::with_capacity(64);
-    push_field(&mut line, format_args!("{PROTOCOL_VERSION}"));
-    push_field(&mut line, format_args!("{}", message.flag().wire_value()));
+    push_field(out, format_args!("{PROTOCOL_VERSION}"));
+    push_field(out, format_args!("{}", message.flag().wire_value()));
     if let Message::Normal(values) = message {
-        push_field(&mut line, format_args!("{}", values.doubles.len()));
-        push_field(&mut line, format_args!("{}", values.integers.len()));
-        push_field(&mut line, format_args!("{}", values.booleans.len()));
-        push_double(&mut line, values.time);
+        push_field(out, format_args!("{}", values.doubles.len()));
+        push_field(out, format_args!("{}", values.integers.len()));
+        push_field(out, format_args!("{}", values.booleans.len()));
+        push_double(out, values.time);
         for &value in &values.doubles {
-            push_double(&mut line, value);
+            push_double(out, value);
         }
         for &value in &values.integers {
-            push_field(&mut line, format_args!("{value}"));
+            push_field(out, format_args!("{value}"));
         }
         for &value in &values.booleans {
-            push_field(&mut line, format_args!("{}", u8::from(value)));
+            push_field(out, format_args!("{}", u8::from(value)));
         }
     }
-    line.push('\n');
-    out.put_slice(line.as_bytes());
+    out.put_u8(b'\n');
 }
 
-fn push_field(line: &mut String, field: fmt::Arguments<'_>) {
-    // Writing into a String cannot fail.
-    let _ = line.write_fmt(field);
-    line.push(' ');
+fn push_field(out: &mut BytesMut, field: fmt::Arguments<'_>) {
+    // Writing into a BytesMut cannot fail: it grows.
+    let _ = out.write_fmt(field);
+    out.put_u8(b' ');
 }
 
-fn push_double(line: &mut String, value: f64) {
-    // Rust's `{:e}` is the shortest round-trip form, but with a bare exponent
-    // ("2.1e1"); C readers accept that too, yet the sign and two digits keep
-    // the line in the form every BCVTB peer writes and expects. The exponent
-    // is rewritten in place to spare an allocation per value.
-    let start = line.len();
-    let _ = write!(line, "{value:e}");
-    let e = start + line[start..].find('e').expect("`{:e}` always writes an exponent");
-    let exponent: i32 = line[e + 1..].parse().expect("`{:e}` writes an integer exponent");
-    line.truncate(e + 1);
-    line.push(if exponent < 0 { '-' } else { '+' });
-    let magnitude = exponent.unsigned_abs();
-    if magnitude < 10 {
-        line.push('0');
+/// Writes `value` and a space, in C's exponent notation with the shortest
+/// digits that read back to the same double: `2.1e+01`, `-5e-01`, `0e+00`.
+///
+/// The digits come from `ryu` (the shortest round trip, as Rust's `{:e}`,
+/// several times faster; this runs for every value of every reply). `ryu`
+/// writes plain decimals for moderate exponents (`21.0`, `0.001`), so the
+/// digits and the exponent are read back out of its text. C readers accept
+/// a bare exponent too, but the sign and two digits keep the line in the
+/// form every BCVTB peer writes and expects.
+fn push_double(out: &mut BytesMut, value: f64) {
+    let mut buffer = ryu::Buffer::new();
+    let text = buffer.format_finite(value).as_bytes();
+    let (negative, unsigned) = match text.strip_prefix(b"-") {
+        Some(unsigned) => (true, unsigned),
+        None => (false, text),
+    };
+    let (mantissa, mut exponent) = match unsigned.iter().position(|&b| b == b'e') {
+        Some(e) => (&unsigned[..e], parse_exponent(&unsigned[e + 1..])),
+        None => (unsigned, 0),
+    };
+    let point = mantissa.iter().position(|&b| b == b'.').unwrap_or(mantissa.len());
+    exponent += point as i32 - 1;
+    // At most 17 significant digits; ryu's whole text is at most 24 bytes.
+    let mut digits = [0u8; 24];
+    let mut count = 0;
+    for &digit in mantissa.iter().filter(|&&b| b != b'.') {
+        if count == 0 && digit == b'0' {
+            exponent -= 1;
+            continue;
+        }
+        digits[count] = digit;
+        count += 1;
     }
-    let _ = write!(line, "{magnitude}");
-    line.push(' ');
+    let significant = &digits[..digits[..count].iter().rposition(|&d| d != b'0').map_or(0, |last| last + 1)];
+    if negative {
+        out.put_u8(b'-');
+    }
+    let Some((first, rest)) = significant.split_first() else {
+        out.put_slice(b"0e+00 ");
+        return;
+    };
+    out.put_u8(*first);
+    if !rest.is_empty() {
+        out.put_u8(b'.');
+        out.put_slice(rest);
+    }
+    out.put_slice(if exponent < 0 { b"e-" } else { b"e+" });
+    let magnitude = exponent.unsigned_abs();
+    if magnitude >= 100 {
+        out.put_u8(b'0' + (magnitude / 100) as u8);
+    }
+    out.put_slice(&[b'0' + (magnitude / 10 % 10) as u8, b'0' + (magnitude % 10) as u8, b' ']);
+}
+
+/// ryu's exponent: an optional `-` and one to three digits.
+fn parse_exponent(text: &[u8]) -> i32 {
+    let (sign, digits) = match text.strip_prefix(b"-") {
+        Some(digits) => (-1, digits),
+        None => (1, text),
+    };
+    sign * digits.iter().fold(0, |n, &d| n * 10 + i32::from(d - b'0'))
 }
 
 #[cfg(test)]
@@ -243,5 +285,39 @@ mod tests {
             Err(InvalidMessage::NonFiniteValue { index: 1, .. })
         ));
         assert!(matches!(Values::new(0.0, vec![f64::NAN]), Err(InvalidMessage::NonFiniteValue { index: 0, .. })));
+    }
+
+    use proptest::strategy::Strategy;
+
+    /// The form `push_double` had before it used ryu: Rust's shortest `{:e}`
+    /// with the exponent rewritten to a sign and at least two digits.
+    fn exponent_form_of_std(value: f64) -> String {
+        let text = format!("{value:e}");
+        let (mantissa, exponent) = text.split_once('e').unwrap();
+        let exponent: i32 = exponent.parse().unwrap();
+        format!("{mantissa}e{}{:02} ", if exponent < 0 { '-' } else { '+' }, exponent.unsigned_abs())
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn doubles_are_written_as_rusts_shortest_exponent_form(value in proptest::prop_oneof![
+            proptest::prelude::any::<u64>().prop_map(f64::from_bits),
+            -1e6..1e6f64,
+            (-100_000i64..100_000).prop_map(|n| n as f64 / 1024.0),
+        ]) {
+            proptest::prop_assume!(value.is_finite());
+            let mut line = BytesMut::new();
+            push_double(&mut line, value);
+            proptest::prop_assert_eq!(String::from_utf8(line.to_vec()).unwrap(), exponent_form_of_std(value));
+        }
+    }
+
+    #[test]
+    fn doubles_at_the_edges_of_ryus_plain_decimals_keep_the_exponent_form() {
+        for value in [0.0, -0.0, 1.0, 21.0, 0.001, 1e-5, 1e-7, 123456.0, 1e15, 1e16, 1.5e300, 5e-324, f64::MAX, -f64::MIN_POSITIVE, 14.5078125] {
+            let mut line = BytesMut::new();
+            push_double(&mut line, value);
+            assert_eq!(String::from_utf8(line.to_vec()).unwrap(), exponent_form_of_std(value), "{value:?}");
+        }
     }
 }
