@@ -46,11 +46,15 @@ pub enum StateItem {
     /// The weather file's dry-bulb temperature one hour ahead: a perfect
     /// one-hour forecast, as a building would get from a weather service.
     OutdoorTemperatureNextHour,
+    /// Outdoor minus indoor air temperature: its sign says whether an open
+    /// window cools or warms the room, which a network would otherwise have
+    /// to learn from the two temperatures apart.
+    OutdoorMinusIndoorTemperature,
 }
 
 impl StateItem {
     /// The items beyond the paper's fifteen, with their names.
-    pub const EXTRA: [(StateItem, &'static str); 8] = [
+    pub const EXTRA: [(StateItem, &'static str); 9] = [
         (StateItem::Sensor(Sensor::Occupants), "occupants"),
         (StateItem::Sensor(Sensor::DaylightIlluminance), "daylight_illuminance"),
         (StateItem::Sensor(Sensor::Co2), "co2"),
@@ -59,6 +63,7 @@ impl StateItem {
         (StateItem::HourCos, "hour_cos"),
         (StateItem::Weekday, "weekday"),
         (StateItem::OutdoorTemperatureNextHour, "outdoor_temperature_next_hour"),
+        (StateItem::OutdoorMinusIndoorTemperature, "outdoor_minus_indoor_temperature"),
     ];
 
     /// The paper's fifteen state items.
@@ -112,6 +117,7 @@ impl StateItem {
             },
             StateItem::HourSin | StateItem::HourCos => (-1.0, 1.0),
             StateItem::OutdoorTemperatureNextHour => (-30.0, 50.0),
+            StateItem::OutdoorMinusIndoorTemperature => (-20.0, 20.0),
             StateItem::Occupied | StateItem::Weekday => (0.0, 1.0),
         }
     }
@@ -186,6 +192,12 @@ impl StateEncoder {
                         .sensor_index(Sensor::Occupants)
                         .ok_or(StateError::NeedsSensor(item.name(), Sensor::Occupants))?,
                 ),
+                StateItem::OutdoorMinusIndoorTemperature => {
+                    for sensor in [Sensor::OutdoorTemperature, Sensor::IndoorTemperature] {
+                        roles.sensor_index(sensor).ok_or(StateError::NeedsSensor(item.name(), sensor))?;
+                    }
+                    None
+                }
                 _ => None,
             };
             chosen.push((item, index, low, high));
@@ -240,6 +252,10 @@ impl StateEncoder {
                         .and_then(|f| f.next_hour(clock))
                         .or_else(|| observation.get(Sensor::OutdoorTemperature))
                         .unwrap_or(0.0),
+                    StateItem::OutdoorMinusIndoorTemperature => {
+                        let temperature = |sensor| observation.get(sensor).expect("checked in new");
+                        temperature(Sensor::OutdoorTemperature) - temperature(Sensor::IndoorTemperature)
+                    }
                 };
                 ((raw - low) / (high - low)).clamp(0.0, 1.0)
             })
@@ -334,6 +350,23 @@ mod tests {
         encoder.set_forecast(Some(HourlyTemperature((0..8760).map(|i| if i == 30 { 10.0 } else { 0.0 }).collect())));
         let state = encoder.push(&Observation::new(&roles, &[0.0, 0.0]), at(2, 5, 30));
         assert!((state[5] - 40.0 / 80.0).abs() < 1e-12, "10 °C on the -30..50 scale: {}", state[5]);
+    }
+
+    #[test]
+    fn outdoor_minus_indoor_is_signed_and_clipped() {
+        let roles = roles(&[Sensor::IndoorTemperature, Sensor::OutdoorTemperature]);
+        let items = state_items(&["outdoor_minus_indoor_temperature".into()]).unwrap();
+        let mut encoder = StateEncoder::new(&roles, &items, 0).unwrap();
+        // (indoor, outdoor, expected on the -20..20 scale)
+        for (indoor, outdoor, expected) in [(24.0, 14.0, 0.25), (24.0, 34.0, 0.75), (22.0, 22.0, 0.5), (25.0, -10.0, 0.0)] {
+            let state = encoder.push(&Observation::new(&roles, &[indoor, outdoor]), at(2, 12, 0));
+            assert!((state[0] - expected).abs() < 1e-12, "{indoor} inside, {outdoor} outside: {state:?}");
+        }
+        let error = StateEncoder::new(&self::roles(&[Sensor::OutdoorTemperature]), &items, 0).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "state item outdoor_minus_indoor_temperature needs the indoor_temperature sensor, which the building does not map"
+        );
     }
 
     #[test]

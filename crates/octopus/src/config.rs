@@ -372,7 +372,8 @@ pub struct TrainingEntry {
     pub warm_start_frozen: bool,
     /// The state items, by name: the paper's fifteen sensor roles, and any
     /// of occupants, daylight_illuminance, co2, occupied, hour_sin,
-    /// hour_cos, weekday, outdoor_temperature_next_hour.
+    /// hour_cos, weekday, outdoor_temperature_next_hour,
+    /// outdoor_minus_indoor_temperature.
     pub state: Vec<String>,
     /// `[training.weather_variation]`: each episode's weather is the file's
     /// with Ornstein–Uhlenbeck noise on the dry bulb, seeded by the episode
