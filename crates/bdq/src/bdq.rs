@@ -250,72 +250,143 @@ impl Network {
 /// keeps its moment estimates out of reach, and a checkpoint must carry
 /// them: `m ← β1 m + (1 − β1) g`, `v ← β2 v + (1 − β2) g²`,
 /// `θ ← θ − lr · m̂ / (√v̂ + ε)` with the bias corrections `m̂ = m / (1 − β1^t)`,
-/// `v̂ = v / (1 − β2^t)`.
+/// `v̂ = v / (1 − β2^t)`. Gradients are first clipped together to a global
+/// L2 norm.
+///
+/// All weights live in one flat tensor whose slices are the network's
+/// variables, and each moment likewise: a step is a dozen tensor
+/// operations however many layers there are. Variable by variable it was
+/// about three hundred for this network, and libtorch's cost per
+/// operation, not the arithmetic, was most of a learning step's time.
 struct Adam {
-    /// `m_<name>` and `v_<name>` for every trainable variable.
+    /// `m_<name>` and `v_<name>` for every trainable variable, so that
+    /// checkpoints name them per variable; slices of `m` and `v`.
     moments: nn::VarStore,
     steps: i64,
+    /// The online variables' names, in the order of their slices.
+    names: Vec<String>,
+    weights: Flat,
+    m: Flat,
+    v: Flat,
+}
+
+/// Tensors that are slices of one flat tensor, in order.
+struct Flat {
+    flat: Tensor,
+    slices: Vec<Tensor>,
+}
+
+impl Flat {
+    /// Makes `tensors` slices of one new flat tensor, keeping their values.
+    fn new(tensors: Vec<Tensor>, device: Device) -> Flat {
+        let total: i64 = tensors.iter().map(|t| t.numel() as i64).sum();
+        let mut flat = Flat { flat: Tensor::zeros([total], (Kind::Float, device)), slices: tensors };
+        flat.bind();
+        flat
+    }
+
+    fn bind(&mut self) {
+        let mut offset = 0;
+        tch::no_grad(|| {
+            for tensor in &mut self.slices {
+                let size = tensor.size();
+                let count = tensor.numel() as i64;
+                let mut slice = self.flat.narrow(0, offset, count);
+                slice.copy_(&tensor.detach().reshape([count]));
+                tensor.set_data(&slice.view(size.as_slice()));
+                offset += count;
+            }
+        });
+    }
+
+    /// Whether every tensor is still its slice. tch's loads (checkpoints,
+    /// warm starts) copy into variables in place, so they stay slices;
+    /// this is checked rather than assumed, because a weight that left the
+    /// flat storage would silently stop learning.
+    fn bound(&self) -> bool {
+        let base = self.flat.data_ptr() as usize;
+        let mut offset = 0;
+        self.slices.iter().all(|tensor| {
+            let bound = tensor.data_ptr() as usize == base + offset * std::mem::size_of::<f32>();
+            offset += tensor.numel();
+            bound
+        })
+    }
+
+    /// Binds the slices again if anything replaced their storage.
+    fn rebind_if_needed(&mut self) {
+        if !self.bound() {
+            self.bind();
+        }
+    }
 }
 
 const ADAM_EPSILON: f64 = 1e-8;
 
 impl Adam {
     fn new(parameters: &nn::VarStore, device: Device) -> Adam {
+        let mut variables: Vec<(String, Tensor)> = parameters.variables().into_iter().collect();
+        variables.sort_by(|a, b| a.0.cmp(&b.0));
         let moments = nn::VarStore::new(device);
-        for (name, tensor) in parameters.variables() {
-            let key = name.replace('.', "_");
-            let _ = moments.root().zeros_no_train(&format!("m_{key}"), &tensor.size());
-            let _ = moments.root().zeros_no_train(&format!("v_{key}"), &tensor.size());
-        }
-        Adam { moments, steps: 0 }
+        let slots = |prefix: &str| -> Vec<Tensor> {
+            variables
+                .iter()
+                .map(|(name, t)| moments.root().zeros_no_train(&format!("{prefix}_{}", name.replace('.', "_")), &t.size()))
+                .collect()
+        };
+        let (m, v) = (Flat::new(slots("m"), device), Flat::new(slots("v"), device));
+        let names = variables.iter().map(|(name, _)| name.clone()).collect();
+        let weights = Flat::new(variables.into_iter().map(|(_, t)| t).collect(), device);
+        Adam { moments, steps: 0, names, weights, m, v }
     }
 
-    fn zero_grad(&self, parameters: &nn::VarStore) {
-        for mut tensor in parameters.trainable_variables() {
-            tensor.zero_grad();
-        }
+    /// Zeroes the moments of the named variables: with no gradient their
+    /// step is then exactly zero (frozen variables stay as they are).
+    fn forget(&mut self, names: &[String]) {
+        self.m.rebind_if_needed();
+        self.v.rebind_if_needed();
+        tch::no_grad(|| {
+            for (i, _) in self.names.iter().enumerate().filter(|(_, name)| names.contains(name)) {
+                let _ = self.m.slices[i].zero_();
+                let _ = self.v.slices[i].zero_();
+            }
+        });
     }
 
-    fn step(&mut self, parameters: &nn::VarStore, hp: &Hyperparameters) {
+    /// One step down the gradient of `loss`, clipped to the global L2 norm
+    /// `hp.grad_clip_norm` first. The gradients come straight from
+    /// autograd rather than through each variable's `.grad`, so there is
+    /// nothing to zero between steps.
+    fn step(&mut self, loss: &Tensor, hp: &Hyperparameters) {
+        for flat in [&mut self.weights, &mut self.m, &mut self.v] {
+            flat.rebind_if_needed();
+        }
         self.steps += 1;
         let [beta1, beta2] = hp.adam_betas;
         let correction1 = 1.0 - beta1.powi(self.steps as i32);
         let correction2 = 1.0 - beta2.powi(self.steps as i32);
-        let moments = self.moments.variables();
+        let learning: Vec<&Tensor> = self.weights.slices.iter().filter(|w| w.requires_grad()).collect();
+        let mut learnt = Tensor::run_backward(&[loss], &learning, false, false).into_iter();
         tch::no_grad(|| {
-            for (name, mut parameter) in parameters.variables() {
-                let gradient = parameter.grad();
-                if !gradient.defined() {
-                    continue;
-                }
-                let key = name.replace('.', "_");
-                let (mut m, mut v) =
-                    (moments[&format!("m_{key}")].shallow_clone(), moments[&format!("v_{key}")].shallow_clone());
-                // In place: the moments and weights are updated without
-                // fresh tensors for each intermediate.
-                let _ = m.g_mul_scalar_(beta1).g_add_(&(&gradient * (1.0 - beta1)));
-                let _ = v.g_mul_scalar_(beta2).g_add_(&(gradient.square() * (1.0 - beta2)));
-                let denominator = (&v / correction2).sqrt_().g_add_scalar_(ADAM_EPSILON);
-                let _ = parameter.addcdiv_(&(&m * (-hp.learning_rate / correction1)), &denominator);
+            // A frozen variable has no gradient: zeros in its slice.
+            let gradients: Vec<Tensor> = self
+                .weights
+                .slices
+                .iter()
+                .map(|variable| match variable.requires_grad() {
+                    true => learnt.next().expect("one gradient per learning variable").reshape([-1]),
+                    false => Tensor::zeros([variable.numel() as i64], (Kind::Float, variable.device())),
+                })
+                .collect();
+            let mut gradient = Tensor::cat(&gradients, 0);
+            let norm = gradient.norm().double_value(&[]);
+            if norm > hp.grad_clip_norm {
+                let _ = gradient.g_mul_scalar_(hp.grad_clip_norm / (norm + 1e-6));
             }
-        });
-    }
-}
-
-/// Scales all gradients together so that their global L2 norm is at most `max`.
-fn clip_grad_norm(parameters: &nn::VarStore, max: f64) {
-    let gradients: Vec<Tensor> =
-        parameters.trainable_variables().iter().map(Tensor::grad).filter(Tensor::defined).collect();
-    if gradients.is_empty() {
-        return;
-    }
-    let squares: Vec<Tensor> = gradients.iter().map(|g| g.square().sum(Kind::Float)).collect();
-    let norm = Tensor::stack(&squares, 0).sum(Kind::Float).double_value(&[]).sqrt();
-    if norm > max {
-        tch::no_grad(|| {
-            for mut gradient in gradients {
-                let _ = gradient.g_mul_scalar_(max / (norm + 1e-6));
-            }
+            let _ = self.m.flat.lerp_(&gradient, 1.0 - beta1);
+            let _ = self.v.flat.g_mul_scalar_(beta2).addcmul_(&gradient, &(&gradient * (1.0 - beta2)));
+            let denominator = (&self.v.flat / correction2).sqrt_().g_add_scalar_(ADAM_EPSILON);
+            let _ = self.weights.flat.addcdiv_(&(&self.m.flat * (-hp.learning_rate / correction1)), &denominator);
         });
     }
 }
@@ -448,6 +519,7 @@ impl Agent {
             }
         }
         self.frozen.sort();
+        self.optimizer.forget(names);
         Ok(())
     }
 
@@ -625,10 +697,7 @@ impl Agent {
             branch_losses.push((&weights * td.square()).mean(Kind::Float));
         }
         let loss = Tensor::stack(&branch_losses, 0).mean(Kind::Float);
-        self.optimizer.zero_grad(&self.online_store);
-        loss.backward();
-        clip_grad_norm(&self.online_store, self.hp.grad_clip_norm);
-        self.optimizer.step(&self.online_store, &self.hp);
+        self.optimizer.step(&loss, &self.hp);
 
         let priorities = Vec::<f64>::try_from(abs_td.to_kind(Kind::Double)).expect("a float vector");
         self.replay.update(&batch.indices, &priorities).expect("priorities of sampled positions are finite");
@@ -780,18 +849,32 @@ mod tests {
             .unwrap();
         let x = tensor(&[&[1.0, -2.0, 0.5], &[0.3, 0.1, -1.0]]);
         let y = tensor(&[&[1.0, 0.0], &[-1.0, 2.0]]);
-        for _ in 0..5 {
-            adam.zero_grad(&ours);
-            (layer_a.forward(&x) - &y).square().mean(Kind::Float).backward();
-            adam.step(&ours, &hp);
+        let mut step_both = |adam: &mut Adam| {
+            adam.step(&(layer_a.forward(&x) - &y).square().mean(Kind::Float), &hp);
             reference.zero_grad();
             (layer_b.forward(&x) - &y).square().mean(Kind::Float).backward();
             reference.step();
+        };
+        let same = |ours: &nn::VarStore, theirs: &nn::VarStore, when: &str| {
+            for (name, a) in ours.variables() {
+                let b = &theirs.variables()[&name];
+                assert!((a - b).abs().max().double_value(&[]) < 1e-6, "{name} differs {when}");
+            }
+        };
+        for _ in 0..5 {
+            step_both(&mut adam);
         }
-        for (name, a) in ours.variables() {
-            let b = &theirs.variables()[&name];
-            assert!((a - b).abs().max().double_value(&[]) < 1e-6, "{name} differs");
+        same(&ours, &theirs, "after five steps");
+        // A weight whose storage was replaced (not copied into) is bound
+        // to the flat weights again, values kept, and goes on learning.
+        let mut weight = ours.variables()["l.weight"].shallow_clone();
+        tch::no_grad(|| weight.set_data(&weight.copy()));
+        assert!(!adam.weights.bound());
+        for _ in 0..3 {
+            step_both(&mut adam);
         }
+        assert!(adam.weights.bound());
+        same(&ours, &theirs, "after a weight's storage was replaced");
     }
 
     #[test]
