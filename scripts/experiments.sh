@@ -67,7 +67,8 @@ case "${1:-}" in
     ;;
   train-settings)
     for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
-        settings-warm-start settings-warm-start-frozen; do
+        settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
+        settings-outdoor-minus-indoor; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -98,7 +99,8 @@ case "${1:-}" in
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
         settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
-        settings-warm-start settings-warm-start-frozen; do
+        settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
+        settings-outdoor-minus-indoor; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -126,8 +128,8 @@ case "${1:-}" in
       # between are there when they were run (and previous-ours when a
       # comparison of an earlier agent was put beside them).
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
-          settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-ours settings-warm-start \
-          settings-warm-start-frozen; do
+          settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-one-rate-per-step settings-ours \
+          settings-epsilon-scale-tenth settings-outdoor-minus-indoor settings-warm-start settings-warm-start-frozen; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
