@@ -68,6 +68,15 @@ services:
   settings-ours-epsilon-each-branch:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-ours-epsilon-each-branch.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-ours-epsilon-each-branch", "--quiet"]
+  settings-one-rate-per-step:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-one-rate-per-step.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-one-rate-per-step", "--quiet"]
+  settings-epsilon-scale-tenth:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-epsilon-scale-tenth.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-epsilon-scale-tenth", "--quiet"]
+  settings-outdoor-minus-indoor:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-outdoor-minus-indoor.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-outdoor-minus-indoor", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

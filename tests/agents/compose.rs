@@ -77,9 +77,9 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         configs.insert(config);
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main
-    // table's four agents, the paper's settings, three steps between them
-    // and ours and two after ours.
-    assert_eq!(services.len(), 19);
+    // table's four agents, the paper's settings, four steps between them
+    // and ours and four after ours.
+    assert_eq!(services.len(), 22);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))
