@@ -189,7 +189,8 @@ fn push_field(out: &mut BytesMut, field: fmt::Arguments<'_>) {
 /// digits that read back to the same double: `2.1e+01`, `-5e-01`, `0e+00`.
 ///
 /// The digits come from `ryu` (the shortest round trip, as Rust's `{:e}`,
-/// several times faster; this runs for every value of every reply). `ryu`
+/// faster; this runs for every value of every reply; where two shortest
+/// forms are equally near, the two may end on different digits). `ryu`
 /// writes plain decimals for moderate exponents (`21.0`, `0.001`), so the
 /// digits and the exponent are read back out of its text. C readers accept
 /// a bare exponent too, but the sign and two digits keep the line in the
@@ -299,8 +300,13 @@ mod tests {
     }
 
     proptest::proptest! {
+        /// Where two shortest forms are equally near the double (a tie),
+        /// ryu and Rust may end on different digits: -1430492108900579.25
+        /// is `-1.4304921089005792e+15` from one and `…793e+15` from the
+        /// other. Both read back to the same double, so beside the exact
+        /// round trip the test asks for Rust's digit count and exponent.
         #[test]
-        fn doubles_are_written_as_rusts_shortest_exponent_form(value in proptest::prop_oneof![
+        fn doubles_are_written_in_rusts_shortest_exponent_form(value in proptest::prop_oneof![
             proptest::prelude::any::<u64>().prop_map(f64::from_bits),
             -1e6..1e6f64,
             (-100_000i64..100_000).prop_map(|n| n as f64 / 1024.0),
@@ -308,13 +314,21 @@ mod tests {
             proptest::prop_assume!(value.is_finite());
             let mut line = BytesMut::new();
             push_double(&mut line, value);
-            proptest::prop_assert_eq!(String::from_utf8(line.to_vec()).unwrap(), exponent_form_of_std(value));
+            let ours = String::from_utf8(line.to_vec()).unwrap();
+            let rusts = exponent_form_of_std(value);
+            let split = |text: &str| {
+                let (mantissa, exponent) = text.trim_end().split_once('e').unwrap();
+                (mantissa.chars().filter(char::is_ascii_digit).count(), exponent.to_owned())
+            };
+            proptest::prop_assert_eq!(split(&ours), split(&rusts), "{} against {}", ours, rusts);
+            proptest::prop_assert_eq!(ours.trim_end().parse::<f64>().unwrap().to_bits(), value.to_bits());
+            proptest::prop_assert!(ours.ends_with(' '));
         }
     }
 
     #[test]
     fn doubles_at_the_edges_of_ryus_plain_decimals_keep_the_exponent_form() {
-        for value in [0.0, -0.0, 1.0, 21.0, 0.001, 1e-5, 1e-7, 123456.0, 1e15, 1e16, 1.5e300, 5e-324, f64::MAX, -f64::MIN_POSITIVE, 14.5078125] {
+        for value in [0.0, -0.0, 1.0, 21.0, 0.001, 1e-5, 1e-7, 123456.0, 1e15, 1e16, 1.5e300, 5e-324, f64::MAX, -f64::MIN_POSITIVE, 14.5078125, 21.1, 23.3, 0.25, 900.0, 2678400.0] {
             let mut line = BytesMut::new();
             push_double(&mut line, value);
             assert_eq!(String::from_utf8(line.to_vec()).unwrap(), exponent_form_of_std(value), "{value:?}");
