@@ -178,14 +178,13 @@ fn message(line: &[u8]) -> Result<Message, DecodeErrorKind> {
 /// offsets into `line`.
 fn values_by_fields(
     line: &[u8],
-    input: &[u8],
+    values: &[u8],
     time: f64,
     (n_dbl, n_int, n_bool): (usize, usize, usize),
 ) -> Result<Values, DecodeErrorKind> {
     let at = |rest: &[u8]| line.len() - rest.len();
     let malformed = |expected, rest: &[u8]| DecodeErrorKind::Malformed { expected, at: at(rest) };
-    let rest = input;
-    let (rest, fields) = fields(rest).map_err(|_| malformed("values separated by spaces", rest))?;
+    let (rest, fields) = fields(values).map_err(|_| malformed("values separated by spaces", values))?;
     let declared = n_dbl.saturating_add(n_int).saturating_add(n_bool);
     if fields.len() != declared {
         return Err(DecodeErrorKind::CountMismatch { declared, found: fields.len() });
