@@ -23,7 +23,8 @@
 //!   the target network copied every 1000 learning steps.
 //! - **Exploration.** Per branch, a Gaussian around the greedy action on the
 //!   normalised action scale (σ = 0.2 in training, 0 in evaluation); the
-//!   DDQN baseline uses ε-greedy instead.
+//!   DDQN baseline uses ε-greedy instead, which BDQ may use too, each branch
+//!   on its own and at its own share of ε (`epsilon_scale`).
 //!
 //! The dueling double DQN baseline (one output per joint action) is this
 //! network with a single branch.
