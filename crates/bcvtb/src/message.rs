@@ -240,7 +240,9 @@ fn push_double(out: &mut BytesMut, value: f64) {
     out.put_slice(&[b'0' + (magnitude / 10 % 10) as u8, b'0' + (magnitude % 10) as u8, b' ']);
 }
 
-/// ryu's exponent: an optional `-` and one to three digits.
+/// ryu's exponent: an optional `-` and one to three digits. Read by hand,
+/// as the exponent is written by hand above: through `str::parse` and
+/// `write!` the encode of a 24-value line took 2.2–3.3 µs against 1.6 µs.
 fn parse_exponent(text: &[u8]) -> i32 {
     let (sign, digits) = match text.strip_prefix(b"-") {
         Some(digits) => (-1, digits),
@@ -328,7 +330,28 @@ mod tests {
 
     #[test]
     fn doubles_at_the_edges_of_ryus_plain_decimals_keep_the_exponent_form() {
-        for value in [0.0, -0.0, 1.0, 21.0, 0.001, 1e-5, 1e-7, 123456.0, 1e15, 1e16, 1.5e300, 5e-324, f64::MAX, -f64::MIN_POSITIVE, 14.5078125, 21.1, 23.3, 0.25, 900.0, 2678400.0] {
+        for value in [
+            0.0,
+            -0.0,
+            1.0,
+            21.0,
+            0.001,
+            1e-5,
+            1e-7,
+            123456.0,
+            1e15,
+            1e16,
+            1.5e300,
+            5e-324,
+            f64::MAX,
+            -f64::MIN_POSITIVE,
+            14.5078125,
+            21.1,
+            23.3,
+            0.25,
+            900.0,
+            2678400.0,
+        ] {
             let mut line = BytesMut::new();
             push_double(&mut line, value);
             assert_eq!(String::from_utf8(line.to_vec()).unwrap(), exponent_form_of_std(value), "{value:?}");

@@ -332,7 +332,9 @@ impl Adam {
         let slots = |prefix: &str| -> Vec<Tensor> {
             variables
                 .iter()
-                .map(|(name, t)| moments.root().zeros_no_train(&format!("{prefix}_{}", name.replace('.', "_")), &t.size()))
+                .map(|(name, t)| {
+                    moments.root().zeros_no_train(&format!("{prefix}_{}", name.replace('.', "_")), &t.size())
+                })
                 .collect()
         };
         let (m, v) = (Flat::new(slots("m"), device), Flat::new(slots("v"), device));
@@ -1058,7 +1060,8 @@ mod tests {
 
     #[test]
     fn epsilon_scale_sets_each_branchs_own_rate() {
-        let hp = Hyperparameters { epsilon_start: 0.8, epsilon_end: 0.8, epsilon_scale: Some(vec![1.0, 0.0]), ..tiny() };
+        let hp =
+            Hyperparameters { epsilon_start: 0.8, epsilon_end: 0.8, epsilon_scale: Some(vec![1.0, 0.0]), ..tiny() };
         let agent = Agent::new(2, &[50, 50], Exploration::EpsilonGreedy, hp.clone()).unwrap();
         let greedy = agent.greedy(&[0.1, 0.2]);
         let mut rng = rand::rngs::StdRng::seed_from_u64(5);

@@ -358,7 +358,9 @@ mod tests {
         let items = state_items(&["outdoor_minus_indoor_temperature".into()]).unwrap();
         let mut encoder = StateEncoder::new(&roles, &items, 0).unwrap();
         // (indoor, outdoor, expected on the -20..20 scale)
-        for (indoor, outdoor, expected) in [(24.0, 14.0, 0.25), (24.0, 34.0, 0.75), (22.0, 22.0, 0.5), (25.0, -10.0, 0.0)] {
+        for (indoor, outdoor, expected) in
+            [(24.0, 14.0, 0.25), (24.0, 34.0, 0.75), (22.0, 22.0, 0.5), (25.0, -10.0, 0.0)]
+        {
             let state = encoder.push(&Observation::new(&roles, &[indoor, outdoor]), at(2, 12, 0));
             assert!((state[0] - expected).abs() < 1e-12, "{indoor} inside, {outdoor} outside: {state:?}");
         }
