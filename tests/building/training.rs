@@ -175,6 +175,29 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
 }
 
 #[tokio::test]
+async fn with_keep_checkpoints_every_checkpoint_stays_as_a_snapshot_without_the_replay() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut keeping = request(Kind::Bdq, 2, &out, false);
+    keeping.config.training.keep_checkpoints = true;
+    keeping.config.training.save_replay = true;
+    train::train(keeping).await.expect("training runs");
+    for episodes in [1, 2] {
+        let snapshot = out.join("snapshots").join(format!("episode-{episodes:04}"));
+        let (_, state) = checkpoint::load(&snapshot).unwrap();
+        assert_eq!(state.episodes, episodes);
+        assert!(!snapshot.join("replay.jsonl").exists(), "a snapshot leaves the replay buffer out");
+    }
+    assert!(out.join("checkpoint").join("replay.jsonl").exists(), "the checkpoint keeps it, as asked");
+    let weights = |dir: &Path| std::fs::read(dir.join("online.ot")).unwrap();
+    assert_eq!(
+        weights(&out.join("snapshots").join("episode-0002")),
+        weights(&out.join("checkpoint")),
+        "the last snapshot is the final checkpoint"
+    );
+}
+
+#[tokio::test]
 async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");

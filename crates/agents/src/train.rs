@@ -281,6 +281,10 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 warm_started_from: warm_started_from.as_deref(),
             };
             save_checkpoint(&checkpoint_dir, &mut policy.agent, &layout, done, training.save_replay)?;
+            if training.keep_checkpoints {
+                let snapshot = out.join("snapshots").join(format!("episode-{done:04}"));
+                save_checkpoint(&snapshot, &mut policy.agent, &layout, done, false)?;
+            }
         }
     }
     overall.finish();

@@ -342,6 +342,11 @@ pub struct TrainingEntry {
     /// Save the replay buffer with each checkpoint, so that a resumed run
     /// learns from the same experience (large: about 1 kB a transition).
     pub save_replay: bool,
+    /// Also keep every checkpoint, without the replay buffer, under
+    /// `snapshots/episode-NNNN/` (about 1.4 MB each for ours), so that the
+    /// agent to ship can be chosen on validation weather among a run's
+    /// episodes (early stopping) rather than taken from its last one.
+    pub keep_checkpoints: bool,
     /// Earlier steps in the state, besides the current one.
     pub history: usize,
     /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
@@ -437,6 +442,7 @@ impl Default for TrainingEntry {
             periods: vec!["january".into()],
             checkpoint_every: 5,
             save_replay: false,
+            keep_checkpoints: false,
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
             levels: octopus_building::ActionConfig::default().levels(),
