@@ -6,14 +6,18 @@
 #   scripts/experiments.sh train-settings  the steps between the paper's settings and ours, and the
 #                                      warm start after ours (run it after ship: it starts from the
 #                                      shipped DDQN-HVAC agent)
+#   scripts/experiments.sh select       each main agent chosen among its runs' snapshots (every
+#                                      seed's, from SELECT_FROM episodes on) on validation weather
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
 #
 # RUNS (default runs/experiments) holds the training runs and comparisons;
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
-# the budgets; JOBS (default 2) trainings run at once, each on one libtorch
-# thread.
+# the budgets; SEEDS (default "0") the main agents' seeds, the first one's run
+# named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
+# fewest episodes a selected snapshot has; JOBS (default 2) trainings run at
+# once, each on one libtorch thread.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -26,6 +30,11 @@ results=energyplus_models/octopus_office/results
 main_episodes="${MAIN_EPISODES:-80}"
 ddqn_episodes="${DDQN_EPISODES:-$main_episodes}"
 sweep_episodes="${SWEEP_EPISODES:-24}"
+read -r -a seeds <<< "${SEEDS:-0}"
+select_from="${SELECT_FROM:-40}"
+# Weather for choosing among agents, never trained on and not the held-out
+# seed the report's held-out table uses (1,000,000).
+validation_seed=1000001
 jobs="${JOBS:-2}"
 mkdir -p "$runs"
 export OMP_NUM_THREADS=1
@@ -57,13 +66,104 @@ in_parallel() {
   queue=()
 }
 
+# seeded CONFIG SEED: CONFIG itself for seed 0, else a copy beside the runs
+# with `[agent] seed = SEED` (and its model path made absolute).
+seeded() {
+  local config=$1 seed=$2
+  if [ "$seed" = 0 ]; then echo "$config"; return; fi
+  local copy="$runs/configs/$(basename "$config" .toml)-seed$seed.toml"
+  mkdir -p "$runs/configs"
+  sed -e "s#^model = \"\.\./#model = \"$root/energyplus_models/octopus_office/#" \
+    -e "s#^\[agent\]\$#[agent]\nseed = $seed#" "$config" > "$copy"
+  echo "$copy"
+}
+
+# choose_snapshot TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." prints
+# "RUN EPISODES SCORE" of the snapshot select keeps (see there).
+choose_snapshot() {
+  awk -F, -v jan="$2" -v jul="$3" '
+    BEGIN { split(jan, j, " "); split(jul, u, " "); rule["january"] = j[1]; pmv["january"] = j[2];
+            rule["july"] = u[1]; pmv["july"] = u[2] }
+    NR > 1 {
+      gsub(/"/, ""); key = $1 " " $2
+      score[key] += $4 / rule[$3] / 2; months[key]++
+      excess[key] += max0($5 - pmv[$3]) + max0($6 - 0.02) + max0($7 - 0.02)
+    }
+    function max0(x) { return x > 0 ? x : 0 }
+    END {
+      for (key in score) {
+        if (months[key] != 2) continue
+        if (best == "" || excess[key] < excess[best] || (excess[key] == excess[best] && score[key] < score[best])) best = key
+      }
+      if (best != "") printf "%s %.4f\n", best, score[best]
+    }' "$1"
+}
+
+# The agent of CITY-AGENT that compare and ship use: the one select chose,
+# else the run's last checkpoint.
+agent_of() {
+  if [ -d "$runs/$1/selected" ]; then echo "$runs/$1/selected"; else echo "$runs/$1/checkpoint"; fi
+}
+
 case "${1:-}" in
   train-main)
-    for city in chicago merced; do
-      queue+=("train bdq $experiments/ours-$city.toml $main_episodes $city-bdq")
-      queue+=("train ddqn-hvac $experiments/ddqn-$city.toml $ddqn_episodes $city-ddqn-hvac")
+    for seed in "${seeds[@]}"; do
+      suffix=""
+      [ "$seed" = "${seeds[0]}" ] || suffix="-seed$seed"
+      for city in chicago merced; do
+        queue+=("train bdq $(seeded "$experiments/ours-$city.toml" "$seed") $main_episodes $city-bdq$suffix")
+        queue+=("train ddqn-hvac $(seeded "$experiments/ddqn-$city.toml" "$seed") $ddqn_episodes $city-ddqn-hvac$suffix")
+      done
     done
     in_parallel
+    ;;
+  select)
+    # Early stopping and the choice among seeds, the same for both agents:
+    # every kept snapshot from SELECT_FROM episodes on, of every seed's run,
+    # runs greedily on the validation weather in January and July. The
+    # chosen one meets the target's comfort limits in both months (PMV
+    # violation at most rule-based's + 3 points, illuminance and CO2 at
+    # most 2 %) and has the lowest mean energy relative to rule-based; when
+    # none meets them, the one nearest to them. It is copied to
+    # CITY-AGENT/selected/, which compare and ship then use, and every
+    # candidate's row goes to CITY-AGENT/selection.csv.
+    mkdir -p "$runs/select"
+    for city in chicago merced; do
+      limits=()
+      for period in january july; do
+        rm -rf "$runs/select/$city-$period"
+        rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
+          --weather-seed "$validation_seed" --out "$runs/select/$city-$period" --json | tail -1)
+        limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
+      done
+      for agent in bdq ddqn-hvac; do
+        config="$experiments/ours-$city.toml"
+        [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
+        table="$runs/$city-$agent/selection.csv"
+        echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+        for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
+          [ -f "$snapshot/state.json" ] || continue
+          episodes=$((10#${snapshot##*episode-}))
+          [ "$episodes" -ge "$select_from" ] || continue
+          for period in january july; do
+            rm -rf "$runs/select/eval"
+            "$octopus" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
+              --weather-seed "$validation_seed" --json --out "$runs/select/eval" | tail -1 |
+              jq -r --arg run "$(basename "$(dirname "$(dirname "$snapshot")")")" --arg episodes "$episodes" \
+                --arg period "$period" \
+                '[$run, $episodes, $period, .energy_kwh, .pmv.violation_rate, .illuminance.violation_rate,
+                  .co2.violation_rate] | @csv' >> "$table"
+          done
+        done
+        chosen=$(choose_snapshot "$table" "${limits[0]}" "${limits[1]}")
+        [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
+        read -r run episodes score <<< "$chosen"
+        rm -rf "$runs/$city-$agent/selected"
+        cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$runs/$city-$agent/selected"
+        echo "selected $city-$agent: $run at $episodes episodes (mean energy / rule-based's $score on validation)"
+      done
+    done
+    rm -rf "$runs/select/eval"
     ;;
   train-settings)
     for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
@@ -86,7 +186,7 @@ case "${1:-}" in
       local city=$1 period=$2 out=$3
       shift 3
       rm -rf "$out"
-      "$octopus" compare --bdq "$runs/$city-bdq/checkpoint" --ddqn "$runs/$city-ddqn-hvac/checkpoint" \
+      "$octopus" compare --bdq "$(agent_of "$city-bdq")" --ddqn "$(agent_of "$city-ddqn-hvac")" \
         --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --out "$out" "$@"
     }
     for city in chicago merced; do
@@ -157,12 +257,12 @@ case "${1:-}" in
         target="energyplus_models/octopus_office/agents/$city/$agent"
         rm -rf "$target"
         mkdir -p "$target"
-        cp "$runs/$city-$agent/checkpoint/"{state.json,online.ot,target.ot} "$target/"
+        cp "$(agent_of "$city-$agent")/"{state.json,online.ot,target.ot} "$target/"
       done
     done
     ;;
   *)
-    sed -n '2,16p' "$0" >&2
+    sed -n '2,19p' "$0" >&2
     exit 2
     ;;
 esac
