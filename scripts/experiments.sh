@@ -78,25 +78,30 @@ seeded() {
   echo "$copy"
 }
 
-# choose_snapshot TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." prints
-# "RUN EPISODES SCORE" of the snapshot select keeps (see there).
-choose_snapshot() {
+# rank_snapshots TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." prints
+# select's ranking of TABLE's snapshots as CSV, best first: by how far they
+# are outside the comfort limits in all (0 for those within them), then by
+# their mean energy relative to rule-based's.
+rank_snapshots() {
+  echo "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,outside_limits"
   awk -F, -v jan="$2" -v jul="$3" '
+    function max0(x) { return x > 0 ? x : 0 }
     BEGIN { split(jan, j, " "); split(jul, u, " "); rule["january"] = j[1]; pmv["january"] = j[2];
             rule["july"] = u[1]; pmv["july"] = u[2] }
     NR > 1 {
-      gsub(/"/, ""); key = $1 " " $2
+      gsub(/"/, ""); key = $1 "," $2
+      kwh[key, $3] = $4; pmvv[key, $3] = $5; lux[key, $3] = $6; co2[key] = max0(co2[key] - $7) + $7
       score[key] += $4 / rule[$3] / 2; months[key]++
       excess[key] += max0($5 - pmv[$3]) + max0($6 - 0.02) + max0($7 - 0.02)
     }
-    function max0(x) { return x > 0 ? x : 0 }
     END {
       for (key in score) {
         if (months[key] != 2) continue
-        if (best == "" || excess[key] < excess[best] || (excess[key] == excess[best] && score[key] < score[best])) best = key
+        printf "%s,%.1f,%.1f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", key, kwh[key, "january"], kwh[key, "july"],
+          pmvv[key, "january"], pmvv[key, "july"], lux[key, "january"], lux[key, "july"], co2[key], score[key],
+          excess[key]
       }
-      if (best != "") printf "%s %.4f\n", best, score[best]
-    }' "$1"
+    }' "$1" | sort -t, -k11,11g -k10,10g | awk '{ print NR "," $0 }'
 }
 
 # The agent of CITY-AGENT that compare and ship use: the one select chose,
@@ -126,7 +131,8 @@ case "${1:-}" in
     # most 2 %) and has the lowest mean energy relative to rule-based; when
     # none meets them, the one nearest to them. It is copied to
     # CITY-AGENT/selected/, which compare and ship then use, and every
-    # candidate's row goes to CITY-AGENT/selection.csv.
+    # candidate's runs go to CITY-AGENT/selection.csv and the ranking to
+    # CITY-AGENT/selection-ranking.csv.
     mkdir -p "$runs/select"
     for city in chicago merced; do
       limits=()
@@ -155,9 +161,11 @@ case "${1:-}" in
                   .co2.violation_rate] | @csv' >> "$table"
           done
         done
-        chosen=$(choose_snapshot "$table" "${limits[0]}" "${limits[1]}")
+        ranking="$runs/$city-$agent/selection-ranking.csv"
+        rank_snapshots "$table" "${limits[0]}" "${limits[1]}" > "$ranking"
+        chosen=$(sed -n 2p "$ranking")
         [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
-        read -r run episodes score <<< "$chosen"
+        IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
         rm -rf "$runs/$city-$agent/selected"
         cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$runs/$city-$agent/selected"
         echo "selected $city-$agent: $run at $episodes episodes (mean energy / rule-based's $score on validation)"

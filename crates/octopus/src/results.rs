@@ -102,6 +102,29 @@ pub struct TrainingRun {
     pub kind: String,
     /// (episode, period, total reward, energy kWh, wall s).
     pub episodes: Vec<(u64, String, f64, f64, f64)>,
+    /// `selection-ranking.csv`, when `scripts/experiments.sh select` chose
+    /// this run's agent among snapshots: its candidates, best first.
+    pub selection: Vec<Candidate>,
+}
+
+/// One snapshot that `scripts/experiments.sh select` ran on validation
+/// weather, as its ranking holds it.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+pub struct Candidate {
+    pub rank: u32,
+    pub run: String,
+    pub episodes: u64,
+    pub january_kwh: f64,
+    pub july_kwh: f64,
+    pub january_pmv_violation: f64,
+    pub july_pmv_violation: f64,
+    pub january_illuminance_violation: f64,
+    pub july_illuminance_violation: f64,
+    pub co2_violation: f64,
+    /// The mean over both months of its energy over rule-based's.
+    pub energy_vs_rule_based: f64,
+    /// How far it is outside the comfort limits, summed (0: within them).
+    pub outside_limits: f64,
 }
 
 /// Everything the RUN folders hold.
@@ -193,7 +216,15 @@ fn read_training(folder: &Path, name: String) -> Result<TrainingRun> {
         .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
         .and_then(|state| state["kind"].as_str().map(str::to_owned))
         .unwrap_or_else(|| "?".into());
-    Ok(TrainingRun { name, kind, episodes })
+    let ranking = folder.join("selection-ranking.csv");
+    let selection = if ranking.is_file() {
+        csv::Reader::from_path(&ranking)
+            .and_then(|mut reader| reader.deserialize().collect::<Result<Vec<Candidate>, _>>())
+            .with_context(|| format!("cannot read {}", ranking.display()))?
+    } else {
+        Vec::new()
+    };
+    Ok(TrainingRun { name, kind, episodes, selection })
 }
 
 fn read_comparison(folder: &Path, name: String) -> Result<Comparison> {
@@ -298,6 +329,7 @@ pub fn readme(runs: &Runs, figures: &[PathBuf], notes: Option<&str>) -> String {
     subsystem_table(&mut text, "Reward weights ρ", &runs.rho);
     subsystem_table(&mut text, "Settings: the paper's and ours", &runs.settings);
     training_table(&mut text, &runs.training);
+    selection_table(&mut text, &runs.training);
     if !figures.is_empty() {
         let _ = writeln!(text, "## Figures\n");
         for figure in figures {
@@ -469,6 +501,66 @@ fn training_table(text: &mut String, training: &[TrainingRun]) {
         let _ = writeln!(text, "| {} | {} | {} | {:.0} s | {last} |", run.name, run.kind, run.episodes.len(), wall);
     }
     let _ = writeln!(text);
+}
+
+/// How many of a ranking's best candidates the report shows, besides each
+/// seed's last snapshot.
+const CANDIDATES_SHOWN: u32 = 5;
+
+fn selection_table(text: &mut String, training: &[TrainingRun]) {
+    let chosen: Vec<&TrainingRun> = training.iter().filter(|run| !run.selection.is_empty()).collect();
+    if chosen.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        text,
+        "## Choosing each agent on validation weather
+"
+    );
+    let _ = writeln!(
+        text,
+        "`scripts/experiments.sh select` ran every kept snapshot of each agent's runs (all its seeds) greedily in \
+         January and July on validation weather (seed 1,000,001, neither trained on nor the held-out seed). \
+         Candidates within the comfort limits (PMV violation at most rule-based's + 3 points, illuminance and CO2 \
+         at most 2 %, in both months) rank first, by their mean energy relative to rule-based; the others after \
+         them, by how far outside the limits they are. Rank 1 is the agent of the tables above. Shown: the best \
+         {CANDIDATES_SHOWN} and each run's last snapshot.\n"
+    );
+    for run in chosen {
+        let _ = writeln!(text, "**{}** ({} candidates)\n", run.name, run.selection.len());
+        let _ = writeln!(
+            text,
+            "| rank | run | episodes | January kWh | July kWh | PMV viol. Jan / Jul | lux viol. Jan / Jul | vs \
+             rule-based | within limits |"
+        );
+        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
+        let mut last: BTreeMap<&str, u64> = BTreeMap::new();
+        for candidate in &run.selection {
+            let episodes = last.entry(candidate.run.as_str()).or_default();
+            *episodes = (*episodes).max(candidate.episodes);
+        }
+        for candidate in &run.selection {
+            if candidate.rank > CANDIDATES_SHOWN && last[candidate.run.as_str()] != candidate.episodes {
+                continue;
+            }
+            let _ = writeln!(
+                text,
+                "| {} | {} | {} | {:.0} | {:.0} | {} / {} | {} / {} | {} | {} |",
+                candidate.rank,
+                candidate.run,
+                candidate.episodes,
+                candidate.january_kwh,
+                candidate.july_kwh,
+                percent(candidate.january_pmv_violation),
+                percent(candidate.july_pmv_violation),
+                percent(candidate.january_illuminance_violation),
+                percent(candidate.july_illuminance_violation),
+                signed_percent(Some(1.0 - candidate.energy_vs_rule_based)),
+                if candidate.outside_limits == 0.0 { "yes" } else { "no" }
+            );
+        }
+        let _ = writeln!(text);
+    }
 }
 
 const FONT: &str = "sans-serif";
@@ -706,6 +798,15 @@ mod tests {
              1,\"Chicago, varied\",July,-400,1500,12\n",
         )
         .unwrap();
+        let header = "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,\
+                      january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,\
+                      outside_limits\n";
+        let mut ranking = header.to_owned();
+        for rank in 1..=7 {
+            let (run, episodes) = if rank == 7 { ("bdq-run-seed1", 80) } else { ("bdq-run", 84 - 4 * rank) };
+            ranking += &format!("{rank},{run},{episodes},1500,600,0.02,0.01,0.0,0.01,0,0.{},0\n", 70 + rank);
+        }
+        std::fs::write(training.join("selection-ranking.csv"), ranking).unwrap();
 
         let runs = read_runs(&[main, ablation, held_out, training]).unwrap();
         assert_eq!((runs.main.len(), runs.ablation.len(), runs.rho.len(), runs.training.len()), (1, 1, 0, 1));
@@ -740,6 +841,10 @@ mod tests {
         let held_out = &text[text.find("## BDQ's energy saving on held-out weather").expect("a held-out table")..];
         assert!(held_out.contains("| +5.0 % | -5.0 % |"), "{held_out}");
         assert!(held_out.contains("energy **missed**"), "{held_out}");
+        let chosen = &text[text.find("## Choosing each agent").expect("a selection table")..];
+        assert!(chosen.contains("| 1 | bdq-run | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +29.0 % | yes |"));
+        assert!(!chosen.contains("| 6 | bdq-run | 60 |"), "below the best five and not its run's last: {chosen}");
+        assert!(chosen.contains("| 7 | bdq-run-seed1 | 80 |"), "a seed's last snapshot is shown: {chosen}");
     }
 
     #[test]
