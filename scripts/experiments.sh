@@ -248,8 +248,14 @@ case "${1:-}" in
     # episodes.csv and every comparison's summary.json.
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
-    for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
+    for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
+        "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
+      if [ -f "$run/selection.csv" ]; then
+        mkdir -p "$results/data/selection"
+        cp "$run/selection.csv" "$results/data/selection/$(basename "$run").csv"
+        cp "$run/selection-ranking.csv" "$results/data/selection/$(basename "$run")-ranking.csv"
+      fi
     done
     for comparison in "${cases[@]}" "${sweep[@]}"; do
       for summary in "$comparison"/*/summary.json; do
