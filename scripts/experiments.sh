@@ -104,6 +104,46 @@ rank_snapshots() {
     }' "$1" | sort -t, -k11,11g -k10,10g | awk '{ print NR "," $0 }'
 }
 
+# select_city CITY: select's work for one city (see there).
+select_city() {
+  local city=$1 limits=() period agent config table snapshot episodes rule ranking chosen run score
+  for period in january july; do
+    rm -rf "$runs/select/$city-$period"
+    rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
+      --weather-seed "$validation_seed" --out "$runs/select/$city-$period" --json | tail -1)
+    limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
+  done
+  for agent in bdq ddqn-hvac; do
+    config="$experiments/ours-$city.toml"
+    [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
+    table="$runs/$city-$agent/selection.csv"
+    echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
+      [ -f "$snapshot/state.json" ] || continue
+      episodes=$((10#${snapshot##*episode-}))
+      [ "$episodes" -ge "$select_from" ] || continue
+      for period in january july; do
+        rm -rf "$runs/select/eval-$city"
+        "$octopus" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
+          --weather-seed "$validation_seed" --json --out "$runs/select/eval-$city" | tail -1 |
+          jq -r --arg run "$(basename "$(dirname "$(dirname "$snapshot")")")" --arg episodes "$episodes" \
+            --arg period "$period" \
+            '[$run, $episodes, $period, .energy_kwh, .pmv.violation_rate, .illuminance.violation_rate,
+              .co2.violation_rate] | @csv' >> "$table"
+      done
+    done
+    ranking="$runs/$city-$agent/selection-ranking.csv"
+    rank_snapshots "$table" "${limits[0]}" "${limits[1]}" > "$ranking"
+    chosen=$(sed -n 2p "$ranking")
+    [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
+    IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
+    rm -rf "$runs/$city-$agent/selected"
+    cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$runs/$city-$agent/selected"
+    echo "selected $city-$agent: $run at $episodes episodes (mean energy / rule-based's $score on validation)"
+  done
+  rm -rf "$runs/select/eval-$city"
+}
+
 # The agent of CITY-AGENT that compare and ship use: the one select chose,
 # else the run's last checkpoint.
 agent_of() {
@@ -134,44 +174,12 @@ case "${1:-}" in
     # candidate's runs go to CITY-AGENT/selection.csv and the ranking to
     # CITY-AGENT/selection-ranking.csv.
     mkdir -p "$runs/select"
+    pids=()
     for city in chicago merced; do
-      limits=()
-      for period in january july; do
-        rm -rf "$runs/select/$city-$period"
-        rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
-          --weather-seed "$validation_seed" --out "$runs/select/$city-$period" --json | tail -1)
-        limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
-      done
-      for agent in bdq ddqn-hvac; do
-        config="$experiments/ours-$city.toml"
-        [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
-        table="$runs/$city-$agent/selection.csv"
-        echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
-        for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
-          [ -f "$snapshot/state.json" ] || continue
-          episodes=$((10#${snapshot##*episode-}))
-          [ "$episodes" -ge "$select_from" ] || continue
-          for period in january july; do
-            rm -rf "$runs/select/eval"
-            "$octopus" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
-              --weather-seed "$validation_seed" --json --out "$runs/select/eval" | tail -1 |
-              jq -r --arg run "$(basename "$(dirname "$(dirname "$snapshot")")")" --arg episodes "$episodes" \
-                --arg period "$period" \
-                '[$run, $episodes, $period, .energy_kwh, .pmv.violation_rate, .illuminance.violation_rate,
-                  .co2.violation_rate] | @csv' >> "$table"
-          done
-        done
-        ranking="$runs/$city-$agent/selection-ranking.csv"
-        rank_snapshots "$table" "${limits[0]}" "${limits[1]}" > "$ranking"
-        chosen=$(sed -n 2p "$ranking")
-        [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
-        IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
-        rm -rf "$runs/$city-$agent/selected"
-        cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$runs/$city-$agent/selected"
-        echo "selected $city-$agent: $run at $episodes episodes (mean energy / rule-based's $score on validation)"
-      done
+      select_city "$city" &
+      pids+=($!)
     done
-    rm -rf "$runs/select/eval"
+    for pid in "${pids[@]}"; do wait "$pid"; done
     ;;
   train-settings)
     for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
