@@ -60,6 +60,30 @@ fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
 }
 
 #[test]
+fn compare_without_an_agent_runs_the_baselines_on_the_varied_weather_it_is_given() {
+    // What `scripts/experiments.sh select` needs: rule-based's comfort and
+    // energy on validation weather, with no agent to compare yet.
+    let scratch = tempfile::tempdir().unwrap();
+    let run = |seed: &str| {
+        let out = scratch.path().join(seed);
+        let output = Command::new(octopus())
+            .current_dir(repo())
+            .args(["compare", "--weather", "chicago", "--period", "1/9-1/9", "--weather-seed", seed, "--json", "--out"])
+            .arg(&out)
+            .output()
+            .expect("octopus runs");
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
+        let json: serde_json::Value = serde_json::from_str(stdout.lines().last().expect("a JSON line")).unwrap();
+        let controllers: Vec<&String> = json.as_object().unwrap().keys().collect();
+        assert_eq!(controllers, ["rule-based", "setback"], "the baselines alone, no savings: {json}");
+        json["rule-based"]["energy_kwh"].as_f64().unwrap()
+    };
+    let (validation, other) = (run("1000001"), run("1000002"));
+    assert!(validation > 0.0 && validation != other, "the seed varies the weather: {validation} and {other} kWh");
+}
+
+#[test]
 fn a_shipped_agent_is_refused_by_a_building_it_was_not_trained_for() {
     let output = Command::new(octopus())
         .current_dir(repo())

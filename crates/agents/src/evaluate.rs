@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{ensure, Context, Result};
+use anyhow::{Context, Result};
 use octopus_building::{RuleBasedSetback, Summary};
 
 use octopus::cli::{CompareArgs, EvalArgs, Scenario};
@@ -79,7 +79,6 @@ pub async fn compare_command(args: CompareArgs) -> Result<()> {
     if let Some(bdq) = &args.bdq {
         agents.push(("bdq", bdq.clone()));
     }
-    ensure!(!agents.is_empty(), "compare needs --bdq DIR and/or --ddqn DIR");
     let out = args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
     let compared = compare(&config, &model, &weather, weather_variation, period.as_deref(), &agents, &out).await?;
     let rows: Vec<(String, Summary)> = compared.iter().map(|c| (c.name.clone(), c.summary)).collect();

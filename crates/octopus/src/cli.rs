@@ -122,7 +122,8 @@ pub struct EvalArgs {
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
-    /// The BDQ checkpoint.
+    /// The BDQ checkpoint. With neither agent, compare runs the baselines
+    /// alone (rule-based, and setback where the building fits it).
     #[arg(long)]
     pub bdq: Option<PathBuf>,
     /// The DDQN-HVAC checkpoint.
