@@ -10,6 +10,8 @@
 //!   state-value head and one advantage branch per action dimension (one
 //!   ReLU layer of 128 units each, then a linear output sized by the branch).
 //!   Each branch's Q-values are `Q_d(s, a) = V(s) + A_d(s, a) − mean_a' A_d(s, a')`.
+//!   Ours may give a branch a trunk of its own (`own_trunks`), which the
+//!   paper's does not.
 //! - **Target.** Double Q per branch, averaged over branches, the same for
 //!   every branch: `y = r + γ^h · (1 − terminated) · (1/N) Σ_d Q⁻_d(s', argmax_a Q_d(s', a))`,
 //!   where a transition spans `h` steps: 1 in the paper; with n-step
@@ -97,6 +99,13 @@ pub struct Hyperparameters {
     /// DDQN-HVAC's rate while the other three add little to a step's
     /// chance of exploring somewhere.
     pub epsilon_scale: Option<Vec<f64>>,
+    /// Branches (by index) that get a trunk of their own, of the shared
+    /// trunk's sizes, instead of the shared one; the value head stays on
+    /// the shared trunk. Empty is Tavakoli et al.'s and the paper's BDQ. With
+    /// `[0]` the setpoint's advantages are learnt on features that the
+    /// lights', blind's and window's gradients do not also shape, as
+    /// DDQN-HVAC's are.
+    pub own_trunks: Vec<usize>,
     pub seed: u64,
 }
 
@@ -127,6 +136,7 @@ impl Default for Hyperparameters {
             epsilon_end: 0.05,
             epsilon_steps: 50_000,
             epsilon_scale: None,
+            own_trunks: Vec::new(),
             seed: 0,
         }
     }
@@ -206,6 +216,8 @@ fn layer(path: nn::Path<'_>, inputs: i64, outputs: i64) -> nn::Linear {
 #[derive(Debug)]
 pub struct Network {
     trunk: nn::Sequential,
+    /// Per branch, the trunk of its own that `own_trunks` gives it.
+    own_trunks: Vec<Option<nn::Sequential>>,
     value: nn::Sequential,
     branches: Vec<nn::Sequential>,
 }
@@ -213,11 +225,17 @@ pub struct Network {
 impl Network {
     pub fn new(path: &nn::Path<'_>, state_size: i64, branch_sizes: &[i64], hp: &Hyperparameters) -> Network {
         let [first, second] = hp.trunk;
-        let trunk = nn::seq()
-            .add(layer(path / "trunk1", state_size, first))
-            .add_fn(|x| x.relu())
-            .add(layer(path / "trunk2", first, second))
-            .add_fn(|x| x.relu());
+        let trunk_named = |prefix: &str| {
+            nn::seq()
+                .add(layer(path / format!("{prefix}trunk1"), state_size, first))
+                .add_fn(|x| x.relu())
+                .add(layer(path / format!("{prefix}trunk2"), first, second))
+                .add_fn(|x| x.relu())
+        };
+        let trunk = trunk_named("");
+        let own_trunks = (0..branch_sizes.len())
+            .map(|d| hp.own_trunks.contains(&d).then(|| trunk_named(&format!("branch{d}_"))))
+            .collect();
         let head = |name: String, outputs: i64| {
             nn::seq()
                 .add(layer(path / format!("{name}_hidden"), second, hp.branch_hidden))
@@ -226,7 +244,19 @@ impl Network {
         };
         let value = head("value".into(), 1);
         let branches = branch_sizes.iter().enumerate().map(|(d, &n)| head(format!("branch{d}"), n)).collect();
-        Network { trunk, value, branches }
+        Network { trunk, own_trunks, value, branches }
+    }
+
+    /// Each branch's input features: its own trunk's, else the shared ones.
+    fn branch_outputs(&self, states: &Tensor, shared: &Tensor) -> Vec<Tensor> {
+        self.branches
+            .iter()
+            .zip(&self.own_trunks)
+            .map(|(branch, own)| match own {
+                Some(trunk) => branch.forward(&trunk.forward(states)),
+                None => branch.forward(shared),
+            })
+            .collect()
     }
 
     /// Each branch's advantages, side by side in one `[batch, Σ n_d]` tensor.
@@ -235,15 +265,14 @@ impl Network {
     /// greedy path skips the value head.
     pub fn advantages(&self, states: &Tensor) -> Tensor {
         let shared = self.trunk.forward(states);
-        let branches: Vec<Tensor> = self.branches.iter().map(|branch| branch.forward(&shared)).collect();
-        Tensor::cat(&branches, 1)
+        Tensor::cat(&self.branch_outputs(states, &shared), 1)
     }
 
     /// Q-values per branch, each `[batch, n_d]`.
     pub fn forward(&self, states: &Tensor) -> Vec<Tensor> {
         let shared = self.trunk.forward(states);
         let value = self.value.forward(&shared);
-        self.branches.iter().map(|branch| dueling(&value, &branch.forward(&shared))).collect()
+        self.branch_outputs(states, &shared).iter().map(|advantages| dueling(&value, advantages)).collect()
     }
 }
 
@@ -472,6 +501,12 @@ impl Agent {
                     branch_sizes.len()
                 )));
             }
+        }
+        if let Some(&branch) = hp.own_trunks.iter().find(|&&d| d >= branch_sizes.len()) {
+            return Err(tch::TchError::Kind(format!(
+                "own_trunks names branch {branch}, but there are {} branches (numbered from 0)",
+                branch_sizes.len()
+            )));
         }
         let device = Device::Cpu;
         tch::manual_seed(hp.seed as i64);
@@ -907,6 +942,27 @@ mod tests {
     /// A network small enough for tests that learn little or nothing.
     fn tiny() -> Hyperparameters {
         Hyperparameters { trunk: [8, 8], branch_hidden: 4, ..Hyperparameters::default() }
+    }
+
+    #[test]
+    fn a_branch_with_its_own_trunk_does_not_read_the_shared_one() {
+        let hp = Hyperparameters { own_trunks: vec![0], ..tiny() };
+        let agent = Agent::new(2, &[3, 2], Exploration::EpsilonGreedy, hp).unwrap();
+        let names: Vec<String> = agent.online_store().variables().into_keys().collect();
+        for name in ["trunk1.weight", "branch0_trunk1.weight", "branch0_trunk2.bias"] {
+            assert!(names.contains(&name.to_owned()), "{name} in {names:?}");
+        }
+        assert!(!names.iter().any(|n| n.starts_with("branch1_trunk")), "{names:?}");
+        let state = tensor(&[&[0.4, -0.7]]);
+        let before = values(&agent.online.advantages(&state));
+        tch::no_grad(|| agent.online_store().variables()["trunk2.weight"].shallow_clone().fill_(0.5));
+        let after = values(&agent.online.advantages(&state));
+        assert_eq!(before[..3], after[..3], "branch 0's advantages come from its own trunk");
+        assert_ne!(before[3..], after[3..], "branch 1's from the shared one");
+
+        let misnamed = Hyperparameters { own_trunks: vec![2], ..tiny() };
+        let error = Agent::new(2, &[3, 2], Exploration::EpsilonGreedy, misnamed).unwrap_err().to_string();
+        assert!(error.contains("own_trunks names branch 2, but there are 2 branches"), "{error}");
     }
 
     #[test]
