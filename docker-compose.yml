@@ -77,6 +77,9 @@ services:
   settings-outdoor-minus-indoor:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-outdoor-minus-indoor.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-outdoor-minus-indoor", "--quiet"]
+  settings-own-setpoint-trunk:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-own-setpoint-trunk.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-own-setpoint-trunk", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]
