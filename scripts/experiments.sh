@@ -8,6 +8,7 @@
 #                                      shipped DDQN-HVAC agent)
 #   scripts/experiments.sh select       each main agent chosen among its runs' snapshots (every
 #                                      seed's, from SELECT_FROM episodes on) on validation weather
+#   scripts/experiments.sh seeds        every seed's last agent, greedy on the TMY3 (runs/seeds.csv)
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
@@ -195,6 +196,32 @@ case "${1:-}" in
     done
     in_parallel
     ;;
+  seeds)
+    # How much the seed alone moves each agent: every seed's last agent,
+    # greedy on the unperturbed TMY3, both months.
+    mkdir -p "$runs/select"
+    table="$runs/seeds.csv"
+    echo "city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    for city in chicago merced; do
+      for agent in bdq ddqn-hvac; do
+        config="$experiments/ours-$city.toml"
+        [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
+        for run in "$runs/$city-$agent" "$runs/$city-$agent"-seed*; do
+          [ -f "$run/checkpoint/state.json" ] || continue
+          for period in january july; do
+            rm -rf "$runs/select/seeds-eval"
+            "$octopus" eval --checkpoint "$run/checkpoint" --config "$config" --weather "$city" --period "$period" \
+              --json --out "$runs/select/seeds-eval" | tail -1 |
+              jq -r --arg city "$city" --arg agent "$agent" --arg run "$(basename "$run")" --arg period "$period" \
+                --argjson state "$(cat "$run/checkpoint/state.json")" \
+                '[$city, $agent, $run, $state.hyperparameters.seed, $state.episodes, $period, .energy_kwh, .hvac_kwh,
+                  .lights_kwh, .pmv.violation_rate, .illuminance.violation_rate, .co2.violation_rate] | @csv' >> "$table"
+          done
+        done
+      done
+    done
+    rm -rf "$runs/select/seeds-eval"
+    ;;
   compare)
     # A comparison folder is the script's own: a rerun replaces it.
     # main_case CITY PERIOD OUT [ARGS]: both agents of CITY beside the baselines.
@@ -257,6 +284,7 @@ case "${1:-}" in
     # episodes.csv and every comparison's summary.json.
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
+    [ -f "$runs/seeds.csv" ] && cp "$runs/seeds.csv" "$results/data/seeds.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
         "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
@@ -285,7 +313,7 @@ case "${1:-}" in
     done
     ;;
   *)
-    sed -n '2,19p' "$0" >&2
+    sed -n '2,20p' "$0" >&2
     exit 2
     ;;
 esac
