@@ -955,7 +955,9 @@ mod tests {
         assert!(!names.iter().any(|n| n.starts_with("branch1_trunk")), "{names:?}");
         let state = tensor(&[&[0.4, -0.7]]);
         let before = values(&agent.online.advantages(&state));
-        tch::no_grad(|| agent.online_store().variables()["trunk2.weight"].shallow_clone().fill_(0.5));
+        tch::no_grad(|| {
+            let _ = agent.online_store().variables()["trunk2.weight"].shallow_clone().fill_(0.5);
+        });
         let after = values(&agent.online.advantages(&state));
         assert_eq!(before[..3], after[..3], "branch 0's advantages come from its own trunk");
         assert_ne!(before[3..], after[3..], "branch 1's from the shared one");
