@@ -91,7 +91,7 @@ rank_snapshots() {
             rule["july"] = u[1]; pmv["july"] = u[2] }
     NR > 1 {
       gsub(/"/, ""); key = $1 "," $2
-      kwh[key, $3] = $4; pmvv[key, $3] = $5; lux[key, $3] = $6; co2[key] = max0(co2[key] - $7) + $7
+      kwh[key, $3] = $4; pmvv[key, $3] = $5; lux[key, $3] = $6; if ($7 > co2[key]) co2[key] = $7
       score[key] += $4 / rule[$3] / 2; months[key]++
       excess[key] += max0($5 - pmv[$3]) + max0($6 - 0.02) + max0($7 - 0.02)
     }
@@ -115,8 +115,7 @@ select_city() {
     limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
   done
   for agent in bdq ddqn-hvac; do
-    config="$experiments/ours-$city.toml"
-    [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
+    config=$(config_of "$city" "$agent")
     table="$runs/$city-$agent/selection.csv"
     echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
     for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
@@ -145,6 +144,12 @@ select_city() {
   rm -rf "$runs/select/eval-$city"
 }
 
+# config_of CITY AGENT: the configuration AGENT (bdq or ddqn-hvac) trains
+# and runs with in CITY.
+config_of() {
+  if [ "$2" = ddqn-hvac ]; then echo "$experiments/ddqn-$1.toml"; else echo "$experiments/ours-$1.toml"; fi
+}
+
 # The agent of CITY-AGENT that compare and ship use: the one select chose,
 # else the run's last checkpoint.
 agent_of() {
@@ -157,8 +162,9 @@ case "${1:-}" in
       suffix=""
       [ "$seed" = "${seeds[0]}" ] || suffix="-seed$seed"
       for city in chicago merced; do
-        queue+=("train bdq $(seeded "$experiments/ours-$city.toml" "$seed") $main_episodes $city-bdq$suffix")
-        queue+=("train ddqn-hvac $(seeded "$experiments/ddqn-$city.toml" "$seed") $ddqn_episodes $city-ddqn-hvac$suffix")
+        queue+=("train bdq $(seeded "$(config_of "$city" bdq)" "$seed") $main_episodes $city-bdq$suffix")
+        ddqn_config=$(seeded "$(config_of "$city" ddqn-hvac)" "$seed")
+        queue+=("train ddqn-hvac $ddqn_config $ddqn_episodes $city-ddqn-hvac$suffix")
       done
     done
     in_parallel
@@ -204,8 +210,7 @@ case "${1:-}" in
     echo "city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
     for city in chicago merced; do
       for agent in bdq ddqn-hvac; do
-        config="$experiments/ours-$city.toml"
-        [ "$agent" = ddqn-hvac ] && config="$experiments/ddqn-$city.toml"
+        config=$(config_of "$city" "$agent")
         for run in "$runs/$city-$agent" "$runs/$city-$agent"-seed*; do
           [ -f "$run/checkpoint/state.json" ] || continue
           for period in january july; do
