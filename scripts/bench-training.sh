@@ -48,6 +48,16 @@ print(f"  wall {wall:.1f} s: {wall / len(rows):.2f} s per episode (sessions {ses
 print(f"  {steps / wall:.0f} environment steps/s, {updates / wall:.0f} updates/s, "
       f"{1e3 * learner / max(updates, 1):.2f} ms per update (with action selection)")
 print(f"  1000 January episodes: {1000 * wall / len(rows) / 60:.0f} min")
+# The first episode learns only from the step that fills the buffer to
+# learning_starts on; every later one owes a full episode's updates.
+if len(rows) > 1:
+    setup = (wall - session) / len(rows)
+    later = [float(r["wall_s"]) + setup for r in rows[1:]]
+    steady = sum(later) / len(later)
+    print(f"  episodes after the first: {steady:.2f} s each (learner "
+          f"{sum(float(r['learner_s']) for r in rows[1:]) / len(later):.2f} s, EnergyPlus and the rest "
+          f"{sum(float(r['energyplus_s']) for r in rows[1:]) / len(later):.2f} s); at that pace 1000 January "
+          f"episodes take {1000 * steady / 60:.0f} min")
 before = {l.split()[0]: l.split()[1:] for l in open(sys.argv[2])}
 for line in open(sys.argv[3]):
     cpu, busy, total = line.split()

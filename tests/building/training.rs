@@ -198,6 +198,46 @@ async fn with_keep_checkpoints_every_checkpoint_stays_as_a_snapshot_without_the_
 }
 
 #[tokio::test]
+async fn the_learner_beside_energyplus_takes_the_same_updates_and_repeats_itself() {
+    let scratch = tempfile::tempdir().unwrap();
+    // A sync every 40 transitions: two and a bit per 96-step day, so that
+    // the end of an episode falls inside a sync's day.
+    let run = |name: &str, sync_steps: usize| {
+        let out = scratch.path().join(name);
+        let mut request = request(Kind::Bdq, 2, &out, false);
+        request.config.training.learner_sync_steps = sync_steps;
+        (out, request)
+    };
+    let mut trained = Vec::new();
+    for (name, sync_steps) in [("in-turn", 0), ("beside", 40), ("beside-again", 40)] {
+        let (out, request) = run(name, sync_steps);
+        let counters = train::train(request).await.expect("training runs");
+        let (agent, _) = checkpoint::load(&out.join("checkpoint")).unwrap();
+        trained.push((out, counters, agent));
+    }
+    let [(_, in_turn, _), (beside_out, beside, beside_agent), (again_out, _, again_agent)] = &trained[..] else {
+        unreachable!()
+    };
+    assert_eq!(beside, in_turn, "the same transitions and updates, beside EnergyPlus or in turn");
+    // Every column but the times: the second run is the first's, to the bit.
+    let untimed = |out: &Path| -> Vec<Vec<String>> {
+        let mut reader = csv::Reader::from_path(out.join("episodes.csv")).unwrap();
+        let header = reader.headers().unwrap().clone();
+        let timed = |i: usize| ["wall_s", "learner_s", "energyplus_s"].contains(&&header[i]);
+        reader
+            .records()
+            .map(|row| {
+                let row = row.unwrap();
+                (0..row.len()).filter(|&i| !timed(i)).map(|i| row[i].to_owned()).collect()
+            })
+            .collect()
+    };
+    assert_eq!(untimed(again_out), untimed(beside_out));
+    let probe = vec![0.3; beside_agent.state_size as usize];
+    assert_eq!(again_agent.q_values(&probe), beside_agent.q_values(&probe), "the same weights");
+}
+
+#[tokio::test]
 async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");

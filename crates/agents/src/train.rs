@@ -176,6 +176,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
+    policy.set_learner_beside(training.learner_sync_steps);
     while done < episodes {
         let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
@@ -249,6 +250,9 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         let stats = policy.take_stats();
         let wall = started.elapsed().as_secs_f64();
         let learner = stats.learner_time.as_secs_f64();
+        // EnergyPlus's share is what the session took besides waiting for
+        // the learner; beside it, the learner's own time overlaps EnergyPlus.
+        let waited = stats.learner_wait.as_secs_f64();
         let row = episode_row(
             done,
             &prepared.weather_label,
@@ -258,7 +262,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             stats.total_reward,
             wall,
             learner,
-            report.summary.wall.as_secs_f64() - learner,
+            report.summary.wall.as_secs_f64() - waited,
             stats.mean_loss,
         );
         append_csv(&csv_path, &row)?;
@@ -280,15 +284,15 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 lights_scheduled_shutoff: training.lights_scheduled_shutoff,
                 warm_started_from: warm_started_from.as_deref(),
             };
-            save_checkpoint(&checkpoint_dir, &mut policy.agent, &layout, done, training.save_replay)?;
+            save_checkpoint(&checkpoint_dir, policy.agent_mut(), &layout, done, training.save_replay)?;
             if training.keep_checkpoints {
                 let snapshot = out.join("snapshots").join(format!("episode-{done:04}"));
-                save_checkpoint(&snapshot, &mut policy.agent, &layout, done, false)?;
+                save_checkpoint(&snapshot, policy.agent_mut(), &layout, done, false)?;
             }
         }
     }
     overall.finish();
-    Ok(Trained { episodes: done, env_steps: policy.agent.env_steps, learn_steps: policy.agent.learn_steps })
+    Ok(Trained { episodes: done, env_steps: policy.agent().env_steps, learn_steps: policy.agent().learn_steps })
 }
 
 /// Starts `agent` from the trained agent in `from` (`[training]

@@ -471,6 +471,8 @@ pub struct Agent {
     /// resumed without its replay does not owe the updates it could not
     /// take while the buffer refilled.
     pace_from: Option<(u64, u64)>,
+    /// Transitions stored since the last [`Agent::learn_owed`].
+    unlearnt: u64,
     /// Online weights kept fixed (`freeze`): learning updates the others.
     frozen: Vec<String>,
     device: Device,
@@ -534,6 +536,7 @@ impl Agent {
             env_steps: 0,
             learn_steps: 0,
             pace_from: None,
+            unlearnt: 0,
             frozen: Vec::new(),
             device,
         })
@@ -571,20 +574,21 @@ impl Agent {
         Tensor::from_slice(&flat).view([rows.len() as i64, self.state_size]).to(self.device)
     }
 
+    /// What chooses this agent's actions: its online network as it is now.
+    fn chooser(&self) -> Chooser<'_> {
+        Chooser {
+            network: &self.online,
+            branch_sizes: &self.branch_sizes,
+            state_size: self.state_size,
+            hp: &self.hp,
+            exploration: self.exploration,
+            env_steps: self.env_steps,
+        }
+    }
+
     /// The greedy action index of each branch, without gradients.
     pub fn greedy(&self, state: &[f32]) -> Vec<usize> {
-        flush_subnormals_to_zero();
-        let advantages = tch::no_grad(|| self.online.advantages(&self.states(&[state])));
-        let flat = Vec::<f32>::try_from(advantages.squeeze_dim(0)).expect("a float vector");
-        let mut start = 0;
-        self.branch_sizes
-            .iter()
-            .map(|&n| {
-                let branch = &flat[start..start + n as usize];
-                start += n as usize;
-                branch.iter().enumerate().fold(0, |best, (i, &v)| if v > branch[best] { i } else { best })
-            })
-            .collect()
+        self.chooser().greedy(state)
     }
 
     /// Greedy Q-values of each branch for one state (tests, diagnostics).
@@ -600,71 +604,51 @@ impl Agent {
 
     /// ε of the DDQN baseline after `env_steps` steps.
     pub fn epsilon(&self) -> f64 {
-        let progress = (self.env_steps as f64 / self.hp.epsilon_steps.max(1) as f64).min(1.0);
-        self.hp.epsilon_start + (self.hp.epsilon_end - self.hp.epsilon_start) * progress
+        self.chooser().epsilon()
     }
 
     /// BDQ's Gaussian σ after `env_steps` steps.
     pub fn sigma(&self) -> f64 {
-        let start = self.hp.exploration_sigma;
-        let Some(end) = self.hp.exploration_sigma_end else { return start };
-        let progress = (self.env_steps as f64 / self.hp.exploration_sigma_steps.max(1) as f64).min(1.0);
-        start + (end - start) * progress
+        self.chooser().sigma()
     }
 
     /// The training-time action: the greedy one, perturbed.
     pub fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
-        let greedy = self.greedy(state);
-        match self.exploration {
-            Exploration::Gaussian => {
-                let sigma = self.sigma();
-                greedy
-                    .iter()
-                    .zip(&self.branch_sizes)
-                    .map(|(&index, &n)| {
-                        if n == 1 {
-                            return 0;
-                        }
-                        let scale = (n - 1) as f64;
-                        let noise: f64 = rng.sample::<f64, _>(StandardNormal) * sigma;
-                        ((index as f64 / scale + noise).clamp(0.0, 1.0) * scale).round() as usize
-                    })
-                    .collect()
-            }
-            Exploration::EpsilonGreedy => {
-                let epsilon = self.epsilon();
-                let scale = |d: usize| self.hp.epsilon_scale.as_ref().map_or(1.0, |scale| scale[d]);
-                greedy
-                    .iter()
-                    .zip(&self.branch_sizes)
-                    .enumerate()
-                    .map(
-                        |(d, (&index, &n))| {
-                            if rng.random::<f64>() < epsilon * scale(d) {
-                                rng.random_range(0..n as usize)
-                            } else {
-                                index
-                            }
-                        },
-                    )
-                    .collect()
-            }
-        }
+        self.chooser().explore(state, rng)
     }
 
     /// Stores a transition and, once enough are stored, takes the learning
-    /// steps the replay ratio owes: `updates_per_step` per environment
-    /// step from the one that filled the buffer to `learning_starts` on.
-    /// Returns the last step's statistics and how many steps were taken,
-    /// if any.
+    /// steps the replay ratio owes ([`Agent::learn_owed`]). Returns the last
+    /// step's statistics and how many steps were taken, if any.
     pub fn observe(&mut self, transition: Transition) -> Option<(LearnStats, u64)> {
+        self.store(transition);
+        self.learn_owed()
+    }
+
+    /// Stores a transition without learning from it yet.
+    pub fn store(&mut self, transition: Transition) {
         self.replay.push(transition);
         self.env_steps += 1;
+        self.unlearnt += 1;
+    }
+
+    /// Takes the learning steps the replay ratio owes for the transitions
+    /// stored so far: `updates_per_step` per environment step from the one
+    /// that filled the buffer to `learning_starts` on. Returns the last
+    /// step's statistics and how many steps were taken, if any.
+    pub fn learn_owed(&mut self) -> Option<(LearnStats, u64)> {
         let starts = self.hp.learning_starts.max(self.hp.batch_size);
         if self.replay.len() < starts {
             return None;
         }
-        let (env_from, learn_from) = *self.pace_from.get_or_insert((self.env_steps, self.learn_steps));
+        // The step that filled the buffer may lie inside the batch stored
+        // since the last call (the learner beside EnergyPlus stores a day at
+        // a time); the pace counts from it as if each had been learnt from
+        // on arrival. A buffer full before the batch (a resumed replay)
+        // counts from the batch's first transition.
+        let unlearnt = std::mem::take(&mut self.unlearnt);
+        let filled_ago = ((self.replay.len() - starts) as u64).min(unlearnt.saturating_sub(1));
+        let (env_from, learn_from) = *self.pace_from.get_or_insert((self.env_steps - filled_ago, self.learn_steps));
         let owed = learn_from + ((self.env_steps + 1 - env_from) as f64 * self.hp.updates_per_step).floor() as u64;
         let mut stats = None;
         let mut taken = 0;
@@ -770,6 +754,157 @@ impl Agent {
 
     pub fn set_optimizer_steps(&mut self, steps: i64) {
         self.optimizer.steps = steps;
+    }
+}
+
+/// Action selection on some network: the online one, or an [`Actor`]'s copy.
+struct Chooser<'a> {
+    network: &'a Network,
+    branch_sizes: &'a [i64],
+    state_size: i64,
+    hp: &'a Hyperparameters,
+    exploration: Exploration,
+    /// Steps taken so far, which set the exploration schedule's point.
+    env_steps: u64,
+}
+
+impl Chooser<'_> {
+    fn greedy(&self, state: &[f32]) -> Vec<usize> {
+        flush_subnormals_to_zero();
+        let states = Tensor::from_slice(state).view([1, self.state_size]);
+        let advantages = tch::no_grad(|| self.network.advantages(&states));
+        let flat = Vec::<f32>::try_from(advantages.squeeze_dim(0)).expect("a float vector");
+        let mut start = 0;
+        self.branch_sizes
+            .iter()
+            .map(|&n| {
+                let branch = &flat[start..start + n as usize];
+                start += n as usize;
+                branch.iter().enumerate().fold(0, |best, (i, &v)| if v > branch[best] { i } else { best })
+            })
+            .collect()
+    }
+
+    fn epsilon(&self) -> f64 {
+        let progress = (self.env_steps as f64 / self.hp.epsilon_steps.max(1) as f64).min(1.0);
+        self.hp.epsilon_start + (self.hp.epsilon_end - self.hp.epsilon_start) * progress
+    }
+
+    fn sigma(&self) -> f64 {
+        let start = self.hp.exploration_sigma;
+        let Some(end) = self.hp.exploration_sigma_end else { return start };
+        let progress = (self.env_steps as f64 / self.hp.exploration_sigma_steps.max(1) as f64).min(1.0);
+        start + (end - start) * progress
+    }
+
+    fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
+        let greedy = self.greedy(state);
+        match self.exploration {
+            Exploration::Gaussian => {
+                let sigma = self.sigma();
+                greedy
+                    .iter()
+                    .zip(self.branch_sizes)
+                    .map(|(&index, &n)| {
+                        if n == 1 {
+                            return 0;
+                        }
+                        let scale = (n - 1) as f64;
+                        let noise: f64 = rng.sample::<f64, _>(StandardNormal) * sigma;
+                        ((index as f64 / scale + noise).clamp(0.0, 1.0) * scale).round() as usize
+                    })
+                    .collect()
+            }
+            Exploration::EpsilonGreedy => {
+                let epsilon = self.epsilon();
+                let scale = |d: usize| self.hp.epsilon_scale.as_ref().map_or(1.0, |scale| scale[d]);
+                greedy
+                    .iter()
+                    .zip(self.branch_sizes)
+                    .enumerate()
+                    .map(
+                        |(d, (&index, &n))| {
+                            if rng.random::<f64>() < epsilon * scale(d) {
+                                rng.random_range(0..n as usize)
+                            } else {
+                                index
+                            }
+                        },
+                    )
+                    .collect()
+            }
+        }
+    }
+}
+
+/// A copy of an agent's online network that chooses the actions while the
+/// agent learns on another thread (the learner beside EnergyPlus, Horgan et
+/// al.'s actor/learner split, "Distributed Prioritized Experience Replay",
+/// ICLR 2018, with one actor in lockstep): it acts as the agent would have
+/// when it last caught up, and counts the steps it takes since, so that the
+/// exploration schedule moves on as it does in the agent.
+pub struct Actor {
+    store: nn::VarStore,
+    network: Network,
+    hp: Hyperparameters,
+    exploration: Exploration,
+    branch_sizes: Vec<i64>,
+    state_size: i64,
+    env_steps: u64,
+}
+
+impl std::fmt::Debug for Actor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Actor").field("env_steps", &self.env_steps).finish_non_exhaustive()
+    }
+}
+
+impl Actor {
+    /// An actor acting as `agent` does now.
+    pub fn of(agent: &Agent) -> Actor {
+        let mut store = nn::VarStore::new(agent.device);
+        let network = Network::new(&store.root(), agent.state_size, &agent.branch_sizes, &agent.hp);
+        store.copy(&agent.online_store).expect("the actor's network has the agent's layout");
+        store.freeze();
+        Actor {
+            store,
+            network,
+            hp: agent.hp.clone(),
+            exploration: agent.exploration,
+            branch_sizes: agent.branch_sizes.clone(),
+            state_size: agent.state_size,
+            env_steps: agent.env_steps,
+        }
+    }
+
+    /// Takes the agent's online weights and step count as they are now.
+    pub fn catch_up(&mut self, agent: &Agent) {
+        self.store.copy(&agent.online_store).expect("the actor's network has the agent's layout");
+        self.env_steps = agent.env_steps;
+    }
+
+    /// Counts one step taken, for the exploration schedule.
+    pub fn count_step(&mut self) {
+        self.env_steps += 1;
+    }
+
+    fn chooser(&self) -> Chooser<'_> {
+        Chooser {
+            network: &self.network,
+            branch_sizes: &self.branch_sizes,
+            state_size: self.state_size,
+            hp: &self.hp,
+            exploration: self.exploration,
+            env_steps: self.env_steps,
+        }
+    }
+
+    pub fn greedy(&self, state: &[f32]) -> Vec<usize> {
+        self.chooser().greedy(state)
+    }
+
+    pub fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
+        self.chooser().explore(state, rng)
     }
 }
 
@@ -1039,6 +1174,80 @@ mod tests {
         let per_call: Vec<u64> = (0..164).filter_map(|_| resumed.observe(transition())).map(|(_, n)| n).collect();
         assert!(per_call.iter().all(|&n| n == 1), "{per_call:?}");
         assert_eq!(resumed.learn_steps, 68 + 50);
+    }
+
+    #[test]
+    fn transitions_stored_a_day_at_a_time_owe_the_updates_of_one_at_a_time() {
+        // The learner beside EnergyPlus stores each day's transitions, then
+        // takes what they owe; the pace must count from the step that
+        // filled the buffer, inside a batch or not.
+        let hp = Hyperparameters { batch_size: 8, learning_starts: 64, updates_per_step: 0.5, ..tiny() };
+        let transition = || Transition {
+            state: vec![0.5; 2],
+            actions: vec![1],
+            reward: -1.0,
+            next_state: vec![0.5; 2],
+            terminated: false,
+            horizon: 1,
+        };
+        let mut one_at_a_time = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+        let mut owed_after = Vec::new();
+        for step in 1..=300 {
+            one_at_a_time.observe(transition());
+            owed_after.push((step, one_at_a_time.learn_steps));
+        }
+        // (transitions per batch): 1 is the in-turn learner.
+        for batch in [1, 7, 64, 96, 300] {
+            let mut batched = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+            for (step, expected) in &owed_after {
+                batched.store(transition());
+                if step % batch == 0 || *step == 300 {
+                    batched.learn_owed();
+                    assert_eq!(batched.learn_steps, *expected, "batches of {batch}, after {step} transitions");
+                }
+            }
+        }
+        // A buffer full before the batch (a resumed replay) counts from the
+        // batch's first transition, as the in-turn learner does.
+        let mut resumed = Agent::new(2, &[3], Exploration::Gaussian, hp).unwrap();
+        (0..100).for_each(|_| resumed.replay.push(transition()));
+        (resumed.env_steps, resumed.learn_steps) = (100, 18);
+        (0..10).for_each(|_| resumed.store(transition()));
+        resumed.learn_owed();
+        assert_eq!(resumed.learn_steps, 18 + 5);
+    }
+
+    #[test]
+    fn an_actor_acts_as_its_agent_did_when_it_last_caught_up() {
+        let hp = Hyperparameters { batch_size: 8, learning_starts: 8, learning_rate: 0.05, ..tiny() };
+        let mut agent = Agent::new(2, &[7, 5], Exploration::EpsilonGreedy, hp).unwrap();
+        let probes: Vec<[f32; 2]> = (0..20).map(|i| [i as f32 / 10.0 - 1.0, (i % 7) as f32 / 3.0 - 1.0]).collect();
+        let mut actor = Actor::of(&agent);
+        let greedy = |act: &dyn Fn(&[f32]) -> Vec<usize>| probes.iter().map(|p| act(p)).collect::<Vec<_>>();
+        let before = greedy(&|p| agent.greedy(p));
+        assert_eq!(greedy(&|p| actor.greedy(p)), before);
+        for i in 0..200 {
+            agent.observe(Transition {
+                state: probes[i % probes.len()].to_vec(),
+                actions: vec![(i % 7) as i64, (i % 5) as i64],
+                reward: if i % 7 == 3 { 1.0 } else { -1.0 },
+                next_state: probes[(i + 1) % probes.len()].to_vec(),
+                terminated: true,
+                horizon: 1,
+            });
+            actor.count_step();
+        }
+        let after = greedy(&|p| agent.greedy(p));
+        assert_ne!(after, before, "the agent learnt something");
+        assert_eq!(greedy(&|p| actor.greedy(p)), before, "the actor keeps the weights it has");
+        assert_eq!(actor.env_steps, agent.env_steps, "but counts the steps, for the exploration schedule");
+        actor.catch_up(&agent);
+        assert_eq!(greedy(&|p| actor.greedy(p)), after);
+        // Exploring with the same noise, the two choose alike too.
+        let (mut a, mut b) = (rand::rngs::StdRng::seed_from_u64(9), rand::rngs::StdRng::seed_from_u64(9));
+        for probe in &probes {
+            assert_eq!(actor.explore(probe, &mut a), agent.explore(probe, &mut b));
+        }
     }
 
     /// A bandit with several branches: every step is a whole episode

@@ -7,6 +7,6 @@ pub mod bdq;
 pub mod checkpoint;
 pub mod policy;
 
-pub use bdq::{Agent, Exploration, Hyperparameters, LearnStats, Network, Transition};
+pub use bdq::{Actor, Agent, Exploration, Hyperparameters, LearnStats, Network, Transition};
 pub use checkpoint::{CheckpointError, CheckpointState};
 pub use policy::{AgentPolicy, EpisodeStats};

@@ -2,6 +2,7 @@
 //! space behind, and transitions stored and learnt from as the run goes.
 
 use std::collections::VecDeque;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
@@ -11,7 +12,7 @@ use octopus_building::{
 use octopus_control::ControlError;
 use rand::SeedableRng;
 
-use crate::bdq::{Agent, Transition};
+use crate::bdq::{Actor, Agent, LearnStats, Transition};
 
 /// What one episode did, from the agent's side.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -19,13 +20,58 @@ pub struct EpisodeStats {
     pub steps: u64,
     pub total_reward: f64,
     pub learn_steps: u64,
+    /// The learner's own time: its updates and the storing of transitions.
     pub learner_time: Duration,
+    /// The time the episode stood still for the learner: all of
+    /// `learner_time` when they take turns, what the actor waited for it
+    /// when it runs beside EnergyPlus.
+    pub learner_wait: Duration,
     pub mean_loss: f64,
+}
+
+/// Where the learner runs.
+enum Learner {
+    /// In turn with EnergyPlus: the updates a transition owes are taken as it
+    /// arrives, before the next action is chosen.
+    InTurn,
+    /// On a thread of its own while EnergyPlus simulates, [`Beside::sync_steps`]
+    /// transitions at a time.
+    Beside(Beside),
+}
+
+/// The learner beside EnergyPlus, in lockstep with the actor so that a run
+/// stays deterministic: while the actor collects a day of transitions with
+/// the weights of the day before last's updates, the learner takes the
+/// updates the last day's transitions owe. At each sync the actor hands the
+/// new day over, waits for the learner to finish, and catches up with its
+/// weights. The actor's weights are thus one sync behind the in-turn
+/// learner's; the updates owed and taken are the same.
+struct Beside {
+    sync_steps: usize,
+    actor: Actor,
+    /// Transitions of the day being collected, not yet stored in the agent.
+    collected: Vec<Transition>,
+    /// The agent's updates running on the learner thread, if any.
+    learning: Option<JoinHandle<(Agent, Learnt)>>,
+}
+
+/// What one batch of owed updates did, on the learner's thread.
+struct Learnt {
+    stats: Option<(LearnStats, u64)>,
+    time: Duration,
+}
+
+fn learn_owed(mut agent: Agent) -> (Agent, Learnt) {
+    let started = Instant::now();
+    let stats = agent.learn_owed();
+    (agent, Learnt { stats, time: started.elapsed() })
 }
 
 /// A training or greedy agent driving a building.
 pub struct AgentPolicy {
-    pub agent: Agent,
+    /// None only while the learner thread holds it, within an episode.
+    agent: Option<Agent>,
+    learner: Learner,
     encoder: StateEncoder,
     space: ActionSpace,
     training: bool,
@@ -34,6 +80,9 @@ pub struct AgentPolicy {
     /// Steps whose n-step return is still being summed: state, actions,
     /// reward, oldest first; never more than `n_step − 1` between steps.
     pending: VecDeque<(Vec<f32>, Vec<usize>, f32)>,
+    /// The agent's return settings, here because the agent may be away.
+    n_step: usize,
+    gamma: f32,
     /// Actuators the agent's branches leave alone follow the rule-based
     /// baseline (lights on the office schedule, blind and window closed), as
     /// the paper sets its baselines.
@@ -50,6 +99,7 @@ impl std::fmt::Debug for AgentPolicy {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("AgentPolicy")
             .field("agent", &self.agent)
+            .field("learner_beside", &matches!(self.learner, Learner::Beside(_)))
             .field("training", &self.training)
             .finish_non_exhaustive()
     }
@@ -69,7 +119,10 @@ impl AgentPolicy {
     /// `seed` fixes this episode's exploration noise.
     pub fn new(agent: Agent, encoder: StateEncoder, space: ActionSpace, training: bool, seed: u64) -> AgentPolicy {
         AgentPolicy {
-            agent,
+            n_step: agent.hp.n_step.max(1),
+            gamma: agent.hp.gamma as f32,
+            agent: Some(agent),
+            learner: Learner::InTurn,
             encoder,
             space,
             training,
@@ -100,14 +153,39 @@ impl AgentPolicy {
         self.rng = rand::rngs::StdRng::seed_from_u64(seed);
     }
 
+    /// Runs the learner on a thread of its own beside EnergyPlus, catching
+    /// the acting network up with it every `sync_steps` transitions (0: in
+    /// turn, as before each action). Between episodes the agent is always
+    /// here, whichever the learner.
+    pub fn set_learner_beside(&mut self, sync_steps: usize) {
+        self.learner = match sync_steps {
+            0 => Learner::InTurn,
+            sync_steps => Learner::Beside(Beside {
+                sync_steps,
+                actor: Actor::of(self.agent()),
+                collected: Vec::with_capacity(sync_steps),
+                learning: None,
+            }),
+        };
+    }
+
+    /// The agent. Between episodes (after `end_of_episode`) it is always
+    /// here; within one, the learner beside EnergyPlus may hold it.
+    pub fn agent(&self) -> &Agent {
+        self.agent.as_ref().expect("the agent is here between episodes")
+    }
+
+    pub fn agent_mut(&mut self) -> &mut Agent {
+        self.agent.as_mut().expect("the agent is here between episodes")
+    }
+
     /// Stores the oldest pending step as one transition to `next_state`,
     /// with the discounted sum of the rewards pending after it.
     fn store_oldest_pending(&mut self, next_state: &[f32]) {
-        let reward = discounted_sum(self.pending.iter().map(|(_, _, r)| *r), self.agent.hp.gamma as f32);
+        let reward = discounted_sum(self.pending.iter().map(|(_, _, r)| *r), self.gamma);
         let horizon = self.pending.len() as u32;
         let (state, actions, _) = self.pending.pop_front().expect("a pending step");
-        let started = Instant::now();
-        let learnt = self.agent.observe(Transition {
+        let transition = Transition {
             state,
             actions: actions.iter().map(|&a| a as i64).collect(),
             reward,
@@ -116,12 +194,67 @@ impl AgentPolicy {
             // a truncation, and the target bootstraps.
             terminated: false,
             horizon,
-        });
+        };
+        match &mut self.learner {
+            Learner::InTurn => {
+                let started = Instant::now();
+                let learnt = self.agent.as_mut().expect("the agent is here in turn").observe(transition);
+                self.count_learnt(learnt, started.elapsed());
+                self.stats.learner_wait += started.elapsed();
+            }
+            Learner::Beside(beside) => {
+                beside.collected.push(transition);
+                beside.actor.count_step();
+                if beside.collected.len() >= beside.sync_steps {
+                    self.sync(true);
+                }
+            }
+        }
+    }
+
+    fn count_learnt(&mut self, learnt: Option<(LearnStats, u64)>, time: Duration) {
         if let Some((learnt, updates)) = learnt {
             self.stats.learn_steps += updates;
             self.loss_sum += learnt.loss * updates as f64;
         }
-        self.stats.learner_time += started.elapsed();
+        self.stats.learner_time += time;
+    }
+
+    /// Beside EnergyPlus: waits for the learner, catches the actor up with
+    /// it, hands it the collected day and, when `in_background`, lets it
+    /// learn from it on its thread; otherwise learns here and catches up
+    /// again (the end of an episode, after which the agent stays here).
+    fn sync(&mut self, in_background: bool) {
+        let Learner::Beside(beside) = &mut self.learner else { return };
+        let waiting = Instant::now();
+        let finished = beside.learning.take().map(|learning| {
+            let (agent, learnt) = learning.join().expect("the learner thread does not panic");
+            self.agent = Some(agent);
+            learnt
+        });
+        let mut agent = self.agent.take().expect("the agent is back from the learner");
+        for transition in beside.collected.drain(..) {
+            agent.store(transition);
+        }
+        beside.actor.catch_up(&agent);
+        let here = if in_background {
+            beside.learning = Some(
+                std::thread::Builder::new()
+                    .name("octopus-learner".into())
+                    .spawn(move || learn_owed(agent))
+                    .expect("a learner thread starts"),
+            );
+            None
+        } else {
+            let (agent, learnt) = learn_owed(agent);
+            beside.actor.catch_up(&agent);
+            self.agent = Some(agent);
+            Some(learnt)
+        };
+        self.stats.learner_wait += waiting.elapsed();
+        for learnt in [finished, here].into_iter().flatten() {
+            self.count_learnt(learnt.stats, learnt.time);
+        }
     }
 
     /// The statistics of the episode so far, and a fresh start for the next.
@@ -155,12 +288,18 @@ impl Policy for AgentPolicy {
             self.stats.total_reward += reward.reward;
             if let (true, Some((previous_state, actions))) = (self.training, self.previous.take()) {
                 self.pending.push_back((previous_state, actions, reward.reward as f32));
-                if self.pending.len() >= self.agent.hp.n_step.max(1) {
+                if self.pending.len() >= self.n_step {
                     self.store_oldest_pending(&state);
                 }
             }
         }
-        let indices = if self.training { self.agent.explore(&state, &mut self.rng) } else { self.agent.greedy(&state) };
+        let agent = self.agent.as_ref();
+        let indices = match (&self.learner, self.training) {
+            (Learner::Beside(beside), true) => beside.actor.explore(&state, &mut self.rng),
+            (Learner::Beside(beside), false) => beside.actor.greedy(&state),
+            (Learner::InTurn, true) => agent.expect("the agent is here in turn").explore(&state, &mut self.rng),
+            (Learner::InTurn, false) => agent.expect("the agent is here in turn").greedy(&state),
+        };
         let mut actuation = self.baseline.act(context)?;
         let chosen = self.space.actuation(&indices);
         for role in Actuator::ALL {
@@ -191,6 +330,7 @@ impl Policy for AgentPolicy {
             }
         }
         self.pending.clear();
+        self.sync(false);
         self.encoder.reset();
     }
 }

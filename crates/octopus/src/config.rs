@@ -364,6 +364,15 @@ pub struct TrainingEntry {
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
     pub keep_episode_output: bool,
+    /// The learner runs on a thread of its own while EnergyPlus simulates,
+    /// and the network that acts catches up with it every this many
+    /// transitions (96: a day of 15-minute steps), so that the two cores
+    /// work at once instead of taking turns. The updates taken are the same;
+    /// the actions come from weights up to two days of updates old, and a
+    /// run stays deterministic for its seed. 0: the learner takes the
+    /// updates each transition owes before the next action, in turn with
+    /// EnergyPlus (how the agents committed before this setting learnt).
+    pub learner_sync_steps: usize,
     /// A trained agent's checkpoint to start from instead of random weights
     /// (relative to the configuration file): each weight of the same name and
     /// shape is copied, so a BDQ agent on a DDQN-HVAC checkpoint with the same
@@ -448,6 +457,7 @@ impl Default for TrainingEntry {
             levels: octopus_building::ActionConfig::default().levels(),
             lights_scheduled_shutoff: false,
             keep_episode_output: false,
+            learner_sync_steps: 96,
             warm_start: None,
             warm_start_frozen: false,
             state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
