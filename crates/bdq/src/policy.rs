@@ -36,7 +36,7 @@ enum Learner {
     InTurn,
     /// On a thread of its own while EnergyPlus simulates, [`Beside::sync_steps`]
     /// transitions at a time.
-    Beside(Beside),
+    Beside(Box<Beside>),
 }
 
 /// The learner beside EnergyPlus, in lockstep with the actor so that a run
@@ -160,12 +160,12 @@ impl AgentPolicy {
     pub fn set_learner_beside(&mut self, sync_steps: usize) {
         self.learner = match sync_steps {
             0 => Learner::InTurn,
-            sync_steps => Learner::Beside(Beside {
+            sync_steps => Learner::Beside(Box::new(Beside {
                 sync_steps,
                 actor: Actor::of(self.agent()),
                 collected: Vec::with_capacity(sync_steps),
                 learning: None,
-            }),
+            })),
         };
     }
 
