@@ -15,7 +15,7 @@
 #
 # RUNS (default runs/experiments) holds the training runs and comparisons;
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
-# the budgets; SEEDS (default "0") the main agents' seeds, the first one's run
+# the budgets; SEEDS (default "0") the main agents' seeds, seed 0's run
 # named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
 # fewest episodes a selected snapshot has; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
@@ -160,7 +160,9 @@ case "${1:-}" in
   train-main)
     for seed in "${seeds[@]}"; do
       suffix=""
-      [ "$seed" = "${seeds[0]}" ] || suffix="-seed$seed"
+      # Seed 0's run is CITY-AGENT whatever SEEDS lists, so that SEEDS="4 5"
+      # adds seeds beside the runs already there instead of resuming seed 0's.
+      [ "$seed" = 0 ] || suffix="-seed$seed"
       for city in chicago merced; do
         queue+=("train bdq $(seeded "$(config_of "$city" bdq)" "$seed") $main_episodes $city-bdq$suffix")
         ddqn_config=$(seeded "$(config_of "$city" ddqn-hvac)" "$seed")
