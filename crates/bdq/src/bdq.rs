@@ -1153,23 +1153,32 @@ mod tests {
         }
     }
 
-    #[test]
-    fn regression_a_resumed_run_without_replay_does_not_burst_the_updates_it_missed() {
-        let hp = Hyperparameters { batch_size: 8, learning_starts: 64, updates_per_step: 0.5, ..tiny() };
-        let transition = || Transition {
+    /// The same one-step transition, over and over: for counting updates.
+    fn transition() -> Transition {
+        Transition {
             state: vec![0.5; 2],
             actions: vec![1],
             reward: -1.0,
             next_state: vec![0.5; 2],
             terminated: false,
             horizon: 1,
-        };
-        let mut agent = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+        }
+    }
+
+    /// A one-branch agent that learns from its 64th transition on, every second step.
+    fn pacing_agent() -> Agent {
+        let hp = Hyperparameters { batch_size: 8, learning_starts: 64, updates_per_step: 0.5, ..tiny() };
+        Agent::new(2, &[3], Exploration::Gaussian, hp).unwrap()
+    }
+
+    #[test]
+    fn regression_a_resumed_run_without_replay_does_not_burst_the_updates_it_missed() {
+        let mut agent = pacing_agent();
         let taken: u64 = (0..200).filter_map(|_| agent.observe(transition())).map(|(_, n)| n).sum();
         // From the 64th transition on, one update every second step.
         assert_eq!((agent.learn_steps, taken), (68, 68));
         // The same counters in a fresh process with an empty buffer.
-        let mut resumed = Agent::new(2, &[3], Exploration::Gaussian, hp).unwrap();
+        let mut resumed = pacing_agent();
         (resumed.env_steps, resumed.learn_steps) = (200, 68);
         let per_call: Vec<u64> = (0..164).filter_map(|_| resumed.observe(transition())).map(|(_, n)| n).collect();
         assert!(per_call.iter().all(|&n| n == 1), "{per_call:?}");
@@ -1181,16 +1190,7 @@ mod tests {
         // The learner beside EnergyPlus stores each day's transitions, then
         // takes what they owe; the pace must count from the step that
         // filled the buffer, inside a batch or not.
-        let hp = Hyperparameters { batch_size: 8, learning_starts: 64, updates_per_step: 0.5, ..tiny() };
-        let transition = || Transition {
-            state: vec![0.5; 2],
-            actions: vec![1],
-            reward: -1.0,
-            next_state: vec![0.5; 2],
-            terminated: false,
-            horizon: 1,
-        };
-        let mut one_at_a_time = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+        let mut one_at_a_time = pacing_agent();
         let mut owed_after = Vec::new();
         for step in 1..=300 {
             one_at_a_time.observe(transition());
@@ -1198,7 +1198,7 @@ mod tests {
         }
         // (transitions per batch): 1 is the in-turn learner.
         for batch in [1, 7, 64, 96, 300] {
-            let mut batched = Agent::new(2, &[3], Exploration::Gaussian, hp.clone()).unwrap();
+            let mut batched = pacing_agent();
             for (step, expected) in &owed_after {
                 batched.store(transition());
                 if step % batch == 0 || *step == 300 {
@@ -1209,7 +1209,7 @@ mod tests {
         }
         // A buffer full before the batch (a resumed replay) counts from the
         // batch's first transition, as the in-turn learner does.
-        let mut resumed = Agent::new(2, &[3], Exploration::Gaussian, hp).unwrap();
+        let mut resumed = pacing_agent();
         (0..100).for_each(|_| resumed.replay.push(transition()));
         (resumed.env_steps, resumed.learn_steps) = (100, 18);
         (0..10).for_each(|_| resumed.store(transition()));
