@@ -3,7 +3,8 @@
 # the shipped Chicago BDQ agent at once (each its own EnergyPlus and its own
 # octopus process, as N training workers would run them), for each N given.
 # Prints environment steps per second and each core's load, so that what a
-# second worker could add is measured rather than assumed.
+# second worker could add is measured rather than assumed. The first round
+# pays for cold caches: give `1 2 1 2` and read the later rounds.
 #
 #   scripts/bench-sessions.sh [N ...]        default: 1 2
 set -euo pipefail
@@ -17,6 +18,7 @@ trap 'rm -rf "$scratch"' EXIT
 cpu_times() { awk '/^cpu[0-9]/ { print $1, $2 + $3 + $4 + $7 + $8, $2 + $3 + $4 + $5 + $6 + $7 + $8 }' /proc/stat; }
 for n in "${@:-1 2}"; do
   for sessions in $n; do
+    rm -rf "$scratch"/"$sessions"-*
     cpu_times > "$scratch/before"
     started=$(date +%s.%N)
     for k in $(seq "$sessions"); do

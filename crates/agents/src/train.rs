@@ -177,6 +177,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
     policy.set_learner_beside(training.learner_sync_steps);
+    if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
+        // libtorch's default of one thread per core has its second thread
+        // fight EnergyPlus and the actor for the other core: measured on
+        // two cores, 6.76 s per January episode against 4.58 s with one.
+        octopus_bdq::set_libtorch_threads(1);
+        tracing::info!("one libtorch thread, beside EnergyPlus (set OMP_NUM_THREADS to choose)");
+    }
     while done < episodes {
         let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();

@@ -10,3 +10,9 @@ pub mod policy;
 pub use bdq::{Actor, Agent, Exploration, Hyperparameters, LearnStats, Network, Transition};
 pub use checkpoint::{CheckpointError, CheckpointState};
 pub use policy::{AgentPolicy, EpisodeStats};
+
+/// Sets libtorch's intra-op thread count for this process (what
+/// `OMP_NUM_THREADS` sets at start), so that callers need no tch of their own.
+pub fn set_libtorch_threads(threads: i32) {
+    tch::set_num_threads(threads);
+}
