@@ -20,7 +20,8 @@ pub struct EpisodeStats {
     pub steps: u64,
     pub total_reward: f64,
     pub learn_steps: u64,
-    /// The learner's own time: its updates and the storing of transitions.
+    /// The learner's own time: its updates (in turn, with the storing of
+    /// each transition).
     pub learner_time: Duration,
     /// The time the episode stood still for the learner: all of
     /// `learner_time` when they take turns, what the actor waited for it
@@ -199,8 +200,9 @@ impl AgentPolicy {
             Learner::InTurn => {
                 let started = Instant::now();
                 let learnt = self.agent.as_mut().expect("the agent is here in turn").observe(transition);
-                self.count_learnt(learnt, started.elapsed());
-                self.stats.learner_wait += started.elapsed();
+                let took = started.elapsed();
+                self.count_learnt(learnt, took);
+                self.stats.learner_wait += took;
             }
             Learner::Beside(beside) => {
                 beside.collected.push(transition);
@@ -228,7 +230,8 @@ impl AgentPolicy {
         let Learner::Beside(beside) = &mut self.learner else { return };
         let waiting = Instant::now();
         let finished = beside.learning.take().map(|learning| {
-            let (agent, learnt) = learning.join().expect("the learner thread does not panic");
+            // A panic in the learner (a libtorch error) surfaces here as its own.
+            let (agent, learnt) = learning.join().unwrap_or_else(|panic| std::panic::resume_unwind(panic));
             self.agent = Some(agent);
             learnt
         });
