@@ -58,6 +58,12 @@ if len(rows) > 1:
           f"{sum(float(r['learner_s']) for r in rows[1:]) / len(later):.2f} s, EnergyPlus and the rest "
           f"{sum(float(r['energyplus_s']) for r in rows[1:]) / len(later):.2f} s); at that pace 1000 January "
           f"episodes take {1000 * steady / 60:.0f} min")
+if len(rows) >= 8:
+    # The buffer grows over a run and sampling from it costs a little more.
+    last = rows[-(len(rows) // 4):]
+    pace = sum(float(r["wall_s"]) + setup for r in last) / len(last)
+    print(f"  the last {len(last)} episodes: {pace:.2f} s each (learner "
+          f"{sum(float(r['learner_s']) for r in last) / len(last):.2f} s); at that pace 1000 take {1000 * pace / 60:.0f} min")
 before = {l.split()[0]: l.split()[1:] for l in open(sys.argv[2])}
 for line in open(sys.argv[3]):
     cpu, busy, total = line.split()
