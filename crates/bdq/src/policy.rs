@@ -222,10 +222,11 @@ impl AgentPolicy {
         self.stats.learner_time += time;
     }
 
-    /// Beside EnergyPlus: waits for the learner, catches the actor up with
-    /// it, hands it the collected day and, when `in_background`, lets it
-    /// learn from it on its thread; otherwise learns here and catches up
-    /// again (the end of an episode, after which the agent stays here).
+    /// Beside EnergyPlus: waits for the learner, hands it the collected day
+    /// and, when `in_background`, catches the actor up with it and lets it
+    /// learn from the day on its thread; otherwise learns here and then
+    /// catches the actor up (the end of an episode, after which the agent
+    /// stays here).
     fn sync(&mut self, in_background: bool) {
         let Learner::Beside(beside) = &mut self.learner else { return };
         let waiting = Instant::now();
@@ -239,8 +240,8 @@ impl AgentPolicy {
         for transition in beside.collected.drain(..) {
             agent.store(transition);
         }
-        beside.actor.catch_up(&agent);
         let here = if in_background {
+            beside.actor.catch_up(&agent);
             beside.learning = Some(
                 std::thread::Builder::new()
                     .name("octopus-learner".into())
