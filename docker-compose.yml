@@ -80,6 +80,9 @@ services:
   settings-own-setpoint-trunk:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-own-setpoint-trunk.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-own-setpoint-trunk", "--quiet"]
+  settings-window-unlocked:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-window-unlocked.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-window-unlocked", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

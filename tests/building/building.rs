@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
 use octopus::{simulate, Outcome, Simulation};
-use octopus_building::{Policy, Sensor};
+use octopus_building::{Actuator, Policy, Sensor};
 use octopus_building_tests::repo_root;
 
 fn office() -> PathBuf {
@@ -93,6 +93,27 @@ async fn an_open_window_in_winter_lowers_co2_and_raises_heating_energy() {
     assert!(co2_open < co2_closed, "CO2 {co2_open} ppm open vs {co2_closed} ppm closed");
     let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
     assert!(heat(&open) > heat(&closed), "heating {} J open vs {} J closed", heat(&open), heat(&closed));
+}
+
+#[tokio::test]
+async fn a_held_window_stays_open_under_the_rule_based_controller_which_keeps_the_rest() {
+    let scratch = tempfile::tempdir().unwrap();
+    let plain = run(&office(), WINTER, ControllerEntry::RuleBased, &scratch.path().join("plain")).await;
+    let holding = ControllerEntry::Holding {
+        values: BTreeMap::from([("window_opening".to_string(), 0.25)]),
+        controller: Box::new(ControllerEntry::RuleBased),
+    };
+    let held = run(&office(), WINTER, holding, &scratch.path().join("held")).await;
+    let actuators = &held.controller.setup().roles.actuators;
+    let at = |role| actuators.iter().position(|a| a.role == role).expect("the office has it");
+    let (window, heating) = (at(Actuator::WindowOpening), at(Actuator::HeatingSetpoint));
+    for (plain, held) in plain.controller.records().iter().zip(held.controller.records()) {
+        assert_eq!(held.applied[window], 0.25, "at {}", held.clock);
+        assert_eq!(plain.applied[window], 0.0, "at {}", plain.clock);
+        assert_eq!(held.applied[heating], plain.applied[heating], "at {}", held.clock);
+    }
+    let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
+    assert!(heat(&held) > heat(&plain), "heating {} J held open vs {} J closed", heat(&held), heat(&plain));
 }
 
 /// The office with EnergyPlus reporting the visible light its lights give off.

@@ -403,3 +403,26 @@ async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hou
     assert_eq!(outside.len(), 96 - 40);
     assert!(outside.iter().all(|&d| d == 0.0), "{outside:?}");
 }
+
+#[tokio::test]
+async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_january() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut locked = request(Kind::Bdq, 1, &out, false);
+    locked.config.training.window_lockout_c = Some(15.0);
+    train::train(locked).await.expect("training runs");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!(state.window_lockout_c, Some(15.0), "the checkpoint records the rule");
+
+    // Chicago's 10 January stays far below 15 °C: the lockout holds all day.
+    let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
+    let window = outcome.controller.setup().roles.actuator_index(octopus_building::Actuator::WindowOpening).unwrap();
+    let openings: Vec<f64> = outcome.controller.records().iter().map(|r| r.applied[window]).collect();
+    assert_eq!(openings.len(), 96);
+    assert!(openings.iter().all(|&w| w == 0.0), "{openings:?}");
+
+    let mut resumed = request(Kind::Bdq, 2, &out, true);
+    resumed.config.training.window_lockout_c = None;
+    let error = format!("{:#}", train::train(resumed).await.unwrap_err());
+    assert!(error.contains("window_lockout_c = Some(15.0)"), "{error}");
+}

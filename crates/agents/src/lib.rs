@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{ActionConfig, HourlyTemperature, Policy};
+use octopus_building::{ActionConfig, HourlyTemperature, Policy, WindowLockout};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -99,11 +99,18 @@ impl Kind {
 }
 
 /// The action space of `branches` with `levels` per branch (hvac, lighting,
-/// blind, window), over the paper's ranges.
-pub fn action_config(branches: &[String], levels: [usize; 4]) -> Result<ActionConfig> {
+/// blind, window), over the paper's ranges but the window's, which runs
+/// over `window_range`.
+pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64; 2]) -> Result<ActionConfig> {
     let names = ["hvac", "lighting", "blind", "window"];
     ensure!(levels.iter().all(|&n| n >= 2), "[training] levels must be at least 2 per branch, not {levels:?}");
+    let [low, high] = window_range;
+    ensure!(
+        (0.0..high).contains(&low) && high <= 1.0,
+        "[training] window_range must be two opening fractions with 0 <= low < high <= 1, not {window_range:?}"
+    );
     let mut config = ActionConfig { branches: [false; 4], ..ActionConfig::default() };
+    (config.window.low, config.window.high) = (low, high);
     let [hvac, lighting, blind, window] = levels;
     config.hvac.count = hvac;
     config.lighting.count = lighting;
@@ -125,8 +132,9 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         checkpoint::load(dir).with_context(|| format!("cannot load the agent in {}", dir.display()))?;
     let items = state_items(&state.state_items)
         .with_context(|| format!("the agent in {} names a state item this version does not know", dir.display()))?;
-    let (encoder, space) = shapes(&model.roles, action_config(&state.branches, state.levels)?, &items, state.history)
-        .with_context(|| format!("the agent in {} does not fit {}", dir.display(), model.name))?;
+    let (encoder, space) =
+        shapes(&model.roles, action_config(&state.branches, state.levels, state.window_range)?, &items, state.history)
+            .with_context(|| format!("the agent in {} does not fit {}", dir.display(), model.name))?;
     let names: Vec<&str> = encoder.items().iter().map(|item| item.name()).collect();
     ensure!(
         names == state.state_items && encoder.len() == state.state_size && space.sizes() == state.branch_sizes,
@@ -144,5 +152,29 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
     );
     let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
     policy.set_lights_scheduled_shutoff(state.lights_scheduled_shutoff);
+    policy.set_window_lockout(state.window_lockout_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c }));
     Ok((policy, state.kind))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_window_levels_spread_over_its_range() {
+        let config = action_config(&["window".into()], [33, 9, 9, 5], [0.0, 0.25]).unwrap();
+        let openings: Vec<f64> = (0..5).map(|i| config.window.value(i)).collect();
+        assert_eq!(openings, [0.0, 0.0625, 0.125, 0.1875, 0.25]);
+        assert_eq!(config.window.nearest(1.0), 4, "an opening past the range is its highest level");
+        let paper = action_config(&["window".into()], [33, 9, 9, 5], [0.0, 1.0]).unwrap();
+        assert_eq!(paper.window.value(4), 1.0);
+    }
+
+    #[test]
+    fn a_window_range_outside_zero_to_one_or_empty_is_refused() {
+        for range in [[0.3, 0.2], [0.5, 0.5], [-0.1, 0.5], [0.0, 1.5], [f64::NAN, 0.5]] {
+            let error = action_config(&["window".into()], [33, 9, 9, 5], range).unwrap_err().to_string();
+            assert!(error.contains("window_range"), "{range:?}: {error}");
+        }
+    }
 }

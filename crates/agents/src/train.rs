@@ -12,7 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
-use octopus_building::{BuildingController, Policy, Summary};
+use octopus_building::{BuildingController, Policy, Summary, WindowLockout};
 
 use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
@@ -89,8 +89,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let csv_path = out.join("episodes.csv");
     let branches = kind.branches(&training);
     let items = state_items(&training.state)?;
-    let (encoder, space) = shapes(&model.roles, action_config(&branches, training.levels)?, &items, training.history)
-        .with_context(|| format!("[training] state does not fit {}", model.name))?;
+    let (encoder, space) = shapes(
+        &model.roles,
+        action_config(&branches, training.levels, training.window_range)?,
+        &items,
+        training.history,
+    )
+    .with_context(|| format!("[training] state does not fit {}", model.name))?;
     let state_names: Vec<String> = encoder.items().iter().map(|item| item.name().to_owned()).collect();
     let variation = training.weather_variation.variation()?;
     ensure!(
@@ -116,18 +121,28 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             state.state_items == state_names
                 && state.history == training.history
                 && state.branches == branches
-                && state.levels == training.levels,
-            "the checkpoint in {} has state [{}] with history {}, branches {:?} and levels {:?}; the configuration \
-             asks for [{}] with history {}, branches {:?} and levels {:?}",
+                && state.levels == training.levels
+                && state.window_range == training.window_range,
+            "the checkpoint in {} has state [{}] with history {}, branches {:?}, levels {:?} and window range {:?}; \
+             the configuration asks for [{}] with history {}, branches {:?}, levels {:?} and window range {:?}",
             out.display(),
             state.state_items.join(", "),
             state.history,
             state.branches,
             state.levels,
+            state.window_range,
             state_names.join(", "),
             training.history,
             branches,
-            training.levels
+            training.levels,
+            training.window_range
+        );
+        ensure!(
+            state.window_lockout_c == training.window_lockout_c,
+            "the checkpoint in {} was trained with window_lockout_c = {:?}; the configuration asks for {:?}",
+            out.display(),
+            state.window_lockout_c,
+            training.window_lockout_c
         );
         ensure!(
             state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
@@ -156,14 +171,21 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
     eprintln!(
-        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions){}",
+        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions), window opening {}–{}{}",
         state_names.join(", "),
         training.history + 1,
         encoder.len(),
         space.sizes(),
         space.joint_size(),
+        training.window_range[0],
+        training.window_range[1],
         if training.lights_scheduled_shutoff { ", lights off outside office hours" } else { "" }
     );
+    if let Some(limit) = training.window_lockout_c {
+        eprintln!(
+            "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not cooler"
+        );
+    }
 
     let bars = MultiProgress::new();
     if !progress {
@@ -176,6 +198,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
+    policy.set_window_lockout(training.window_lockout_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c }));
     policy.set_learner_beside(training.learner_sync_steps);
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
         // libtorch's default of one thread per core has its second thread
@@ -286,9 +309,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 kind,
                 branches: &branches,
                 levels: training.levels,
+                window_range: training.window_range,
                 history: training.history,
                 state_items: &state_names,
                 lights_scheduled_shutoff: training.lights_scheduled_shutoff,
+                window_lockout_c: training.window_lockout_c,
                 warm_started_from: warm_started_from.as_deref(),
             };
             save_checkpoint(&checkpoint_dir, policy.agent_mut(), &layout, done, training.save_replay)?;
@@ -341,6 +366,14 @@ fn warm_start(
         branches,
         agent.branch_sizes
     );
+    ensure!(
+        !source.branches[..shared_branches].iter().any(|b| b == "window")
+            || source.window_range == training.window_range,
+        "[training] warm_start: the agent in {} opens the window over {:?}; this run over {:?}",
+        from.display(),
+        source.window_range,
+        training.window_range
+    );
     let untouched = checkpoint::warm_start(agent, from)
         .with_context(|| format!("[training] warm_start: cannot copy the weights in {}", from.display()))?;
     let provenance = format!("{} of {} episodes in {}", source.kind, source.episodes, from.display());
@@ -367,14 +400,26 @@ struct Layout<'a> {
     kind: Kind,
     branches: &'a [String],
     levels: [usize; 4],
+    window_range: [f64; 2],
     history: usize,
     state_items: &'a [String],
     lights_scheduled_shutoff: bool,
+    window_lockout_c: Option<f64>,
     warm_started_from: Option<&'a str>,
 }
 
 fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes: u64, with_replay: bool) -> Result<()> {
-    let Layout { kind, branches, levels, history, state_items, lights_scheduled_shutoff, warm_started_from } = *layout;
+    let Layout {
+        kind,
+        branches,
+        levels,
+        window_range,
+        history,
+        state_items,
+        lights_scheduled_shutoff,
+        window_lockout_c,
+        warm_started_from,
+    } = *layout;
     let state = CheckpointState {
         kind: kind.name().into(),
         hyperparameters: agent.hp.clone(),
@@ -383,9 +428,11 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         branch_sizes: agent.branch_sizes.iter().map(|&n| n as usize).collect(),
         branches: branches.to_vec(),
         levels,
+        window_range,
         history,
         state_items: state_items.to_vec(),
         lights_scheduled_shutoff,
+        window_lockout_c,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,

@@ -28,6 +28,11 @@ pub struct CheckpointState {
     /// chosen hold the paper's.
     #[serde(default = "paper_levels")]
     pub levels: [usize; 4],
+    /// The window branch's lowest and highest opening fraction (`[training]
+    /// window_range`); checkpoints written before it could be chosen span
+    /// the paper's 0–1.
+    #[serde(default = "paper_window_range")]
+    pub window_range: [f64; 2],
     pub history: usize,
     /// The state items, by name, in order; checkpoints written before the
     /// state could be chosen hold the paper's fifteen.
@@ -38,6 +43,12 @@ pub struct CheckpointState {
     /// same rule.
     #[serde(default)]
     pub lights_scheduled_shutoff: bool,
+    /// The outdoor temperature below which the window stayed closed, as it
+    /// did whenever the outdoor air was not cooler than the room
+    /// (`[training] window_lockout_c`); greedy runs apply the same rule.
+    /// None: the agent's window choices always stood.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_lockout_c: Option<f64>,
     pub env_steps: u64,
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
@@ -54,6 +65,12 @@ pub struct CheckpointState {
     /// warm_start_frozen`), by name; reloaded agents keep them fixed too.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub frozen: Vec<String>,
+}
+
+/// The paper's window openings: closed to fully open.
+pub fn paper_window_range() -> [f64; 2] {
+    let window = octopus_building::ActionConfig::default().window;
+    [window.low, window.high]
 }
 
 /// The paper's 66 setpoints and 33 levels of each other branch.
@@ -283,9 +300,11 @@ mod tests {
             branch_sizes: vec![5, 4],
             branches: vec!["hvac".into(), "lighting".into()],
             levels: paper_levels(),
+            window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
             lights_scheduled_shutoff: true,
+            window_lockout_c: None,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 2,
@@ -347,9 +366,11 @@ mod tests {
             branch_sizes: vec![5],
             branches: vec!["hvac".into()],
             levels: paper_levels(),
+            window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into()],
             lights_scheduled_shutoff: true,
+            window_lockout_c: None,
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
             episodes: 1,
@@ -390,9 +411,11 @@ mod tests {
             branch_sizes: vec![5, 4],
             branches: vec!["hvac".into(), "lighting".into()],
             levels: paper_levels(),
+            window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into()],
             lights_scheduled_shutoff: false,
+            window_lockout_c: None,
             env_steps: 0,
             learn_steps: 0,
             episodes,

@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased,
-    StateEncoder, StateError, StateItem,
+    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased, Sensor,
+    StateEncoder, StateError, StateItem, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -91,6 +91,9 @@ pub struct AgentPolicy {
     /// Lights off outside the baseline's office hours, whatever the agent
     /// chose (an energy code's automatic shutoff).
     lights_scheduled_shutoff: bool,
+    /// The window closed whatever the agent chose while the lockout forbids
+    /// opening it.
+    window_lockout: Option<WindowLockout>,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -132,6 +135,7 @@ impl AgentPolicy {
             pending: VecDeque::new(),
             baseline: RuleBased::default(),
             lights_scheduled_shutoff: false,
+            window_lockout: None,
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -147,6 +151,12 @@ impl AgentPolicy {
     /// chooses; the agent's lighting branch then acts within them.
     pub fn set_lights_scheduled_shutoff(&mut self, on: bool) {
         self.lights_scheduled_shutoff = on;
+    }
+
+    /// Keeps the window closed whatever the agent chooses while `lockout`
+    /// forbids opening it; the window branch then acts when it allows.
+    pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
+        self.window_lockout = lockout;
     }
 
     pub fn set_training(&mut self, training: bool, seed: u64) {
@@ -316,6 +326,14 @@ impl Policy for AgentPolicy {
         // preference there.
         if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
             actuation.dimming = Some(0.0);
+        }
+        // Likewise the window branch's choice stays in the transition.
+        if let Some(lockout) = self.window_lockout {
+            let observation = &context.observation;
+            if !lockout.allows(observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature))
+            {
+                actuation.window_opening = Some(0.0);
+            }
         }
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {

@@ -23,6 +23,8 @@ pub mod roles;
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
-pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback};
+pub use policy::{
+    Context, FixedPolicy, Holding, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
+};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};

@@ -210,6 +210,50 @@ impl Policy for FixedPolicy {
     }
 }
 
+/// The lockout of a mixed-mode building's natural ventilation: the window
+/// may open only while the outdoor air is at least `min_outdoor_c` and
+/// cooler than the room, when opening it can only cool what would otherwise
+/// be cooled mechanically. Below that limit an opening adds heating load
+/// (and draughts); above the room's temperature it adds cooling load.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindowLockout {
+    pub min_outdoor_c: f64,
+}
+
+impl WindowLockout {
+    /// Whether the window may open; a missing reading keeps it closed.
+    pub fn allows(&self, outdoor_c: Option<f64>, indoor_c: Option<f64>) -> bool {
+        match (outdoor_c, indoor_c) {
+            (Some(outdoor), Some(indoor)) => outdoor >= self.min_outdoor_c && outdoor < indoor,
+            _ => false,
+        }
+    }
+}
+
+/// Another policy with some actuators held at fixed values, whatever it
+/// chooses: what one subsystem costs or saves under a trained agent, without
+/// training it again.
+pub struct Holding<P> {
+    pub inner: P,
+    pub held: Actuation,
+}
+
+impl<P: Policy> Policy for Holding<P> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        let mut actuation = self.inner.act(context)?;
+        for role in Actuator::ALL {
+            if let Some(value) = self.held.get(role) {
+                actuation.set(role, value);
+            }
+        }
+        Ok(actuation)
+    }
+
+    fn end_of_episode(&mut self) {
+        self.inner.end_of_episode()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -251,6 +295,35 @@ mod tests {
                 (actuation.dimming, actuation.slat_angle, actuation.window_opening),
                 (Some(lights), Some(180.0), Some(0.0))
             );
+        }
+    }
+
+    #[test]
+    fn holding_overrides_the_held_actuators_and_passes_the_rest() {
+        let roles = RoleMap::default();
+        let clock = NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(12, 0, 0).unwrap();
+        let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
+        let inner = RuleBased::default().act(&context).unwrap();
+        let held = Actuation { window_opening: Some(0.25), slat_angle: Some(90.0), ..Actuation::default() };
+        let actuation = Holding { inner: RuleBased::default(), held }.act(&context).unwrap();
+        assert_eq!(actuation, Actuation { window_opening: Some(0.25), slat_angle: Some(90.0), ..inner });
+        assert_ne!(inner.window_opening, Some(0.25));
+    }
+
+    #[test]
+    fn the_window_lockout_opens_only_to_cooler_outdoor_air_above_its_limit() {
+        let lockout = WindowLockout { min_outdoor_c: 15.0 };
+        let cases = [
+            ((Some(18.0), Some(24.0)), true),
+            ((Some(15.0), Some(24.0)), true),
+            ((Some(14.9), Some(24.0)), false),
+            ((Some(24.0), Some(24.0)), false),
+            ((Some(30.0), Some(24.0)), false),
+            ((None, Some(24.0)), false),
+            ((Some(18.0), None), false),
+        ];
+        for ((outdoor, indoor), allowed) in cases {
+            assert_eq!(lockout.allows(outdoor, indoor), allowed, "{outdoor:?} outside, {indoor:?} inside");
         }
     }
 

@@ -213,12 +213,33 @@ pub enum ControllerEntry {
     Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
     /// A trained agent (BDQ or DDQN-HVAC), acting greedily.
     Agent { checkpoint: PathBuf },
+    /// Another controller with some actuators held at fixed values, by
+    /// role, whatever it chooses (`--set` beside `--controller`).
+    Holding { values: BTreeMap<String, f64>, controller: Box<ControllerEntry> },
 }
 
 impl ControllerEntry {
     /// The rule-based setback with its defaults.
     pub fn rule_based_setback() -> ControllerEntry {
         ControllerEntry::RuleBasedSetback { occupied_f: None, unoccupied_f: None, hvac_hours: None }
+    }
+
+    /// The trained agent's checkpoint folder, if an agent chooses.
+    fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
+        match self {
+            ControllerEntry::Agent { checkpoint } => Some(checkpoint),
+            ControllerEntry::Holding { controller, .. } => controller.checkpoint_mut(),
+            _ => None,
+        }
+    }
+
+    /// Whether a trained agent chooses (some of) the actions.
+    pub fn is_an_agent(&self) -> bool {
+        match self {
+            ControllerEntry::Agent { .. } => true,
+            ControllerEntry::Holding { controller, .. } => controller.is_an_agent(),
+            _ => false,
+        }
     }
 }
 
@@ -301,7 +322,11 @@ pub fn load_config(path: &Path) -> Result<ConfigFile> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
     let mut config: ConfigFile = toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
-    for path in [&mut config.model, &mut config.energyplus.path, &mut config.training.warm_start].into_iter().flatten()
+    let checkpoint = config.controller.as_mut().and_then(ControllerEntry::checkpoint_mut);
+    for path in [&mut config.model, &mut config.energyplus.path, &mut config.training.warm_start]
+        .into_iter()
+        .flatten()
+        .chain(checkpoint)
     {
         *path = base.join(&*path);
     }
@@ -355,11 +380,23 @@ pub struct TrainingEntry {
     /// spread evenly over the paper's range (15–31.25 °C, dimming 0–1,
     /// 1–180°, opening 0–1). The paper's are 66, 33, 33, 33.
     pub levels: [usize; 4],
+    /// The window branch's levels run from the first opening fraction to the
+    /// second (the paper's 0–1). In this office an opening past a quarter
+    /// costs HVAC energy in every month measured (Merced's July: −10 % at a
+    /// quarter, +3 % at a half, +48 % fully open), so `[0.0, 0.25]` keeps the
+    /// levels, and their exploration, where opening can pay.
+    pub window_range: [f64; 2],
     /// Lights off outside office hours whatever the agent asks, as the
     /// automatic shutoff that energy codes require of offices (ASHRAE 90.1
     /// §9.4.1.1) and the rule-based baseline does; the agent dims within
     /// office hours. Off by default: the paper's agent learns the shutoff.
     pub lights_scheduled_shutoff: bool,
+    /// The window closed whatever the agent asks while the outdoor air is
+    /// below this many °C or not cooler than the room: the lockout that
+    /// mixed-mode buildings put on natural ventilation, since an opening then
+    /// only adds heating or cooling load. The agent opens the window when the
+    /// lockout allows. None (the default, and the paper's): every choice stands.
+    pub window_lockout_c: Option<f64>,
     /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
@@ -455,7 +492,9 @@ impl Default for TrainingEntry {
             history: 1,
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
             levels: octopus_building::ActionConfig::default().levels(),
+            window_range: [0.0, 1.0],
             lights_scheduled_shutoff: false,
+            window_lockout_c: None,
             keep_episode_output: false,
             learner_sync_steps: 96,
             warm_start: None,
@@ -651,5 +690,22 @@ mod tests {
         assert!(toml::from_str::<ConfigFile>("[controller]\nkind = \"magic\"\n").is_err());
         let error = fixed_actuation(&BTreeMap::from([("dimmer".to_string(), 1.0)])).unwrap_err().to_string();
         assert!(error.contains("unknown actuator \"dimmer\""), "{error}");
+    }
+
+    #[test]
+    fn a_held_agent_s_checkpoint_is_relative_to_the_configuration_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.toml");
+        std::fs::write(
+            &path,
+            "[controller]\nkind = \"holding\"\nvalues = { window_opening = 0.0 }\n\
+             controller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
+        )
+        .unwrap();
+        let config = load_config(&path).unwrap();
+        let Some(ControllerEntry::Holding { values, controller }) = &config.controller else { panic!() };
+        assert_eq!(values, &BTreeMap::from([("window_opening".to_string(), 0.0)]));
+        assert_eq!(**controller, ControllerEntry::Agent { checkpoint: dir.path().join("agents/bdq") });
+        assert!(config.controller.as_ref().unwrap().is_an_agent());
     }
 }

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Error};
 
 use crate::cli::{Command, Common};
-use crate::config::{load_config, ControllerEntry};
+use crate::config::load_config;
 
 /// The binary with the agent commands, built beside `octopus`.
 pub const AGENTS_BINARY: &str = "octopus-agents";
@@ -35,7 +35,8 @@ fn controller_is_an_agent(common: &Common) -> bool {
             .config
             .as_deref()
             .and_then(|path| load_config(path).ok())
-            .is_some_and(|config| matches!(config.controller, Some(ControllerEntry::Agent { .. }))),
+            .and_then(|config| config.controller)
+            .is_some_and(|controller| controller.is_an_agent()),
         None => false,
     }
 }

@@ -55,6 +55,14 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         },
         _ => config.controller.clone().unwrap_or(ControllerEntry::RuleBased),
     };
+    // --set beside another controller holds those actuators under it.
+    let controller = match controller {
+        ControllerEntry::Fixed { .. } => controller,
+        other if !common.set.is_empty() => {
+            ControllerEntry::Holding { values: parse_set(&common.set)?, controller: Box::new(other) }
+        }
+        other => other,
+    };
     Ok(Resolved { config, model, controller })
 }
 

@@ -2,13 +2,14 @@
 //! controllable copy, the weather (varied or not), the run period, the
 //! controller, and EnergyPlus spawned on them.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
 use anyhow::{bail, Context, Result};
 use octopus_building::{
-    BuildingController, BuildingSetup, FixedPolicy, HourlyTemperature, InWireOrder, OfficeHours, Policy, RuleBased,
-    RuleBasedSetback,
+    BuildingController, BuildingSetup, FixedPolicy, Holding, HourlyTemperature, InWireOrder, OfficeHours, Policy,
+    RuleBased, RuleBasedSetback,
 };
 use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
@@ -164,11 +165,11 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
     }
 }
 
-/// A fixed controller's values are also the warm-up values: EnergyPlus
+/// A fixed controller's values (and held ones) are also the warm-up values: EnergyPlus
 /// settles the building before the first exchange, and a what-if run should
 /// settle at the values it asks about.
 fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
-    if let ControllerEntry::Fixed { values } = controller {
+    if let ControllerEntry::Fixed { values } | ControllerEntry::Holding { values, .. } = controller {
         let actuation = fixed_actuation(values)?;
         for wire in &mut model.roles.actuators {
             if let Some(value) = actuation.get(wire.role) {
@@ -201,14 +202,18 @@ pub(crate) fn policy(
             (Box::new(setback), "setback".into())
         }
         ControllerEntry::Fixed { values } => {
-            let label = values.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(",");
-            (Box::new(FixedPolicy(fixed_actuation(values)?)), format!("fixed ({label})"))
+            (Box::new(FixedPolicy(fixed_actuation(values)?)), format!("fixed ({})", values_label(values)))
         }
         ControllerEntry::Setback { occupied, unoccupied, occupied_hours: [start, end] } => {
             let setback =
                 Setback { occupied: occupied.clone(), unoccupied: unoccupied.clone(), occupied_hours: (*start, *end) };
             let layout = model.session_spec().layout();
             (Box::new(InWireOrder::new(setback, &model.roles, &layout)?), "setback".into())
+        }
+        ControllerEntry::Holding { values, controller } => {
+            let (inner, label) = policy(controller, model, forecast)?;
+            let held = fixed_actuation(values)?;
+            (Box::new(Holding { inner, held }), format!("{label}, holding {}", values_label(values)))
         }
         ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
             Some(load) => load(checkpoint, model, forecast)?,
@@ -218,6 +223,11 @@ pub(crate) fn policy(
             ),
         },
     })
+}
+
+/// `role=value,role=value`, for a controller's label.
+fn values_label(values: &BTreeMap<String, f64>) -> String {
+    values.iter().map(|(role, value)| format!("{role}={value}")).collect::<Vec<_>>().join(",")
 }
 
 /// Loads a trained agent's checkpoint as a greedy policy for `model`, with
