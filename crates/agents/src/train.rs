@@ -85,6 +85,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(&config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
+    ensure!(
+        training.window_lockout_c.is_none_or(f64::is_finite),
+        "[training] window_lockout_c must be a temperature in °C, not {:?}",
+        training.window_lockout_c
+    );
     let checkpoint_dir = out.join("checkpoint");
     let csv_path = out.join("episodes.csv");
     let branches = kind.branches(&training);
