@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Actuator, Context, HourlyTemperature, Policy, RoleMap, RuleBased, Sensor,
-    StateEncoder, StateError, StateItem, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, Context, HourlyTemperature, Policy, RoleMap, RuleBased, Sensor, StateEncoder,
+    StateError, StateItem, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -315,12 +315,7 @@ impl Policy for AgentPolicy {
             (Learner::InTurn, false) => agent.expect("the agent is here in turn").greedy(&state),
         };
         let mut actuation = self.baseline.act(context)?;
-        let chosen = self.space.actuation(&indices);
-        for role in Actuator::ALL {
-            if let Some(value) = chosen.get(role) {
-                actuation.set(role, value);
-            }
-        }
+        actuation.overlay(&self.space.actuation(&indices));
         // The transition keeps the lighting branch's own choice: outside
         // office hours it changes nothing, so that branch learns no
         // preference there.

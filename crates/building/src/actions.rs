@@ -35,6 +35,15 @@ impl Actuation {
         };
         *slot = Some(value);
     }
+
+    /// Sets every actuator `other` sets, keeping the rest.
+    pub fn overlay(&mut self, other: &Actuation) {
+        for role in Actuator::ALL {
+            if let Some(value) = other.get(role) {
+                self.set(role, value);
+            }
+        }
+    }
 }
 
 /// One branch of the agent's action space.

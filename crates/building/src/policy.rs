@@ -241,11 +241,7 @@ pub struct Holding<P> {
 impl<P: Policy> Policy for Holding<P> {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let mut actuation = self.inner.act(context)?;
-        for role in Actuator::ALL {
-            if let Some(value) = self.held.get(role) {
-                actuation.set(role, value);
-            }
-        }
+        actuation.overlay(&self.held);
         Ok(actuation)
     }
 
