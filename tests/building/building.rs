@@ -116,6 +116,43 @@ async fn a_held_window_stays_open_under_the_rule_based_controller_which_keeps_th
     assert!(heat(&held) > heat(&plain), "heating {} J held open vs {} J closed", heat(&held), heat(&plain));
 }
 
+#[tokio::test]
+async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_room_above_its_heating_setpoint() {
+    let scratch = tempfile::tempdir().unwrap();
+    // The setback's nights have a low heating setpoint, its days 72 °F;
+    // Chicago's 17 July is cool in the morning and hot in the afternoon.
+    let controller = ControllerEntry::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: Some(1.0),
+        controller: Box::new(ControllerEntry::Holding {
+            values: BTreeMap::from([("window_opening".to_string(), 0.125)]),
+            controller: Box::new(ControllerEntry::rule_based_setback()),
+        }),
+    };
+    let outcome = run(&office(), "7/17-7/17", controller, &scratch.path().join("locked")).await;
+    let roles = &outcome.controller.setup().roles;
+    let window = roles.actuator_index(Actuator::WindowOpening).unwrap();
+    let heating = roles.actuator_index(Actuator::HeatingSetpoint).unwrap();
+    let (outdoor, indoor) = (
+        roles.sensor_index(Sensor::OutdoorTemperature).unwrap(),
+        roles.sensor_index(Sensor::IndoorTemperature).unwrap(),
+    );
+    let lockout = octopus_building::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0) };
+    let (mut open, mut closed) = (0, 0);
+    // Each decision sees the step before it.
+    for pair in outcome.controller.records().windows(2) {
+        let (seen, step) = (&pair[0].outputs, &pair[1]);
+        let allowed = lockout.allows(Some(seen[outdoor]), Some(seen[indoor]), Some(step.applied[heating]));
+        assert_eq!(step.applied[window], if allowed { 0.125 } else { 0.0 }, "at {}", step.clock);
+        if allowed {
+            open += 1
+        } else {
+            closed += 1
+        }
+    }
+    assert!(open > 0 && closed > 0, "{open} steps open, {closed} closed: the day should have both");
+}
+
 /// The office with EnergyPlus reporting the visible light its lights give off.
 fn office_reporting_light(dir: &Path) -> PathBuf {
     let root = repo_root().join("energyplus_models/octopus_office");

@@ -426,3 +426,56 @@ async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_
     let error = format!("{:#}", train::train(resumed).await.unwrap_err());
     assert!(error.contains("window_lockout_c = Some(15.0)"), "{error}");
 }
+
+#[tokio::test]
+async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_daylight_leaves_to_520_lux() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut floored = request(Kind::Bdq, 1, &out, false);
+    floored.config.training.window_lockout_c = Some(15.0);
+    floored.config.training.window_lockout_heating_margin_k = Some(1.0);
+    floored.config.training.daylight_floor_lux = Some(520.0);
+    train::train(floored).await.expect("training runs");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!((state.window_lockout_heating_margin_k, state.daylight_floor_lux), (Some(1.0), Some(520.0)));
+
+    // Each decision sees the daylight of the step before it.
+    let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
+    let roles = &outcome.controller.setup().roles;
+    let dimming = roles.actuator_index(octopus_building::Actuator::Dimming).unwrap();
+    let daylight = roles.sensor_index(octopus_building::Sensor::DaylightIlluminance).unwrap();
+    let floor = octopus_building::DaylightDimming { target_lux: 520.0, design_lux: 500.0 };
+    let records = outcome.controller.records();
+    let mut office_steps = 0;
+    for pair in records.windows(2) {
+        if octopus_building::OfficeHours::default().contains(pair[0].clock) {
+            office_steps += 1;
+            let level = floor.level(Some(pair[0].outputs[daylight]));
+            assert!(
+                pair[1].applied[dimming] >= level - 1e-9,
+                "at {}: {} below {level}",
+                pair[1].clock,
+                pair[1].applied[dimming]
+            );
+        }
+    }
+    assert_eq!(office_steps, 40, "10 January 2017 was a Tuesday: 8:00-18:00");
+
+    let mut resumed = request(Kind::Bdq, 2, &out, true);
+    resumed.config.training.window_lockout_c = Some(15.0);
+    resumed.config.training.window_lockout_heating_margin_k = Some(1.0);
+    resumed.config.training.daylight_floor_lux = None;
+    let error = format!("{:#}", train::train(resumed).await.unwrap_err());
+    assert!(error.contains("daylight_floor_lux = Some(520.0)"), "{error}");
+}
+
+#[tokio::test]
+async fn a_lockout_margin_without_a_lockout_is_refused_before_anything_is_written() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut request = request(Kind::Bdq, 1, &out, false);
+    request.config.training.window_lockout_heating_margin_k = Some(1.0);
+    let error = format!("{:#}", train::train(request).await.unwrap_err());
+    assert!(error.contains("set window_lockout_c too"), "{error}");
+    assert!(!out.exists());
+}

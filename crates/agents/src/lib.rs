@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{ActionConfig, HourlyTemperature, Policy, WindowLockout};
+use octopus_building::{ActionConfig, DaylightDimming, HourlyTemperature, Policy, WindowLockout};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -126,6 +126,17 @@ pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64
     Ok(config)
 }
 
+/// The window lockout a training or checkpoint names.
+pub fn window_lockout(min_outdoor_c: Option<f64>, heating_margin_k: Option<f64>) -> Option<WindowLockout> {
+    min_outdoor_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c, heating_margin_k })
+}
+
+/// The lights' daylight-responsive floor a training or checkpoint names,
+/// for a model whose lights add `design_lux` at the desk.
+pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<DaylightDimming> {
+    target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
+}
+
 /// The greedy policy of a saved agent, for `run --controller agent` and `eval`.
 pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
     let (agent, state) =
@@ -152,7 +163,8 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
     );
     let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
     policy.set_lights_scheduled_shutoff(state.lights_scheduled_shutoff);
-    policy.set_window_lockout(state.window_lockout_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c }));
+    policy.set_window_lockout(window_lockout(state.window_lockout_c, state.window_lockout_heating_margin_k));
+    policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
     Ok((policy, state.kind))
 }
 

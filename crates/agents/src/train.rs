@@ -12,13 +12,13 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
-use octopus_building::{BuildingController, Policy, Summary, WindowLockout};
+use octopus_building::{BuildingController, Policy, Summary};
 
 use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
 use octopus::simulation::{execute, prepare, Simulation};
 
-use crate::{action_config, hyperparameters, Kind};
+use crate::{action_config, daylight_floor, hyperparameters, window_lockout, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
@@ -90,6 +90,20 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         "[training] window_lockout_c must be a temperature in °C, not {:?}",
         training.window_lockout_c
     );
+    ensure!(
+        training.window_lockout_heating_margin_k.is_none() || training.window_lockout_c.is_some(),
+        "[training] window_lockout_heating_margin_k is a condition of the lockout: set window_lockout_c too"
+    );
+    ensure!(
+        training.window_lockout_heating_margin_k.is_none_or(f64::is_finite),
+        "[training] window_lockout_heating_margin_k must be a temperature difference in K, not {:?}",
+        training.window_lockout_heating_margin_k
+    );
+    ensure!(
+        training.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
+        "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
+        training.daylight_floor_lux
+    );
     let checkpoint_dir = out.join("checkpoint");
     let csv_path = out.join("episodes.csv");
     let branches = kind.branches(&training);
@@ -150,6 +164,17 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             training.window_lockout_c
         );
         ensure!(
+            (state.window_lockout_heating_margin_k, state.daylight_floor_lux)
+                == (training.window_lockout_heating_margin_k, training.daylight_floor_lux),
+            "the checkpoint in {} was trained with window_lockout_heating_margin_k = {:?} and daylight_floor_lux = \
+             {:?}; the configuration asks for {:?} and {:?}",
+            out.display(),
+            state.window_lockout_heating_margin_k,
+            state.daylight_floor_lux,
+            training.window_lockout_heating_margin_k,
+            training.daylight_floor_lux
+        );
+        ensure!(
             state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
             "the checkpoint in {} was trained with lights_scheduled_shutoff = {}; the configuration asks for {}",
             out.display(),
@@ -187,9 +212,17 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         if training.lights_scheduled_shutoff { ", lights off outside office hours" } else { "" }
     );
     if let Some(limit) = training.window_lockout_c {
+        let margin = training
+            .window_lockout_heating_margin_k
+            .map(|k| format!(", or while the room is less than {k} K above the heating setpoint"))
+            .unwrap_or_default();
         eprintln!(
-            "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not cooler"
+            "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not \
+             cooler{margin}"
         );
+    }
+    if let Some(lux) = training.daylight_floor_lux {
+        eprintln!("octopus train: within office hours the lights dim no lower than what keeps {lux} lux at the desk");
     }
 
     let bars = MultiProgress::new();
@@ -203,7 +236,8 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
-    policy.set_window_lockout(training.window_lockout_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c }));
+    policy.set_window_lockout(window_lockout(training.window_lockout_c, training.window_lockout_heating_margin_k));
+    policy.set_daylight_floor(daylight_floor(training.daylight_floor_lux, model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
         // libtorch's default of one thread per core has its second thread
@@ -319,6 +353,8 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 state_items: &state_names,
                 lights_scheduled_shutoff: training.lights_scheduled_shutoff,
                 window_lockout_c: training.window_lockout_c,
+                window_lockout_heating_margin_k: training.window_lockout_heating_margin_k,
+                daylight_floor_lux: training.daylight_floor_lux,
                 warm_started_from: warm_started_from.as_deref(),
             };
             save_checkpoint(&checkpoint_dir, policy.agent_mut(), &layout, done, training.save_replay)?;
@@ -410,6 +446,8 @@ struct Layout<'a> {
     state_items: &'a [String],
     lights_scheduled_shutoff: bool,
     window_lockout_c: Option<f64>,
+    window_lockout_heating_margin_k: Option<f64>,
+    daylight_floor_lux: Option<f64>,
     warm_started_from: Option<&'a str>,
 }
 
@@ -423,6 +461,8 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         state_items,
         lights_scheduled_shutoff,
         window_lockout_c,
+        window_lockout_heating_margin_k,
+        daylight_floor_lux,
         warm_started_from,
     } = *layout;
     let state = CheckpointState {
@@ -438,6 +478,8 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         state_items: state_items.to_vec(),
         lights_scheduled_shutoff,
         window_lockout_c,
+        window_lockout_heating_margin_k,
+        daylight_floor_lux,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,

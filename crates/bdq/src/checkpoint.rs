@@ -49,6 +49,14 @@ pub struct CheckpointState {
     /// None: the agent's window choices always stood.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_lockout_c: Option<f64>,
+    /// The lockout's margin above the heating setpoint
+    /// (`[training] window_lockout_heating_margin_k`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_lockout_heating_margin_k: Option<f64>,
+    /// The illuminance the lights' daylight-responsive floor kept
+    /// (`[training] daylight_floor_lux`); greedy runs apply the same floor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub daylight_floor_lux: Option<f64>,
     pub env_steps: u64,
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
@@ -305,6 +313,8 @@ mod tests {
             state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
             lights_scheduled_shutoff: true,
             window_lockout_c: None,
+            window_lockout_heating_margin_k: None,
+            daylight_floor_lux: None,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 2,
@@ -371,6 +381,8 @@ mod tests {
             state_items: vec!["outdoor_temperature".into()],
             lights_scheduled_shutoff: true,
             window_lockout_c: None,
+            window_lockout_heating_margin_k: None,
+            daylight_floor_lux: None,
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
             episodes: 1,
@@ -416,6 +428,8 @@ mod tests {
             state_items: vec!["outdoor_temperature".into()],
             lights_scheduled_shutoff: false,
             window_lockout_c: None,
+            window_lockout_heating_margin_k: None,
+            daylight_floor_lux: None,
             env_steps: 0,
             learn_steps: 0,
             episodes,

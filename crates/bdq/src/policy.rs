@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Context, HourlyTemperature, Policy, RoleMap, RuleBased, Sensor, StateEncoder,
-    StateError, StateItem, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, HourlyTemperature, Policy, RoleMap, RuleBased,
+    Sensor, StateEncoder, StateError, StateItem, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -94,6 +94,9 @@ pub struct AgentPolicy {
     /// The window closed whatever the agent chose while the lockout forbids
     /// opening it.
     window_lockout: Option<WindowLockout>,
+    /// Within office hours, the lights never below the daylight-responsive
+    /// level, whatever the agent chose.
+    daylight_floor: Option<DaylightDimming>,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -136,6 +139,7 @@ impl AgentPolicy {
             baseline: RuleBased::default(),
             lights_scheduled_shutoff: false,
             window_lockout: None,
+            daylight_floor: None,
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -157,6 +161,13 @@ impl AgentPolicy {
     /// forbids opening it; the window branch then acts when it allows.
     pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
         self.window_lockout = lockout;
+    }
+
+    /// Keeps the lights within office hours at least at `floor`'s level for
+    /// the daylight last measured, whatever the agent chooses; the lighting
+    /// branch then chooses how far above it.
+    pub fn set_daylight_floor(&mut self, floor: Option<DaylightDimming>) {
+        self.daylight_floor = floor;
     }
 
     pub fn set_training(&mut self, training: bool, seed: u64) {
@@ -323,12 +334,18 @@ impl Policy for AgentPolicy {
             actuation.dimming = Some(0.0);
         }
         // Likewise the window branch's choice stays in the transition.
+        let observation = &context.observation;
         if let Some(lockout) = self.window_lockout {
-            let observation = &context.observation;
-            if !lockout.allows(observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature))
-            {
+            let (outdoor, indoor) =
+                (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
+            if !lockout.allows(outdoor, indoor, actuation.heating_setpoint) {
                 actuation.window_opening = Some(0.0);
             }
+        }
+        // And the lighting branch's.
+        if let (Some(floor), true) = (self.daylight_floor, self.baseline.lighting.contains(context.clock)) {
+            let level = floor.level(observation.get(Sensor::DaylightIlluminance));
+            actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
         }
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {

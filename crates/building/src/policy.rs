@@ -8,7 +8,7 @@ use octopus_control::{ControlError, Controller, Layout, Step};
 use crate::actions::Actuation;
 use crate::observation::Observation;
 use crate::reward::RewardTerms;
-use crate::roles::{Actuator, RoleMap};
+use crate::roles::{Actuator, RoleMap, Sensor};
 
 /// What a policy sees at one decision.
 #[derive(Debug, Clone, Copy)]
@@ -218,15 +218,90 @@ impl Policy for FixedPolicy {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct WindowLockout {
     pub min_outdoor_c: f64,
+    /// With it, the room must also be at least this much above the heating
+    /// setpoint in effect: the window/HVAC interlock that keeps cool night
+    /// air from switching the reheat on. Measured under DDQN-HVAC's
+    /// setpoints in July, which keep the heating setpoint near the room's
+    /// temperature at night, a window an eighth open on the lockout alone
+    /// cost 12 % more energy in Chicago and saved 2.5 % in Merced; with a
+    /// 1 K margin it saved 0.5 % and 6 %.
+    pub heating_margin_k: Option<f64>,
 }
 
 impl WindowLockout {
     /// Whether the window may open; a missing reading keeps it closed.
-    pub fn allows(&self, outdoor_c: Option<f64>, indoor_c: Option<f64>) -> bool {
-        match (outdoor_c, indoor_c) {
-            (Some(outdoor), Some(indoor)) => outdoor >= self.min_outdoor_c && outdoor < indoor,
-            _ => false,
+    pub fn allows(&self, outdoor_c: Option<f64>, indoor_c: Option<f64>, heating_setpoint_c: Option<f64>) -> bool {
+        let (Some(outdoor), Some(indoor)) = (outdoor_c, indoor_c) else { return false };
+        let warm_enough = match (self.heating_margin_k, heating_setpoint_c) {
+            (None, _) => true,
+            (Some(margin), Some(heating)) => indoor >= heating + margin,
+            (Some(_), None) => false,
+        };
+        outdoor >= self.min_outdoor_c && outdoor < indoor && warm_enough
+    }
+}
+
+/// Daylight-responsive dimming, as energy codes require of daylit offices
+/// (ASHRAE 90.1 §9.4.1.1): the lights at the level that keeps `target_lux`
+/// at the desk with the daylight last measured there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DaylightDimming {
+    pub target_lux: f64,
+    /// What the lights add at the desk at full output.
+    pub design_lux: f64,
+}
+
+impl DaylightDimming {
+    /// The dimming level for `daylight_lux`; full output without a reading.
+    pub fn level(&self, daylight_lux: Option<f64>) -> f64 {
+        daylight_lux.map_or(1.0, |daylight| ((self.target_lux - daylight) / self.design_lux).clamp(0.0, 1.0))
+    }
+}
+
+/// Another policy whose lights, within office hours, follow the daylight
+/// (`--daylight-dimming`): what daylight harvesting saves under it.
+pub struct DaylightDimmed<P> {
+    pub inner: P,
+    pub dimming: DaylightDimming,
+    pub hours: OfficeHours,
+}
+
+impl<P: Policy> Policy for DaylightDimmed<P> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        let mut actuation = self.inner.act(context)?;
+        if self.hours.contains(context.clock) {
+            actuation.dimming = Some(self.dimming.level(context.observation.get(Sensor::DaylightIlluminance)));
         }
+        Ok(actuation)
+    }
+
+    fn end_of_episode(&mut self) {
+        self.inner.end_of_episode()
+    }
+}
+
+/// Another policy whose window the lockout closes whenever it does not
+/// allow an opening: natural ventilation on a rule (`--set window_opening=…`
+/// with `--window-lockout`), or any controller's window made safe.
+pub struct LockedWindow<P> {
+    pub inner: P,
+    pub lockout: WindowLockout,
+}
+
+impl<P: Policy> Policy for LockedWindow<P> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        let mut actuation = self.inner.act(context)?;
+        let observation = &context.observation;
+        let (outdoor, indoor) =
+            (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
+        if !self.lockout.allows(outdoor, indoor, actuation.heating_setpoint) {
+            actuation.window_opening = Some(0.0);
+        }
+        Ok(actuation)
+    }
+
+    fn end_of_episode(&mut self) {
+        self.inner.end_of_episode()
     }
 }
 
@@ -308,18 +383,87 @@ mod tests {
 
     #[test]
     fn the_window_lockout_opens_only_to_cooler_outdoor_air_above_its_limit() {
-        let lockout = WindowLockout { min_outdoor_c: 15.0 };
+        let lockout = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None };
+        let with_margin = WindowLockout { heating_margin_k: Some(1.0), ..lockout };
+        // (outdoor, indoor, heating setpoint): allowed without and with a 1 K margin.
         let cases = [
-            ((Some(18.0), Some(24.0)), true),
-            ((Some(15.0), Some(24.0)), true),
-            ((Some(14.9), Some(24.0)), false),
-            ((Some(24.0), Some(24.0)), false),
-            ((Some(30.0), Some(24.0)), false),
-            ((None, Some(24.0)), false),
-            ((Some(18.0), None), false),
+            ((Some(18.0), Some(24.0), Some(21.0)), true, true),
+            ((Some(15.0), Some(24.0), Some(21.0)), true, true),
+            ((Some(14.9), Some(24.0), Some(21.0)), false, false),
+            ((Some(24.0), Some(24.0), Some(21.0)), false, false),
+            ((Some(30.0), Some(24.0), Some(21.0)), false, false),
+            ((Some(18.0), Some(24.0), Some(23.5)), true, false),
+            ((Some(18.0), Some(24.0), Some(23.0)), true, true),
+            ((Some(18.0), Some(24.0), None), true, false),
+            ((None, Some(24.0), Some(21.0)), false, false),
+            ((Some(18.0), None, Some(21.0)), false, false),
         ];
-        for ((outdoor, indoor), allowed) in cases {
-            assert_eq!(lockout.allows(outdoor, indoor), allowed, "{outdoor:?} outside, {indoor:?} inside");
+        for ((outdoor, indoor, heating), allowed, allowed_with_margin) in cases {
+            let at = format!("{outdoor:?} outside, {indoor:?} inside, heating at {heating:?}");
+            assert_eq!(lockout.allows(outdoor, indoor, heating), allowed, "{at}");
+            assert_eq!(with_margin.allows(outdoor, indoor, heating), allowed_with_margin, "{at}, 1 K margin");
+        }
+    }
+
+    #[test]
+    fn daylight_dimming_tops_the_daylight_up_to_its_target() {
+        let dimming = DaylightDimming { target_lux: 520.0, design_lux: 500.0 };
+        let cases = [
+            (Some(0.0), 1.0),
+            (Some(20.0), 1.0),
+            (Some(120.0), 0.8),
+            (Some(520.0), 0.0),
+            (Some(900.0), 0.0),
+            (None, 1.0),
+        ];
+        for (daylight, level) in cases {
+            assert!((dimming.level(daylight) - level).abs() < 1e-12, "{daylight:?} lux");
+        }
+    }
+
+    #[test]
+    fn a_locked_window_closes_what_the_lockout_forbids_and_passes_the_rest() {
+        use crate::roles::SensorWire;
+        let roles = RoleMap {
+            actuators: vec![],
+            sensors: [Sensor::OutdoorTemperature, Sensor::IndoorTemperature]
+                .map(|role| SensorWire { role, key: "K".into(), variable: "V".into() })
+                .to_vec(),
+        };
+        let clock = NaiveDate::from_ymd_opt(2017, 7, 3).unwrap().and_hms_opt(9, 0, 0).unwrap();
+        let held = Actuation { window_opening: Some(0.125), slat_angle: Some(90.0), ..Actuation::default() };
+        let mut policy = LockedWindow {
+            inner: Holding { inner: RuleBased::default(), held },
+            lockout: WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None },
+        };
+        // (outdoor, indoor) °C: open only to cooler air at 15 °C or more.
+        let cases = [([18.0, 24.0], 0.125), ([12.0, 24.0], 0.0), ([26.0, 24.0], 0.0)];
+        for (outputs, opening) in cases {
+            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &outputs), reward: None };
+            let actuation = policy.act(&context).unwrap();
+            assert_eq!(actuation.window_opening, Some(opening), "{outputs:?}");
+            assert_eq!(actuation.slat_angle, Some(90.0), "{outputs:?}");
+        }
+    }
+
+    #[test]
+    fn daylight_dimming_sets_the_lights_within_office_hours_only() {
+        use crate::roles::SensorWire;
+        let roles = RoleMap {
+            actuators: vec![],
+            sensors: vec![SensorWire { role: Sensor::DaylightIlluminance, key: "K".into(), variable: "V".into() }],
+        };
+        let dimming = DaylightDimming { target_lux: 520.0, design_lux: 500.0 };
+        let mut policy = DaylightDimmed { inner: RuleBased::default(), dimming, hours: OfficeHours::default() };
+        let at = |h| NaiveDate::from_ymd_opt(2017, 7, 3).unwrap().and_hms_opt(h, 0, 0).unwrap();
+        // (hour, daylight lux): the rule-based lights are full in office hours, off outside.
+        let cases = [((12, 120.0), 0.8), ((9, 600.0), 0.0), ((20, 120.0), 0.0), ((7, 0.0), 0.0)];
+        for ((hour, daylight), level) in cases {
+            let outputs = [daylight];
+            let context =
+                Context { time: 0.0, clock: at(hour), observation: Observation::new(&roles, &outputs), reward: None };
+            let actuation = policy.act(&context).unwrap();
+            assert!((actuation.dimming.unwrap() - level).abs() < 1e-12, "{hour}:00, {daylight} lux");
         }
     }
 

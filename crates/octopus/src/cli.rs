@@ -162,6 +162,19 @@ pub struct Common {
     /// A fixed actuator value, ROLE=VALUE (heating_setpoint=21.5); repeat for more.
     #[arg(long = "set", value_name = "ROLE=VALUE")]
     pub set: Vec<String>,
+    /// Keep the controller's window closed below this outdoor temperature
+    /// (°C) and whenever outdoors is not cooler than the room; with
+    /// `--set window_opening=F`, a natural-ventilation rule.
+    #[arg(long, value_name = "CELSIUS")]
+    pub window_lockout: Option<f64>,
+    /// With --window-lockout, also keep the window closed while the room is
+    /// less than this many K above the heating setpoint in effect.
+    #[arg(long, value_name = "KELVIN", requires = "window_lockout")]
+    pub window_lockout_margin: Option<f64>,
+    /// Dim the controller's lights within office hours to what keeps this
+    /// many lux at the desk with the daylight last measured there.
+    #[arg(long, value_name = "LUX")]
+    pub daylight_dimming: Option<f64>,
     /// The EnergyPlus binary (else $ENERGYPLUS, the project venv, PATH).
     #[arg(long)]
     pub energyplus: Option<PathBuf>,

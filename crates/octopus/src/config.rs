@@ -216,6 +216,20 @@ pub enum ControllerEntry {
     /// Another controller with some actuators held at fixed values, by
     /// role, whatever it chooses (`--set` beside `--controller`).
     Holding { values: BTreeMap<String, f64>, controller: Box<ControllerEntry> },
+    /// Another controller whose window stays closed below `min_outdoor_c`
+    /// outdoors and whenever outdoors is not cooler than the room, and with
+    /// `heating_margin_k` while the room is less than that above the heating
+    /// setpoint (`--window-lockout`, `--window-lockout-margin`).
+    WindowLockout {
+        min_outdoor_c: f64,
+        #[serde(default)]
+        heating_margin_k: Option<f64>,
+        controller: Box<ControllerEntry>,
+    },
+    /// Another controller whose lights, within office hours, keep
+    /// `target_lux` at the desk with the daylight last measured there
+    /// (`--daylight-dimming`).
+    DaylightDimming { target_lux: f64, controller: Box<ControllerEntry> },
 }
 
 impl ControllerEntry {
@@ -228,7 +242,9 @@ impl ControllerEntry {
     fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
         match self {
             ControllerEntry::Agent { checkpoint } => Some(checkpoint),
-            ControllerEntry::Holding { controller, .. } => controller.checkpoint_mut(),
+            ControllerEntry::Holding { controller, .. }
+            | ControllerEntry::WindowLockout { controller, .. }
+            | ControllerEntry::DaylightDimming { controller, .. } => controller.checkpoint_mut(),
             _ => None,
         }
     }
@@ -237,7 +253,9 @@ impl ControllerEntry {
     pub fn is_an_agent(&self) -> bool {
         match self {
             ControllerEntry::Agent { .. } => true,
-            ControllerEntry::Holding { controller, .. } => controller.is_an_agent(),
+            ControllerEntry::Holding { controller, .. }
+            | ControllerEntry::WindowLockout { controller, .. }
+            | ControllerEntry::DaylightDimming { controller, .. } => controller.is_an_agent(),
             _ => false,
         }
     }
@@ -397,6 +415,16 @@ pub struct TrainingEntry {
     /// only adds heating or cooling load. The agent opens the window when the
     /// lockout allows. None (the default, and the paper's): every choice stands.
     pub window_lockout_c: Option<f64>,
+    /// With the lockout, the window also stays closed unless the room is at
+    /// least this many K above the heating setpoint in effect (the
+    /// window/HVAC interlock: cool air let in then would switch the reheat
+    /// on). None (the default): no such condition.
+    pub window_lockout_heating_margin_k: Option<f64>,
+    /// Within office hours the lights never dim below what keeps this many
+    /// lux at the desk with the daylight last measured there (daylight-
+    /// responsive controls, ASHRAE 90.1 §9.4.1.1); the agent chooses how far
+    /// above. None (the default, and the paper's): every choice stands.
+    pub daylight_floor_lux: Option<f64>,
     /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
@@ -495,6 +523,8 @@ impl Default for TrainingEntry {
             window_range: [0.0, 1.0],
             lights_scheduled_shutoff: false,
             window_lockout_c: None,
+            window_lockout_heating_margin_k: None,
+            daylight_floor_lux: None,
             keep_episode_output: false,
             learner_sync_steps: 96,
             warm_start: None,
@@ -690,6 +720,30 @@ mod tests {
         assert!(toml::from_str::<ConfigFile>("[controller]\nkind = \"magic\"\n").is_err());
         let error = fixed_actuation(&BTreeMap::from([("dimmer".to_string(), 1.0)])).unwrap_err().to_string();
         assert!(error.contains("unknown actuator \"dimmer\""), "{error}");
+    }
+
+    #[test]
+    fn a_locked_daylight_dimmed_agent_s_checkpoint_is_relative_to_the_configuration_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.toml");
+        std::fs::write(
+            &path,
+            "[controller]\nkind = \"daylight-dimming\"\ntarget_lux = 520.0\n\
+             [controller.controller]\nkind = \"window-lockout\"\nmin_outdoor_c = 15.0\nheating_margin_k = 1.0\n\
+             controller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
+        )
+        .unwrap();
+        let config = load_config(&path).unwrap();
+        let Some(ControllerEntry::DaylightDimming { target_lux: 520.0, controller }) = &config.controller else {
+            panic!("{:?}", config.controller)
+        };
+        let ControllerEntry::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0), controller } =
+            &**controller
+        else {
+            panic!("{controller:?}")
+        };
+        assert_eq!(**controller, ControllerEntry::Agent { checkpoint: dir.path().join("agents/bdq") });
+        assert!(config.controller.as_ref().unwrap().is_an_agent());
     }
 
     #[test]

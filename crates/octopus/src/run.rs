@@ -63,6 +63,20 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         }
         other => other,
     };
+    // The lockout and the daylight dimming come last: they close even a
+    // held window and dim even held lights.
+    let controller = match common.window_lockout {
+        Some(min_outdoor_c) => ControllerEntry::WindowLockout {
+            min_outdoor_c,
+            heating_margin_k: common.window_lockout_margin,
+            controller: Box::new(controller),
+        },
+        None => controller,
+    };
+    let controller = match common.daylight_dimming {
+        Some(target_lux) => ControllerEntry::DaylightDimming { target_lux, controller: Box::new(controller) },
+        None => controller,
+    };
     Ok(Resolved { config, model, controller })
 }
 

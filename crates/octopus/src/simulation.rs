@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, OnceLock};
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use octopus_building::{
-    BuildingController, BuildingSetup, FixedPolicy, Holding, HourlyTemperature, InWireOrder, OfficeHours, Policy,
-    RuleBased, RuleBasedSetback,
+    BuildingController, BuildingSetup, DaylightDimmed, DaylightDimming, FixedPolicy, Holding, HourlyTemperature,
+    InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
 };
 use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
@@ -169,6 +169,11 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
 /// settles the building before the first exchange, and a what-if run should
 /// settle at the values it asks about.
 fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
+    if let ControllerEntry::WindowLockout { controller, .. } | ControllerEntry::DaylightDimming { controller, .. } =
+        controller
+    {
+        return warm_up_at_fixed_values(model, controller);
+    }
     if let ControllerEntry::Fixed { values } | ControllerEntry::Holding { values, .. } = controller {
         let actuation = fixed_actuation(values)?;
         for wire in &mut model.roles.actuators {
@@ -214,6 +219,30 @@ pub(crate) fn policy(
             let (inner, label) = policy(controller, model, forecast)?;
             let held = fixed_actuation(values)?;
             (Box::new(Holding { inner, held }), format!("{label}, holding {}", values_label(values)))
+        }
+        ControllerEntry::WindowLockout { min_outdoor_c, heating_margin_k, controller } => {
+            ensure!(min_outdoor_c.is_finite(), "the window lockout must be a temperature in °C, not {min_outdoor_c}");
+            ensure!(
+                heating_margin_k.is_none_or(f64::is_finite),
+                "the window lockout's margin must be a temperature difference in K, not {heating_margin_k:?}"
+            );
+            let (inner, label) = policy(controller, model, forecast)?;
+            let lockout = WindowLockout { min_outdoor_c: *min_outdoor_c, heating_margin_k: *heating_margin_k };
+            let margin = heating_margin_k.map(|k| format!(" or within {k} K of heating")).unwrap_or_default();
+            (
+                Box::new(LockedWindow { inner, lockout }),
+                format!("{label}, window locked out below {min_outdoor_c} °C{margin}"),
+            )
+        }
+        ControllerEntry::DaylightDimming { target_lux, controller } => {
+            ensure!(
+                target_lux.is_finite() && *target_lux >= 0.0,
+                "daylight dimming needs an illuminance in lux, not {target_lux}"
+            );
+            let (inner, label) = policy(controller, model, forecast)?;
+            let dimming = DaylightDimming { target_lux: *target_lux, design_lux: model.design_illuminance_lux };
+            let dimmed = DaylightDimmed { inner, dimming, hours: OfficeHours::default() };
+            (Box::new(dimmed), format!("{label}, lights dimmed to {target_lux} lux with daylight"))
         }
         ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
             Some(load) => load(checkpoint, model, forecast)?,
