@@ -12,6 +12,8 @@
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
+#   scripts/experiments.sh ceiling      what rules for the lights, blind and window add to the shipped
+#                                      DDQN-HVAC's setpoints and to the setback's (runs/ceiling.csv)
 #
 # RUNS (default runs/experiments) holds the training runs and comparisons;
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
@@ -292,6 +294,7 @@ case "${1:-}" in
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
     [ -f "$runs/seeds.csv" ] && cp "$runs/seeds.csv" "$results/data/seeds.csv"
+    [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
         "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
@@ -319,8 +322,52 @@ case "${1:-}" in
       done
     done
     ;;
+  ceiling)
+    # The most the subsystems DDQN-HVAC leaves alone could add to its
+    # setpoints, each on a rule that a practitioner would run: the window
+    # an eighth (or a sixteenth, a quarter) open on the mixed-mode lockout,
+    # with and without the 1 K interlock above the heating setpoint; the
+    # lights dimmed with the daylight to 520 lux behind a blind at 90°
+    # (open). DDQN-HVAC cannot run with the blind held open (its state has
+    # only ever seen it closed, and it then heats a January with twice the
+    # energy), so the blind and daylight rows are the setback's.
+    table="$runs/ceiling.csv"
+    echo "city,period,controller,rules,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation" > "$table"
+    ceiling_row() {
+      local city=$1 period=$2 controller=$3 rules=$4
+      shift 4
+      local flags=(--controller "$controller")
+      [ "$controller" = ddqn-hvac ] &&
+        flags+=(--checkpoint "energyplus_models/octopus_office/agents/$city/ddqn-hvac")
+      rm -rf "$runs/ceiling/run"
+      "$octopus" run "${flags[@]}" --weather "$city" --period "$period" --json --out "$runs/ceiling/run" "$@" |
+        tail -1 | jq -r --arg case "$city,$period,$controller,$rules" \
+          '"\($case),\(.energy_kwh),\(.hvac_kwh),\(.lights_kwh),\(.pmv.violation_rate),\(.illuminance.violation_rate)"' \
+          >> "$table"
+    }
+    mkdir -p "$runs/ceiling"
+    for city in chicago merced; do
+      for period in january july; do
+        for controller in ddqn-hvac setback; do
+          ceiling_row "$city" "$period" "$controller" none
+          for opening in 0.0625 0.125 0.25; do
+            ceiling_row "$city" "$period" "$controller" "window $opening lockout" \
+              --set "window_opening=$opening" --window-lockout 15
+            ceiling_row "$city" "$period" "$controller" "window $opening lockout margin 1" \
+              --set "window_opening=$opening" --window-lockout 15 --window-lockout-margin 1
+          done
+        done
+        ceiling_row "$city" "$period" setback "daylight 520 blind 90" --daylight-dimming 520 --set slat_angle=90
+        ceiling_row "$city" "$period" setback "daylight 520 blind 90 window 0.125 lockout margin 1" \
+          --daylight-dimming 520 --set slat_angle=90 --set window_opening=0.125 --window-lockout 15 \
+          --window-lockout-margin 1
+      done
+    done
+    rm -rf "$runs/ceiling"
+    column -s, -t < "$table"
+    ;;
   *)
-    sed -n '2,20p' "$0" >&2
+    sed -n '2,22p' "$0" >&2
     exit 2
     ;;
 esac

@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, HourlyTemperature, Policy, RoleMap, RuleBased,
-    Sensor, StateEncoder, StateError, StateItem, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HourlyTemperature, Policy,
+    RoleMap, RuleBased, Sensor, StateEncoder, StateError, StateItem, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -97,6 +97,7 @@ pub struct AgentPolicy {
     /// Within office hours, the lights never below the daylight-responsive
     /// level, whatever the agent chose.
     daylight_floor: Option<DaylightDimming>,
+    daylight: DaylightReading,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -140,6 +141,7 @@ impl AgentPolicy {
             lights_scheduled_shutoff: false,
             window_lockout: None,
             daylight_floor: None,
+            daylight: DaylightReading::default(),
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -343,8 +345,9 @@ impl Policy for AgentPolicy {
             }
         }
         // And the lighting branch's.
+        let daylight = self.daylight.usable(observation, actuation.slat_angle);
         if let (Some(floor), true) = (self.daylight_floor, self.baseline.lighting.contains(context.clock)) {
-            let level = floor.level(observation.get(Sensor::DaylightIlluminance));
+            let level = floor.level(daylight);
             actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
         }
         self.previous = Some((state, indices));
@@ -355,6 +358,7 @@ impl Policy for AgentPolicy {
     }
 
     fn end_of_episode(&mut self) {
+        self.daylight.reset();
         // The run period's end truncates the steps still summing their
         // returns: each is stored with the rewards it has, bootstrapping
         // from the last state seen.

@@ -24,8 +24,8 @@ pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{
-    Context, DaylightDimmed, DaylightDimming, FixedPolicy, Holding, InWireOrder, LockedWindow, OfficeHours, Policy,
-    RuleBased, RuleBasedSetback, WindowLockout,
+    Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, Holding, InWireOrder, LockedWindow,
+    OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
 };
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};

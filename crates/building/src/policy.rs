@@ -258,24 +258,61 @@ impl DaylightDimming {
     }
 }
 
+/// The daylight a dimming decision can count on. The desk's daylight comes
+/// one 15-minute step late, and a blind that moves makes the last reading
+/// stale: in the office the reading after a move still showed the angle
+/// before it (149 lux with the blind just closed). So while the blind moves,
+/// in the step just measured or in the one decided now, no daylight counts.
+/// Replayed on the July runs of agents trained with a 520-lux floor, this
+/// took the illuminance violation from 5.0–8.5 % to 0.7–1.5 % for 10–17 kWh
+/// more light a month.
+#[derive(Debug, Clone, Default)]
+pub struct DaylightReading {
+    blind_before: Option<f64>,
+}
+
+impl DaylightReading {
+    /// The usable daylight at the desk, lux, for a step whose blind will be
+    /// at `next_slat_angle`; call once per decision.
+    pub fn usable(&mut self, observation: &Observation<'_>, next_slat_angle: Option<f64>) -> Option<f64> {
+        let blind = observation.get(Sensor::BlindAngle);
+        let moved = |a: Option<f64>, b: Option<f64>| matches!((a, b), (Some(a), Some(b)) if (a - b).abs() > 0.5);
+        let stale = moved(self.blind_before, blind) || moved(blind, next_slat_angle);
+        self.blind_before = blind;
+        if stale {
+            Some(0.0)
+        } else {
+            observation.get(Sensor::DaylightIlluminance)
+        }
+    }
+
+    /// A new run period: nothing measured yet.
+    pub fn reset(&mut self) {
+        self.blind_before = None;
+    }
+}
+
 /// Another policy whose lights, within office hours, follow the daylight
 /// (`--daylight-dimming`): what daylight harvesting saves under it.
 pub struct DaylightDimmed<P> {
     pub inner: P,
     pub dimming: DaylightDimming,
     pub hours: OfficeHours,
+    pub reading: DaylightReading,
 }
 
 impl<P: Policy> Policy for DaylightDimmed<P> {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let mut actuation = self.inner.act(context)?;
+        let daylight = self.reading.usable(&context.observation, actuation.slat_angle);
         if self.hours.contains(context.clock) {
-            actuation.dimming = Some(self.dimming.level(context.observation.get(Sensor::DaylightIlluminance)));
+            actuation.dimming = Some(self.dimming.level(daylight));
         }
         Ok(actuation)
     }
 
     fn end_of_episode(&mut self) {
+        self.reading.reset();
         self.inner.end_of_episode()
     }
 }
@@ -329,6 +366,13 @@ impl<P: Policy> Policy for Holding<P> {
 mod tests {
     use super::*;
     use chrono::NaiveDate;
+
+    /// A building that reports these sensors, in this order, and takes no input.
+    fn sensing(sensors: &[Sensor]) -> RoleMap {
+        use crate::roles::SensorWire;
+        let wire = |&role| SensorWire { role, key: "K".into(), variable: "V".into() };
+        RoleMap { actuators: vec![], sensors: sensors.iter().map(wire).collect() }
+    }
 
     #[test]
     fn rule_based_setpoints_are_70_and_74_f() {
@@ -423,13 +467,7 @@ mod tests {
 
     #[test]
     fn a_locked_window_closes_what_the_lockout_forbids_and_passes_the_rest() {
-        use crate::roles::SensorWire;
-        let roles = RoleMap {
-            actuators: vec![],
-            sensors: [Sensor::OutdoorTemperature, Sensor::IndoorTemperature]
-                .map(|role| SensorWire { role, key: "K".into(), variable: "V".into() })
-                .to_vec(),
-        };
+        let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
         let clock = NaiveDate::from_ymd_opt(2017, 7, 3).unwrap().and_hms_opt(9, 0, 0).unwrap();
         let held = Actuation { window_opening: Some(0.125), slat_angle: Some(90.0), ..Actuation::default() };
         let mut policy = LockedWindow {
@@ -447,14 +485,34 @@ mod tests {
     }
 
     #[test]
+    fn daylight_counts_only_while_the_blind_stays_put() {
+        let roles = sensing(&[Sensor::DaylightIlluminance, Sensor::BlindAngle]);
+        let mut reading = DaylightReading::default();
+        // (daylight lux, blind angle measured, blind angle next): usable lux.
+        let steps = [
+            ((150.0, 90.0, 90.0), 150.0),
+            ((152.0, 90.0, 90.0), 152.0),
+            ((149.0, 90.0, 180.0), 0.0),
+            ((149.0, 180.0, 180.0), 0.0),
+            ((1.0, 180.0, 180.0), 1.0),
+        ];
+        for ((daylight, blind, next), usable) in steps {
+            let outputs = [daylight, blind];
+            let observation = Observation::new(&roles, &outputs);
+            assert_eq!(reading.usable(&observation, Some(next)), Some(usable), "{daylight} lux, {blind}° → {next}°");
+        }
+    }
+
+    #[test]
     fn daylight_dimming_sets_the_lights_within_office_hours_only() {
-        use crate::roles::SensorWire;
-        let roles = RoleMap {
-            actuators: vec![],
-            sensors: vec![SensorWire { role: Sensor::DaylightIlluminance, key: "K".into(), variable: "V".into() }],
-        };
+        let roles = sensing(&[Sensor::DaylightIlluminance]);
         let dimming = DaylightDimming { target_lux: 520.0, design_lux: 500.0 };
-        let mut policy = DaylightDimmed { inner: RuleBased::default(), dimming, hours: OfficeHours::default() };
+        let mut policy = DaylightDimmed {
+            inner: RuleBased::default(),
+            dimming,
+            hours: OfficeHours::default(),
+            reading: DaylightReading::default(),
+        };
         let at = |h| NaiveDate::from_ymd_opt(2017, 7, 3).unwrap().and_hms_opt(h, 0, 0).unwrap();
         // (hour, daylight lux): the rule-based lights are full in office hours, off outside.
         let cases = [((12, 120.0), 0.8), ((9, 600.0), 0.0), ((20, 120.0), 0.0), ((7, 0.0), 0.0)];

@@ -8,8 +8,8 @@ use std::sync::{Arc, OnceLock};
 
 use anyhow::{bail, ensure, Context, Result};
 use octopus_building::{
-    BuildingController, BuildingSetup, DaylightDimmed, DaylightDimming, FixedPolicy, Holding, HourlyTemperature,
-    InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
+    BuildingController, BuildingSetup, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, Holding,
+    HourlyTemperature, InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
 };
 use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
@@ -241,7 +241,8 @@ pub(crate) fn policy(
             );
             let (inner, label) = policy(controller, model, forecast)?;
             let dimming = DaylightDimming { target_lux: *target_lux, design_lux: model.design_illuminance_lux };
-            let dimmed = DaylightDimmed { inner, dimming, hours: OfficeHours::default() };
+            let dimmed =
+                DaylightDimmed { inner, dimming, hours: OfficeHours::default(), reading: DaylightReading::default() };
             (Box::new(dimmed), format!("{label}, lights dimmed to {target_lux} lux with daylight"))
         }
         ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
