@@ -83,6 +83,9 @@ services:
   settings-window-unlocked:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-window-unlocked.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-window-unlocked", "--quiet"]
+  settings-lockout-only:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-lockout-only.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-lockout-only", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

@@ -195,7 +195,7 @@ case "${1:-}" in
   train-settings)
     for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
         settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked; do
+        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -252,7 +252,7 @@ case "${1:-}" in
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
         settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
         settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked; do
+        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -282,7 +282,7 @@ case "${1:-}" in
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
           settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-one-rate-per-step settings-ours \
           settings-epsilon-scale-tenth settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-warm-start \
-          settings-warm-start-frozen settings-window-unlocked; do
+          settings-warm-start-frozen settings-window-unlocked settings-lockout-only; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
