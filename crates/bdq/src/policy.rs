@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use octopus_building::{
     ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HourlyTemperature, Policy,
-    RoleMap, RuleBased, Sensor, StateEncoder, StateError, StateItem, WindowLockout,
+    RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -336,19 +336,16 @@ impl Policy for AgentPolicy {
             actuation.dimming = Some(0.0);
         }
         // Likewise the window branch's choice stays in the transition.
-        let observation = &context.observation;
         if let Some(lockout) = self.window_lockout {
-            let (outdoor, indoor) =
-                (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
-            if !lockout.allows(outdoor, indoor, actuation.heating_setpoint) {
-                actuation.window_opening = Some(0.0);
-            }
+            lockout.apply(&context.observation, &mut actuation);
         }
         // And the lighting branch's.
-        let daylight = self.daylight.usable(observation, actuation.slat_angle);
-        if let (Some(floor), true) = (self.daylight_floor, self.baseline.lighting.contains(context.clock)) {
-            let level = floor.level(daylight);
-            actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
+        if let Some(floor) = self.daylight_floor {
+            let daylight = self.daylight.usable(&context.observation, actuation.slat_angle);
+            if self.baseline.lighting.contains(context.clock) {
+                let level = floor.level(daylight);
+                actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
+            }
         }
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {

@@ -239,6 +239,16 @@ impl WindowLockout {
         };
         outdoor >= self.min_outdoor_c && outdoor < indoor && warm_enough
     }
+
+    /// Closes `actuation`'s window unless the lockout allows opening it,
+    /// read from `observation` and the heating setpoint `actuation` asks for.
+    pub fn apply(&self, observation: &Observation<'_>, actuation: &mut Actuation) {
+        let (outdoor, indoor) =
+            (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
+        if !self.allows(outdoor, indoor, actuation.heating_setpoint) {
+            actuation.window_opening = Some(0.0);
+        }
+    }
 }
 
 /// Daylight-responsive dimming, as energy codes require of daylit offices
@@ -328,12 +338,7 @@ pub struct LockedWindow<P> {
 impl<P: Policy> Policy for LockedWindow<P> {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let mut actuation = self.inner.act(context)?;
-        let observation = &context.observation;
-        let (outdoor, indoor) =
-            (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
-        if !self.lockout.allows(outdoor, indoor, actuation.heating_setpoint) {
-            actuation.window_opening = Some(0.0);
-        }
+        self.lockout.apply(&context.observation, &mut actuation);
         Ok(actuation)
     }
 
