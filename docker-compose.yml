@@ -86,6 +86,9 @@ services:
   settings-lockout-only:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-lockout-only.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-lockout-only", "--quiet"]
+  settings-interlock:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-interlock.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-interlock", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

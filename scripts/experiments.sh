@@ -195,7 +195,8 @@ case "${1:-}" in
   train-settings)
     for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
         settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only; do
+        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only \
+        settings-interlock; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -252,7 +253,8 @@ case "${1:-}" in
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
         settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
         settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only; do
+        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only \
+        settings-interlock; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -282,7 +284,7 @@ case "${1:-}" in
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
           settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-one-rate-per-step settings-ours \
           settings-epsilon-scale-tenth settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-warm-start \
-          settings-warm-start-frozen settings-window-unlocked settings-lockout-only; do
+          settings-warm-start-frozen settings-window-unlocked settings-lockout-only settings-interlock; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
@@ -325,8 +327,10 @@ case "${1:-}" in
   ceiling)
     # The most the subsystems DDQN-HVAC leaves alone could add to its
     # setpoints, each on a rule that a practitioner would run: the window
-    # an eighth (or a sixteenth, a quarter) open on the mixed-mode lockout,
-    # with and without the 1 K interlock above the heating setpoint; the
+    # an eighth (or a sixteenth, a quarter, a half) open on the mixed-mode
+    # lockout, alone, with the 1 K interlock above the heating setpoint, and
+    # with the window contact that drops the heating setpoint to 15 °C
+    # while it is open; the
     # lights dimmed with the daylight to 520 lux behind a blind at 90°
     # (open). DDQN-HVAC cannot run with the blind held open (its state has
     # only ever seen it closed, and it then heats a January with twice the
@@ -350,17 +354,21 @@ case "${1:-}" in
       for period in january july; do
         for controller in ddqn-hvac setback; do
           ceiling_row "$city" "$period" "$controller" none
-          for opening in 0.0625 0.125 0.25; do
+          for opening in 0.0625 0.125 0.25 0.5; do
             ceiling_row "$city" "$period" "$controller" "window $opening lockout" \
               --set "window_opening=$opening" --window-lockout 15
             ceiling_row "$city" "$period" "$controller" "window $opening lockout margin 1" \
               --set "window_opening=$opening" --window-lockout 15 --window-lockout-margin 1
+            ceiling_row "$city" "$period" "$controller" "window $opening lockout contact 15" \
+              --set "window_opening=$opening" --window-lockout 15 --window-contact 15
           done
         done
         ceiling_row "$city" "$period" setback "daylight 520 blind 90" --daylight-dimming 520 --set slat_angle=90
         ceiling_row "$city" "$period" setback "daylight 520 blind 90 window 0.125 lockout margin 1" \
           --daylight-dimming 520 --set slat_angle=90 --set window_opening=0.125 --window-lockout 15 \
           --window-lockout-margin 1
+        ceiling_row "$city" "$period" setback "daylight 520 blind 90 window 0.25 lockout contact 15" \
+          --daylight-dimming 520 --set slat_angle=90 --set window_opening=0.25 --window-lockout 15 --window-contact 15
       done
     done
     rm -rf "$runs/ceiling"

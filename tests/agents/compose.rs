@@ -78,9 +78,10 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main
     // table's four agents, the paper's settings, four steps between them
-    // and ours, five after ours, ours before its window lockout and ours
-    // before its window/HVAC interlock and daylight floor.
-    assert_eq!(services.len(), 25);
+    // and ours, five after ours, ours before its window lockout, ours
+    // before its window/HVAC interlock and daylight floor, and ours before
+    // its window contact.
+    assert_eq!(services.len(), 26);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))

@@ -124,6 +124,7 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
     let controller = ControllerEntry::WindowLockout {
         min_outdoor_c: 15.0,
         heating_margin_k: Some(1.0),
+        contact_heating_c: None,
         controller: Box::new(ControllerEntry::Holding {
             values: BTreeMap::from([("window_opening".to_string(), 0.125)]),
             controller: Box::new(ControllerEntry::rule_based_setback()),
@@ -137,7 +138,8 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
         roles.sensor_index(Sensor::OutdoorTemperature).unwrap(),
         roles.sensor_index(Sensor::IndoorTemperature).unwrap(),
     );
-    let lockout = octopus_building::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0) };
+    let lockout =
+        octopus_building::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0), contact_heating_c: None };
     let (mut open, mut closed) = (0, 0);
     // Each decision sees the step before it.
     for pair in outcome.controller.records().windows(2) {
@@ -151,6 +153,55 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
         }
     }
     assert!(open > 0 && closed > 0, "{open} steps open, {closed} closed: the day should have both");
+}
+
+#[tokio::test]
+async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_energyplus_heats_nothing_then() {
+    let scratch = tempfile::tempdir().unwrap();
+    // Heating at 23 °C all day, as DDQN-HVAC's setpoints keep it near the
+    // room's temperature on July nights: with the window held an eighth
+    // open on Chicago's cool 1 July, the lockout alone lets the reheat warm
+    // the air let in (10.5 kWh that day).
+    let held_open = |contact_heating_c| ControllerEntry::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: None,
+        contact_heating_c,
+        controller: Box::new(ControllerEntry::Fixed {
+            values: with(&[("heating_setpoint", 23.0), ("cooling_setpoint", 25.0), ("window_opening", 0.125)])
+                .into_iter()
+                .map(|(k, v)| (k.to_owned(), v))
+                .collect(),
+        }),
+    };
+    let contact = run(&office(), "7/1-7/1", held_open(Some(15.0)), &scratch.path().join("contact")).await;
+    let lockout = run(&office(), "7/1-7/1", held_open(None), &scratch.path().join("lockout")).await;
+    let roles = &contact.controller.setup().roles;
+    let window = roles.actuator_index(Actuator::WindowOpening).unwrap();
+    let heating = roles.actuator_index(Actuator::HeatingSetpoint).unwrap();
+    let (heating_seen, heating_coil) =
+        (roles.sensor_index(Sensor::HeatingSetpoint).unwrap(), roles.sensor_index(Sensor::HeatingCoilEnergy).unwrap());
+    let mut open = 0;
+    for (with_contact, without) in contact.controller.records().iter().zip(lockout.controller.records()) {
+        assert_eq!(with_contact.applied[window], without.applied[window], "at {}", with_contact.clock);
+        let expected = if with_contact.applied[window] > 0.0 { 15.0 } else { without.applied[heating] };
+        assert_eq!(with_contact.applied[heating], expected, "at {}", with_contact.clock);
+        open += usize::from(with_contact.applied[window] > 0.0);
+    }
+    assert!(open > 0, "the lockout let the window open on no step of the day");
+    // Each step's outputs are what EnergyPlus made of that step's inputs.
+    for step in contact.controller.records() {
+        assert!((step.outputs[heating_seen] - step.applied[heating]).abs() < 1e-6, "at {}", step.clock);
+        if step.applied[window] > 0.0 {
+            assert_eq!(step.outputs[heating_coil], 0.0, "heating while the window was open at {}", step.clock);
+        }
+    }
+    let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
+    assert!(
+        heat(&contact) < heat(&lockout),
+        "heating {} J with the contact vs {} J without",
+        heat(&contact),
+        heat(&lockout)
+    );
 }
 
 /// The office with EnergyPlus reporting the visible light its lights give off.

@@ -127,8 +127,12 @@ pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64
 }
 
 /// The window lockout a training or checkpoint names.
-pub fn window_lockout(min_outdoor_c: Option<f64>, heating_margin_k: Option<f64>) -> Option<WindowLockout> {
-    min_outdoor_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c, heating_margin_k })
+pub fn window_lockout(
+    min_outdoor_c: Option<f64>,
+    heating_margin_k: Option<f64>,
+    contact_heating_c: Option<f64>,
+) -> Option<WindowLockout> {
+    min_outdoor_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c, heating_margin_k, contact_heating_c })
 }
 
 /// The lights' daylight-responsive floor a training or checkpoint names,
@@ -163,7 +167,11 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
     );
     let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
     policy.set_lights_scheduled_shutoff(state.lights_scheduled_shutoff);
-    policy.set_window_lockout(window_lockout(state.window_lockout_c, state.window_lockout_heating_margin_k));
+    policy.set_window_lockout(window_lockout(
+        state.window_lockout_c,
+        state.window_lockout_heating_margin_k,
+        state.window_contact_heating_c,
+    ));
     policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
     Ok((policy, state.kind))
 }

@@ -100,6 +100,15 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         training.window_lockout_heating_margin_k
     );
     ensure!(
+        training.window_contact_heating_c.is_none() || training.window_lockout_c.is_some(),
+        "[training] window_contact_heating_c acts while the lockout lets the window open: set window_lockout_c too"
+    );
+    ensure!(
+        training.window_contact_heating_c.is_none_or(f64::is_finite),
+        "[training] window_contact_heating_c must be a temperature in °C, not {:?}",
+        training.window_contact_heating_c
+    );
+    ensure!(
         training.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
         "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
         training.daylight_floor_lux
@@ -175,6 +184,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             training.daylight_floor_lux
         );
         ensure!(
+            state.window_contact_heating_c == training.window_contact_heating_c,
+            "the checkpoint in {} was trained with window_contact_heating_c = {:?}; the configuration asks for {:?}",
+            out.display(),
+            state.window_contact_heating_c,
+            training.window_contact_heating_c
+        );
+        ensure!(
             state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
             "the checkpoint in {} was trained with lights_scheduled_shutoff = {}; the configuration asks for {}",
             out.display(),
@@ -216,9 +232,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             .window_lockout_heating_margin_k
             .map(|k| format!(", or while the room is less than {k} K above the heating setpoint"))
             .unwrap_or_default();
+        let contact = training
+            .window_contact_heating_c
+            .map(|c| format!("; while it is open the heating setpoint is at most {c} °C"))
+            .unwrap_or_default();
         eprintln!(
             "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not \
-             cooler{margin}"
+             cooler{margin}{contact}"
         );
     }
     if let Some(lux) = training.daylight_floor_lux {
@@ -236,7 +256,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
-    policy.set_window_lockout(window_lockout(training.window_lockout_c, training.window_lockout_heating_margin_k));
+    policy.set_window_lockout(window_lockout(
+        training.window_lockout_c,
+        training.window_lockout_heating_margin_k,
+        training.window_contact_heating_c,
+    ));
     policy.set_daylight_floor(daylight_floor(training.daylight_floor_lux, model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
@@ -354,6 +378,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 lights_scheduled_shutoff: training.lights_scheduled_shutoff,
                 window_lockout_c: training.window_lockout_c,
                 window_lockout_heating_margin_k: training.window_lockout_heating_margin_k,
+                window_contact_heating_c: training.window_contact_heating_c,
                 daylight_floor_lux: training.daylight_floor_lux,
                 warm_started_from: warm_started_from.as_deref(),
             };
@@ -447,6 +472,7 @@ struct Layout<'a> {
     lights_scheduled_shutoff: bool,
     window_lockout_c: Option<f64>,
     window_lockout_heating_margin_k: Option<f64>,
+    window_contact_heating_c: Option<f64>,
     daylight_floor_lux: Option<f64>,
     warm_started_from: Option<&'a str>,
 }
@@ -462,6 +488,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         lights_scheduled_shutoff,
         window_lockout_c,
         window_lockout_heating_margin_k,
+        window_contact_heating_c,
         daylight_floor_lux,
         warm_started_from,
     } = *layout;
@@ -479,6 +506,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         lights_scheduled_shutoff,
         window_lockout_c,
         window_lockout_heating_margin_k,
+        window_contact_heating_c,
         daylight_floor_lux,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,

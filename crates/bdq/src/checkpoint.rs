@@ -53,6 +53,10 @@ pub struct CheckpointState {
     /// (`[training] window_lockout_heating_margin_k`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_lockout_heating_margin_k: Option<f64>,
+    /// The heating setpoint the window contact set while the window was
+    /// open (`[training] window_contact_heating_c`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_contact_heating_c: Option<f64>,
     /// The illuminance the lights' daylight-responsive floor kept
     /// (`[training] daylight_floor_lux`); greedy runs apply the same floor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -314,6 +318,7 @@ mod tests {
             lights_scheduled_shutoff: true,
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
+            window_contact_heating_c: None,
             daylight_floor_lux: None,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
@@ -382,6 +387,7 @@ mod tests {
             lights_scheduled_shutoff: true,
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
+            window_contact_heating_c: None,
             daylight_floor_lux: None,
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
@@ -429,6 +435,7 @@ mod tests {
             lights_scheduled_shutoff: false,
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
+            window_contact_heating_c: None,
             daylight_floor_lux: None,
             env_steps: 0,
             learn_steps: 0,

@@ -226,6 +226,11 @@ pub struct WindowLockout {
     /// cost 12 % more energy in Chicago and saved 2.5 % in Merced; with a
     /// 1 K margin it saved 0.5 % and 6 %.
     pub heating_margin_k: Option<f64>,
+    /// With it, the window contact: while the window is open the heating
+    /// setpoint drops to this (°C), as a room's HVAC goes to its protection
+    /// setpoint when a window contact opens, so that the air let in to cool
+    /// the room is not heated again.
+    pub contact_heating_c: Option<f64>,
 }
 
 impl WindowLockout {
@@ -247,6 +252,11 @@ impl WindowLockout {
             (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
         if !self.allows(outdoor, indoor, actuation.heating_setpoint) {
             actuation.window_opening = Some(0.0);
+        }
+        let open = actuation.window_opening.is_some_and(|opening| opening > 0.0);
+        if let (true, Some(contact)) = (open, self.contact_heating_c) {
+            actuation.heating_setpoint =
+                Some(actuation.heating_setpoint.map_or(contact, |heating| heating.min(contact)));
         }
     }
 }
@@ -432,7 +442,7 @@ mod tests {
 
     #[test]
     fn the_window_lockout_opens_only_to_cooler_outdoor_air_above_its_limit() {
-        let lockout = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None };
+        let lockout = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: None };
         let with_margin = WindowLockout { heating_margin_k: Some(1.0), ..lockout };
         // (outdoor, indoor, heating setpoint): allowed without and with a 1 K margin.
         let cases = [
@@ -477,7 +487,7 @@ mod tests {
         let held = Actuation { window_opening: Some(0.125), slat_angle: Some(90.0), ..Actuation::default() };
         let mut policy = LockedWindow {
             inner: Holding { inner: RuleBased::default(), held },
-            lockout: WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None },
+            lockout: WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: None },
         };
         // (outdoor, indoor) °C: open only to cooler air at 15 °C or more.
         let cases = [([18.0, 24.0], 0.125), ([12.0, 24.0], 0.0), ([26.0, 24.0], 0.0)];
@@ -486,6 +496,39 @@ mod tests {
             let actuation = policy.act(&context).unwrap();
             assert_eq!(actuation.window_opening, Some(opening), "{outputs:?}");
             assert_eq!(actuation.slat_angle, Some(90.0), "{outputs:?}");
+        }
+    }
+
+    #[test]
+    fn the_window_contact_lowers_the_heating_setpoint_only_while_the_window_is_open() {
+        let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
+        let contact = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: Some(15.0) };
+        // (outdoor, indoor) °C, (heating, cooling, window) asked:
+        // (heating, cooling, window) sent.
+        let cases = [
+            ([18.0, 24.0], (24.0, 26.0, 0.125), (15.0, 26.0, 0.125)),
+            ([18.0, 24.0], (14.0, 16.0, 0.125), (14.0, 16.0, 0.125)),
+            ([18.0, 24.0], (24.0, 26.0, 0.0), (24.0, 26.0, 0.0)),
+            ([12.0, 24.0], (24.0, 26.0, 0.125), (24.0, 26.0, 0.0)),
+            ([26.0, 24.0], (24.0, 26.0, 0.5), (24.0, 26.0, 0.0)),
+        ];
+        for (outputs, (heating, cooling, window), sent) in cases {
+            let observation = Observation::new(&roles, &outputs);
+            let mut actuation = Actuation {
+                heating_setpoint: Some(heating),
+                cooling_setpoint: Some(cooling),
+                window_opening: Some(window),
+                ..Actuation::default()
+            };
+            contact.apply(&observation, &mut actuation);
+            let (heating, cooling, window) = sent;
+            let expected = Actuation {
+                heating_setpoint: Some(heating),
+                cooling_setpoint: Some(cooling),
+                window_opening: Some(window),
+                ..Actuation::default()
+            };
+            assert_eq!(actuation, expected, "{outputs:?}");
         }
     }
 

@@ -171,6 +171,10 @@ pub struct Common {
     /// less than this many K above the heating setpoint in effect.
     #[arg(long, value_name = "KELVIN", requires = "window_lockout")]
     pub window_lockout_margin: Option<f64>,
+    /// With --window-lockout, the window contact: while the window is open
+    /// the heating setpoint drops to this (°C).
+    #[arg(long, value_name = "CELSIUS", requires = "window_lockout")]
+    pub window_contact: Option<f64>,
     /// Dim the controller's lights within office hours to what keeps this
     /// many lux at the desk with the daylight last measured there.
     #[arg(long, value_name = "LUX")]

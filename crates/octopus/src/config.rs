@@ -219,11 +219,15 @@ pub enum ControllerEntry {
     /// Another controller whose window stays closed below `min_outdoor_c`
     /// outdoors and whenever outdoors is not cooler than the room, and with
     /// `heating_margin_k` while the room is less than that above the heating
-    /// setpoint (`--window-lockout`, `--window-lockout-margin`).
+    /// setpoint (`--window-lockout`, `--window-lockout-margin`); with
+    /// `contact_heating_c` the heating setpoint drops to that while the
+    /// window is open (`--window-contact`).
     WindowLockout {
         min_outdoor_c: f64,
         #[serde(default)]
         heating_margin_k: Option<f64>,
+        #[serde(default)]
+        contact_heating_c: Option<f64>,
         controller: Box<ControllerEntry>,
     },
     /// Another controller whose lights, within office hours, keep
@@ -420,6 +424,10 @@ pub struct TrainingEntry {
     /// window/HVAC interlock: cool air let in then would switch the reheat
     /// on). None (the default): no such condition.
     pub window_lockout_heating_margin_k: Option<f64>,
+    /// With the lockout, the window contact: while the window is open the
+    /// heating setpoint drops to this many °C, so that the cool air let in
+    /// is not heated again. None (the default): the agent's setpoint stands.
+    pub window_contact_heating_c: Option<f64>,
     /// Within office hours the lights never dim below what keeps this many
     /// lux at the desk with the daylight last measured there (daylight-
     /// responsive controls, ASHRAE 90.1 §9.4.1.1); the agent chooses how far
@@ -524,6 +532,7 @@ impl Default for TrainingEntry {
             lights_scheduled_shutoff: false,
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
+            window_contact_heating_c: None,
             daylight_floor_lux: None,
             keep_episode_output: false,
             learner_sync_steps: 96,
@@ -730,15 +739,19 @@ mod tests {
             &path,
             "[controller]\nkind = \"daylight-dimming\"\ntarget_lux = 520.0\n\
              [controller.controller]\nkind = \"window-lockout\"\nmin_outdoor_c = 15.0\nheating_margin_k = 1.0\n\
-             controller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
+             contact_heating_c = 15.0\ncontroller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
         )
         .unwrap();
         let config = load_config(&path).unwrap();
         let Some(ControllerEntry::DaylightDimming { target_lux: 520.0, controller }) = &config.controller else {
             panic!("{:?}", config.controller)
         };
-        let ControllerEntry::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0), controller } =
-            &**controller
+        let ControllerEntry::WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: Some(1.0),
+            contact_heating_c: Some(15.0),
+            controller,
+        } = &**controller
         else {
             panic!("{controller:?}")
         };

@@ -69,6 +69,7 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         Some(min_outdoor_c) => ControllerEntry::WindowLockout {
             min_outdoor_c,
             heating_margin_k: common.window_lockout_margin,
+            contact_heating_c: common.window_contact,
             controller: Box::new(controller),
         },
         None => controller,

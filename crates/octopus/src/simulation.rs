@@ -220,18 +220,27 @@ pub(crate) fn policy(
             let held = fixed_actuation(values)?;
             (Box::new(Holding { inner, held }), format!("{label}, holding {}", values_label(values)))
         }
-        ControllerEntry::WindowLockout { min_outdoor_c, heating_margin_k, controller } => {
+        ControllerEntry::WindowLockout { min_outdoor_c, heating_margin_k, contact_heating_c, controller } => {
             ensure!(min_outdoor_c.is_finite(), "the window lockout must be a temperature in °C, not {min_outdoor_c}");
             ensure!(
                 heating_margin_k.is_none_or(f64::is_finite),
                 "the window lockout's margin must be a temperature difference in K, not {heating_margin_k:?}"
             );
+            ensure!(
+                contact_heating_c.is_none_or(f64::is_finite),
+                "the window contact's heating setpoint must be a temperature in °C, not {contact_heating_c:?}"
+            );
             let (inner, label) = policy(controller, model, forecast)?;
-            let lockout = WindowLockout { min_outdoor_c: *min_outdoor_c, heating_margin_k: *heating_margin_k };
+            let lockout = WindowLockout {
+                min_outdoor_c: *min_outdoor_c,
+                heating_margin_k: *heating_margin_k,
+                contact_heating_c: *contact_heating_c,
+            };
             let margin = heating_margin_k.map(|k| format!(" or within {k} K of heating")).unwrap_or_default();
+            let contact = contact_heating_c.map(|c| format!(", heating at {c} °C while open")).unwrap_or_default();
             (
                 Box::new(LockedWindow { inner, lockout }),
-                format!("{label}, window locked out below {min_outdoor_c} °C{margin}"),
+                format!("{label}, window locked out below {min_outdoor_c} °C{margin}{contact}"),
             )
         }
         ControllerEntry::DaylightDimming { target_lux, controller } => {
