@@ -85,29 +85,24 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(&config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
-    ensure!(
-        training.window_lockout_c.is_none_or(f64::is_finite),
-        "[training] window_lockout_c must be a temperature in °C, not {:?}",
-        training.window_lockout_c
-    );
-    ensure!(
-        training.window_lockout_heating_margin_k.is_none() || training.window_lockout_c.is_some(),
-        "[training] window_lockout_heating_margin_k is a condition of the lockout: set window_lockout_c too"
-    );
-    ensure!(
-        training.window_lockout_heating_margin_k.is_none_or(f64::is_finite),
-        "[training] window_lockout_heating_margin_k must be a temperature difference in K, not {:?}",
-        training.window_lockout_heating_margin_k
-    );
-    ensure!(
-        training.window_contact_heating_c.is_none() || training.window_lockout_c.is_some(),
-        "[training] window_contact_heating_c acts while the lockout lets the window open: set window_lockout_c too"
-    );
-    ensure!(
-        training.window_contact_heating_c.is_none_or(f64::is_finite),
-        "[training] window_contact_heating_c must be a temperature in °C, not {:?}",
-        training.window_contact_heating_c
-    );
+    // The window's rules: each a finite value when given, and the margin and
+    // the contact only beside the lockout whose openings they qualify.
+    for (name, value, what, beside_lockout) in [
+        ("window_lockout_c", training.window_lockout_c, "a temperature in °C", false),
+        (
+            "window_lockout_heating_margin_k",
+            training.window_lockout_heating_margin_k,
+            "a temperature difference in K",
+            true,
+        ),
+        ("window_contact_heating_c", training.window_contact_heating_c, "a temperature in °C", true),
+    ] {
+        ensure!(value.is_none_or(f64::is_finite), "[training] {name} must be {what}, not {value:?}");
+        ensure!(
+            !beside_lockout || value.is_none() || training.window_lockout_c.is_some(),
+            "[training] {name} is a condition of the lockout: set window_lockout_c too"
+        );
+    }
     ensure!(
         training.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
         "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
