@@ -13,7 +13,7 @@
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
 #   scripts/experiments.sh ceiling      what rules for the lights, blind and window add to the shipped
-#                                      DDQN-HVAC's setpoints and to the setback's (runs/ceiling.csv)
+#                                      DDQN-HVAC's setpoints and to the setback's (RUNS/ceiling.csv)
 #
 # RUNS (default runs/experiments) holds the training runs and comparisons;
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
@@ -38,6 +38,12 @@ select_from="${SELECT_FROM:-40}"
 # Weather for choosing among agents, never trained on and not the held-out
 # seed the report's held-out table uses (1,000,000).
 validation_seed=1000001
+# The settings table's steps that train-settings trains and compare runs
+# (besides the paper's and ours, which come from the sweep and the main runs).
+settings_steps=(settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch
+  settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth
+  settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only
+  settings-interlock)
 jobs="${JOBS:-2}"
 mkdir -p "$runs"
 export OMP_NUM_THREADS=1
@@ -193,10 +199,7 @@ case "${1:-}" in
     for pid in "${pids[@]}"; do wait "$pid"; done
     ;;
   train-settings)
-    for name in settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
-        settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only \
-        settings-interlock; do
+    for name in "${settings_steps[@]}"; do
       queue+=("train bdq $experiments/$name.toml $main_episodes $name")
     done
     in_parallel
@@ -251,10 +254,7 @@ case "${1:-}" in
     done
     # The sweep's rows on Chicago; H+L+B+W and rho (2, 3, 1, 1) are the main agent.
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago \
-        settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch \
-        settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth \
-        settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only \
-        settings-interlock; do
+        "${settings_steps[@]}"; do
       [ -d "$runs/$name/checkpoint" ] || continue
       label=$name
       [ "$name" = paper-chicago ] && label=settings-paper
@@ -330,9 +330,8 @@ case "${1:-}" in
     # an eighth (or a sixteenth, a quarter, a half) open on the mixed-mode
     # lockout, alone, with the 1 K interlock above the heating setpoint, and
     # with the window contact that drops the heating setpoint to 15 °C
-    # while it is open; the
-    # lights dimmed with the daylight to 520 lux behind a blind at 90°
-    # (open). DDQN-HVAC cannot run with the blind held open (its state has
+    # while it is open; the lights dimmed with the daylight to 520 lux
+    # behind a blind at 90° (open). DDQN-HVAC cannot run with the blind held open (its state has
     # only ever seen it closed, and it then heats a January with twice the
     # energy), so the blind and daylight rows are the setback's.
     table="$runs/ceiling.csv"

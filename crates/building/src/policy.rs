@@ -246,7 +246,8 @@ impl WindowLockout {
     }
 
     /// Closes `actuation`'s window unless the lockout allows opening it,
-    /// read from `observation` and the heating setpoint `actuation` asks for.
+    /// read from `observation` and the heating setpoint `actuation` asks for;
+    /// with the contact, turns the heating down while the window stays open.
     pub fn apply(&self, observation: &Observation<'_>, actuation: &mut Actuation) {
         let (outdoor, indoor) =
             (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
