@@ -89,6 +89,9 @@ services:
   settings-interlock:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-interlock.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-interlock", "--quiet"]
+  settings-independent-targets:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-independent-targets.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-independent-targets", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

@@ -12,6 +12,8 @@
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
+#   scripts/experiments.sh restore      what report reads, rebuilt in RUNS from the committed results/data
+#                                      where RUNS lacks it (a fresh machine): then compare and report
 #   scripts/experiments.sh ceiling      what rules for the lights, blind and window add to the shipped
 #                                      DDQN-HVAC's setpoints and to the setback's (RUNS/ceiling.csv)
 #
@@ -19,7 +21,8 @@
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
 # the budgets; SEEDS (default "0") the main agents' seeds, seed 0's run
 # named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
-# fewest episodes a selected snapshot has; JOBS (default 2) trainings run at
+# fewest episodes a selected snapshot has; AGENTS (default "bdq ddqn-hvac")
+# the agents select chooses; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -34,6 +37,7 @@ main_episodes="${MAIN_EPISODES:-80}"
 ddqn_episodes="${DDQN_EPISODES:-$main_episodes}"
 sweep_episodes="${SWEEP_EPISODES:-24}"
 read -r -a seeds <<< "${SEEDS:-0}"
+read -r -a agents <<< "${AGENTS:-bdq ddqn-hvac}"
 select_from="${SELECT_FROM:-40}"
 # Weather for choosing among agents, never trained on and not the held-out
 # seed the report's held-out table uses (1,000,000).
@@ -43,7 +47,7 @@ validation_seed=1000001
 settings_steps=(settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch
   settings-one-rate-per-step settings-warm-start settings-warm-start-frozen settings-epsilon-scale-tenth
   settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-window-unlocked settings-lockout-only
-  settings-interlock)
+  settings-interlock settings-independent-targets)
 jobs="${JOBS:-2}"
 mkdir -p "$runs"
 export OMP_NUM_THREADS=1
@@ -122,7 +126,7 @@ select_city() {
       --weather-seed "$validation_seed" --out "$runs/select/$city-$period" --json | tail -1)
     limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
   done
-  for agent in bdq ddqn-hvac; do
+  for agent in "${agents[@]}"; do
     config=$(config_of "$city" "$agent")
     table="$runs/$city-$agent/selection.csv"
     echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
@@ -215,7 +219,16 @@ case "${1:-}" in
     # greedy on the unperturbed TMY3, both months.
     mkdir -p "$runs/select"
     table="$runs/seeds.csv"
+    previous=$(mktemp)
+    if [ -f "$table" ]; then cp "$table" "$previous"; fi
     echo "city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    # A run that restore rebuilt has no checkpoint to run again: its rows
+    # stay as they were measured.
+    tail -n +2 "$previous" | while IFS= read -r row; do
+      run=$(cut -d, -f3 <<< "$row" | tr -d '"')
+      if [ -d "$runs/$run" ] && [ ! -f "$runs/$run/checkpoint/state.json" ]; then echo "$row"; fi
+    done >> "$table"
+    rm -f "$previous"
     for city in chicago merced; do
       for agent in bdq ddqn-hvac; do
         config=$(config_of "$city" "$agent")
@@ -284,7 +297,8 @@ case "${1:-}" in
       for name in settings-paper settings-previous-ours settings-penalty-annealed-gaussian \
           settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch settings-one-rate-per-step settings-ours \
           settings-epsilon-scale-tenth settings-outdoor-minus-indoor settings-own-setpoint-trunk settings-warm-start \
-          settings-warm-start-frozen settings-window-unlocked settings-lockout-only settings-interlock; do
+          settings-warm-start-frozen settings-window-unlocked settings-lockout-only settings-interlock \
+          settings-independent-targets; do
         [ -d "$runs/sweep/$name-$period" ] && sweep+=("$runs/sweep/$name-$period")
       done
     done
@@ -311,6 +325,47 @@ case "${1:-}" in
         target="$results/data/comparisons/$(basename "$comparison")"
         mkdir -p "$target"
         cp "$summary" "$target/$(basename "$(dirname "$summary")").json"
+      done
+    done
+    ;;
+  restore)
+    # Run folders do not outlive a session's machine; what the report rests
+    # on is committed under results/data. This puts it back in RUNS, never
+    # over what RUNS holds: each training run's episodes, selection and kind
+    # (its checkpoint is gone, so compare, seeds and select pass it by), the
+    # sweep's comparisons as summaries without steps, seeds.csv and
+    # ceiling.csv, and the shipped agents as CITY-AGENT/selected, so that
+    # compare and report run again beside whatever is trained anew.
+    data="$results/data"
+    for episodes in "$data"/training/*.csv; do
+      name=$(basename "$episodes" .csv)
+      [ -e "$runs/$name" ] && continue
+      mkdir -p "$runs/$name"
+      cp "$episodes" "$runs/$name/episodes.csv"
+      case "$name" in *ddqn-hvac*) echo ddqn-hvac ;; *) echo bdq ;; esac > "$runs/$name/kind"
+      if [ -f "$data/selection/$name-ranking.csv" ]; then
+        cp "$data/selection/$name.csv" "$runs/$name/selection.csv"
+        cp "$data/selection/$name-ranking.csv" "$runs/$name/selection-ranking.csv"
+      fi
+    done
+    for comparison in "$data"/comparisons/*; do
+      name=$(basename "$comparison")
+      case "$name" in main-* | heldout-*) continue ;; esac # compare remakes them, steps and all
+      [ -e "$runs/sweep/$name" ] && continue
+      for summary in "$comparison"/*.json; do
+        mkdir -p "$runs/sweep/$name/$(basename "$summary" .json)"
+        cp "$summary" "$runs/sweep/$name/$(basename "$summary" .json)/summary.json"
+      done
+    done
+    for table in seeds.csv ceiling.csv; do
+      if [ -f "$data/$table" ] && [ ! -e "$runs/$table" ]; then cp "$data/$table" "$runs/$table"; fi
+    done
+    for city in chicago merced; do
+      for agent in bdq ddqn-hvac; do
+        if [ ! -e "$runs/$city-$agent/selected" ] && [ ! -e "$runs/$city-$agent/checkpoint" ]; then
+          mkdir -p "$runs/$city-$agent"
+          cp -r "energyplus_models/octopus_office/agents/$city/$agent" "$runs/$city-$agent/selected"
+        fi
       done
     done
     ;;

@@ -81,7 +81,7 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     // and ours, five after ours, ours before its window lockout, ours
     // before its window/HVAC interlock and daylight floor, and ours before
     // its window contact.
-    assert_eq!(services.len(), 26);
+    assert_eq!(services.len(), 27);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))

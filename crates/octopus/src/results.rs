@@ -184,6 +184,11 @@ pub fn read_runs(folders: &[PathBuf]) -> Result<Runs> {
         } else if name.starts_with("heldout-") {
             runs.held_out.push(comparison);
         } else {
+            // Only the main cases' daily energy is drawn; the other
+            // comparisons may come back from the committed summaries alone.
+            if let Some(run) = comparison.controllers.iter().find(|c| c.daily_kwh.is_empty()) {
+                bail!("{}: {} has no steps.csv, which the daily energy figure needs", folder.display(), run.name);
+            }
             runs.main.push(comparison);
         }
     }
@@ -211,10 +216,13 @@ fn read_training(folder: &Path, name: String) -> Result<TrainingRun> {
             number(wall)?,
         ));
     }
+    // A run rebuilt from the committed data (`scripts/experiments.sh
+    // restore`) has no checkpoint left, only the kind it was trained as.
     let kind = std::fs::read_to_string(folder.join("checkpoint").join("state.json"))
         .ok()
         .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
         .and_then(|state| state["kind"].as_str().map(str::to_owned))
+        .or_else(|| std::fs::read_to_string(folder.join("kind")).ok().map(|kind| kind.trim().to_owned()))
         .unwrap_or_else(|| "?".into());
     let ranking = folder.join("selection-ranking.csv");
     let selection = if ranking.is_file() {
@@ -239,7 +247,8 @@ fn read_comparison(folder: &Path, name: String) -> Result<Comparison> {
         let text = std::fs::read_to_string(&summary_path)?;
         let summary: RunSummary =
             serde_json::from_str(&text).with_context(|| format!("{}: not a run summary", summary_path.display()))?;
-        let daily_kwh = daily_energy(&dir.join("steps.csv"))?;
+        let steps = dir.join("steps.csv");
+        let daily_kwh = if steps.is_file() { daily_energy(&steps)? } else { Vec::new() };
         let name = dir.file_name().and_then(|n| n.to_str()).unwrap_or_default().to_owned();
         controllers.push(ControllerRun { name, summary, daily_kwh });
     }
@@ -852,5 +861,33 @@ mod tests {
         let scratch = tempfile::tempdir().unwrap();
         let error = format!("{:#}", read_runs(&[scratch.path().to_owned()]).unwrap_err());
         assert!(error.contains("is neither a training run (episodes.csv) nor a comparison"), "{error}");
+    }
+
+    /// Guards the report rebuilt on a fresh machine: the sweep's comparisons
+    /// come back from their committed summaries without steps.csv, and a
+    /// training run without its checkpoint keeps the kind it was trained as.
+    #[test]
+    fn runs_rebuilt_from_the_committed_data_read_without_steps_or_checkpoint() {
+        let scratch = tempfile::tempdir().unwrap();
+        let ablation = scratch.path().join("ablation-h");
+        comparison(&ablation, &[("rule-based", 2000.0, 0.04), ("bdq", 1900.0, 0.05)]);
+        std::fs::remove_file(ablation.join("bdq").join("steps.csv")).unwrap();
+        let training = scratch.path().join("chicago-ddqn-hvac");
+        std::fs::create_dir_all(&training).unwrap();
+        std::fs::write(training.join("episodes.csv"), "episode,period,total_reward,energy_kwh,wall_s\n0,July,-1,2,3\n")
+            .unwrap();
+        std::fs::write(training.join("kind"), "ddqn-hvac\n").unwrap();
+
+        let runs = read_runs(&[ablation.clone(), training]).unwrap();
+        assert!(runs.ablation[0].get("bdq").unwrap().daily_kwh.is_empty());
+        assert!((runs.ablation[0].saved("bdq", "rule-based").unwrap() - 0.05).abs() < 1e-12);
+        assert_eq!(runs.training[0].kind, "ddqn-hvac");
+
+        // A main case is drawn day by day, so there it is an error.
+        let main = scratch.path().join("main-chicago-january");
+        comparison(&main, &[("rule-based", 2000.0, 0.04), ("bdq", 1900.0, 0.05)]);
+        std::fs::remove_file(main.join("bdq").join("steps.csv")).unwrap();
+        let error = format!("{:#}", read_runs(&[main]).unwrap_err());
+        assert!(error.contains("bdq has no steps.csv, which the daily energy figure needs"), "{error}");
     }
 }
