@@ -222,11 +222,12 @@ case "${1:-}" in
     previous=$(mktemp)
     if [ -f "$table" ]; then cp "$table" "$previous"; fi
     echo "city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
-    # A run that restore rebuilt has no checkpoint to run again: its rows
-    # stay as they were measured.
+    # A run without a checkpoint here (rebuilt by restore, or gone with an
+    # earlier machine) cannot run again: its rows stay as they were measured
+    # until a run of that name is measured anew.
     tail -n +2 "$previous" | while IFS= read -r row; do
       run=$(cut -d, -f3 <<< "$row" | tr -d '"')
-      if [ -d "$runs/$run" ] && [ ! -f "$runs/$run/checkpoint/state.json" ]; then echo "$row"; fi
+      if [ ! -f "$runs/$run/checkpoint/state.json" ]; then echo "$row"; fi
     done >> "$table"
     rm -f "$previous"
     for city in chicago merced; do
