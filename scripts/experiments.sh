@@ -33,6 +33,7 @@ octopus="$root/target/release/octopus"
 runs="${RUNS:-runs/experiments}"
 experiments=energyplus_models/octopus_office/experiments
 results=energyplus_models/octopus_office/results
+shipped=energyplus_models/octopus_office/agents
 main_episodes="${MAIN_EPISODES:-80}"
 ddqn_episodes="${DDQN_EPISODES:-$main_episodes}"
 sweep_episodes="${SWEEP_EPISODES:-24}"
@@ -365,7 +366,7 @@ case "${1:-}" in
       for agent in bdq ddqn-hvac; do
         if [ ! -e "$runs/$city-$agent/selected" ] && [ ! -e "$runs/$city-$agent/checkpoint" ]; then
           mkdir -p "$runs/$city-$agent"
-          cp -r "energyplus_models/octopus_office/agents/$city/$agent" "$runs/$city-$agent/selected"
+          cp -r "$shipped/$city/$agent" "$runs/$city-$agent/selected"
         fi
       done
     done
@@ -373,7 +374,7 @@ case "${1:-}" in
   ship)
     for city in chicago merced; do
       for agent in bdq ddqn-hvac; do
-        target="energyplus_models/octopus_office/agents/$city/$agent"
+        target="$shipped/$city/$agent"
         rm -rf "$target"
         mkdir -p "$target"
         cp "$(agent_of "$city-$agent")/"{state.json,online.ot,target.ot} "$target/"
@@ -387,9 +388,10 @@ case "${1:-}" in
     # lockout, alone, with the 1 K interlock above the heating setpoint, and
     # with the window contact that drops the heating setpoint to 15 °C
     # while it is open; the lights dimmed with the daylight to 520 lux
-    # behind a blind at 90° (open). DDQN-HVAC cannot run with the blind held open (its state has
-    # only ever seen it closed, and it then heats a January with twice the
-    # energy), so the blind and daylight rows are the setback's.
+    # behind a blind at 90° (open). DDQN-HVAC cannot run with the blind
+    # held open (its state has only ever seen it closed, and it then heats a
+    # January with twice the energy), so the blind and daylight rows are the
+    # setback's.
     table="$runs/ceiling.csv"
     echo "city,period,controller,rules,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation" > "$table"
     ceiling_row() {
@@ -397,7 +399,7 @@ case "${1:-}" in
       shift 4
       local flags=(--controller "$controller")
       [ "$controller" = ddqn-hvac ] &&
-        flags+=(--checkpoint "energyplus_models/octopus_office/agents/$city/ddqn-hvac")
+        flags+=(--checkpoint "$shipped/$city/ddqn-hvac")
       rm -rf "$runs/ceiling/run"
       "$octopus" run "${flags[@]}" --weather "$city" --period "$period" --json --out "$runs/ceiling/run" "$@" |
         tail -1 | jq -r --arg case "$city,$period,$controller,$rules" \
