@@ -21,6 +21,9 @@ async fn run_fixed(model: &Path, period: &str, values: &[(&str, f64)], dir: &Pat
     run(model, period, ControllerEntry::Fixed { values }, dir).await
 }
 
+const CHICAGO: &str = "weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw";
+const MERCED: &str = "weather/USA_CA_Travis.AFB.745160_TMY3.epw";
+
 async fn run(model: &Path, period: &str, controller: ControllerEntry, dir: &Path) -> Outcome<Box<dyn Policy>> {
     run_with(ConfigFile::default(), model, period, controller, dir).await
 }
@@ -32,13 +35,23 @@ async fn run_with(
     controller: ControllerEntry,
     dir: &Path,
 ) -> Outcome<Box<dyn Policy>> {
+    run_in(CHICAGO, config, model, period, controller, dir).await
+}
+
+/// Runs `controller` on `model` over `period` of the weather file `weather`
+/// (relative to the repository).
+async fn run_in(
+    weather: &str,
+    config: ConfigFile,
+    model: &Path,
+    period: &str,
+    controller: ControllerEntry,
+    dir: &Path,
+) -> Outcome<Box<dyn Policy>> {
     let simulation = Simulation {
         config,
         model: load_model(model).unwrap(),
-        weather: repo_root()
-            .join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")
-            .to_string_lossy()
-            .into_owned(),
+        weather: repo_root().join(weather).to_string_lossy().into_owned(),
         weather_variation: None,
         period: Some(period.into()),
         dir: dir.to_owned(),
@@ -125,6 +138,7 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
         min_outdoor_c: 15.0,
         heating_margin_k: Some(1.0),
         contact_heating_c: None,
+        prevailing_min_c: None,
         controller: Box::new(ControllerEntry::Holding {
             values: BTreeMap::from([("window_opening".to_string(), 0.125)]),
             controller: Box::new(ControllerEntry::rule_based_setback()),
@@ -138,8 +152,12 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
         roles.sensor_index(Sensor::OutdoorTemperature).unwrap(),
         roles.sensor_index(Sensor::IndoorTemperature).unwrap(),
     );
-    let lockout =
-        octopus_building::WindowLockout { min_outdoor_c: 15.0, heating_margin_k: Some(1.0), contact_heating_c: None };
+    let lockout = octopus_building::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: Some(1.0),
+        contact_heating_c: None,
+        prevailing_min_c: None,
+    };
     let (mut open, mut closed) = (0, 0);
     // Each decision sees the step before it.
     for pair in outcome.controller.records().windows(2) {
@@ -166,6 +184,7 @@ async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_
         min_outdoor_c: 15.0,
         heating_margin_k: None,
         contact_heating_c,
+        prevailing_min_c: None,
         controller: Box::new(ControllerEntry::Fixed {
             values: with(&[("heating_setpoint", 23.0), ("cooling_setpoint", 25.0), ("window_opening", 0.125)])
                 .into_iter()
@@ -202,6 +221,44 @@ async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_
         heat(&contact),
         heat(&lockout)
     );
+}
+
+#[tokio::test]
+async fn the_heating_season_keeps_the_window_shut_on_a_mild_merced_january_afternoon_that_the_lockout_alone_opens() {
+    let scratch = tempfile::tempdir().unwrap();
+    // Merced's TMY3 21-22 January: a cold day, then an afternoon at 15-17 °C
+    // that passes the one-step lockout; the last 24 hours average under 15.
+    let held_open = |prevailing_min_c| ControllerEntry::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: None,
+        contact_heating_c: Some(15.0),
+        prevailing_min_c,
+        controller: Box::new(ControllerEntry::Holding {
+            values: BTreeMap::from([("window_opening".to_string(), 0.125)]),
+            controller: Box::new(ControllerEntry::rule_based_setback()),
+        }),
+    };
+    let (config, model) = (ConfigFile::default, office());
+    let one_step = run_in(MERCED, config(), &model, "1/21-1/22", held_open(None), &scratch.path().join("one")).await;
+    let season = run_in(MERCED, config(), &model, "1/21-1/22", held_open(Some(15.0)), &scratch.path().join("s")).await;
+    let roles = &one_step.controller.setup().roles;
+    let window = roles.actuator_index(Actuator::WindowOpening).unwrap();
+    let indoor = roles.sensor_index(Sensor::IndoorTemperature).unwrap();
+    let opened =
+        |o: &Outcome<Box<dyn Policy>>| o.controller.records().iter().filter(|r| r.applied[window] > 0.0).count();
+    assert!(opened(&one_step) > 0, "the lockout alone opened the window on no step");
+    assert_eq!(opened(&season), 0, "the heating season let the window open");
+    // Where the lockout alone opened it, the contact let the room cool: shut, it stays warmer.
+    let records = one_step.controller.records().iter().zip(season.controller.records());
+    for (open, shut) in records.filter(|(open, _)| open.applied[window] > 0.0) {
+        assert!(
+            shut.outputs[indoor] > open.outputs[indoor],
+            "at {}: {} °C shut, {} °C open",
+            open.clock,
+            shut.outputs[indoor],
+            open.outputs[indoor]
+        );
+    }
 }
 
 /// The office with EnergyPlus reporting the visible light its lights give off.

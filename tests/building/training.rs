@@ -435,12 +435,18 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
     floored.config.training.window_lockout_c = Some(15.0);
     floored.config.training.window_lockout_heating_margin_k = Some(1.0);
     floored.config.training.window_contact_heating_c = Some(15.0);
+    floored.config.training.window_lockout_prevailing_c = Some(15.0);
     floored.config.training.daylight_floor_lux = Some(520.0);
     train::train(floored).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
     assert_eq!(
-        (state.window_lockout_heating_margin_k, state.window_contact_heating_c, state.daylight_floor_lux),
-        (Some(1.0), Some(15.0), Some(520.0))
+        (
+            state.window_lockout_heating_margin_k,
+            state.window_contact_heating_c,
+            state.window_lockout_prevailing_c,
+            state.daylight_floor_lux
+        ),
+        (Some(1.0), Some(15.0), Some(15.0), Some(520.0))
     );
 
     // Each decision sees the daylight of the step before it.
@@ -465,15 +471,17 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
     }
     assert_eq!(office_steps, 40, "10 January 2017 was a Tuesday: 8:00-18:00");
 
-    // A resume that leaves out the floor or the contact is refused.
-    for (contact, floor, says) in [
-        (Some(15.0), None, "daylight_floor_lux = Some(520.0)"),
-        (None, Some(520.0), "window_contact_heating_c = Some(15.0)"),
+    // A resume that leaves out the floor, the contact or the heating season is refused.
+    for (contact, season, floor, says) in [
+        (Some(15.0), Some(15.0), None, "daylight_floor_lux = Some(520.0)"),
+        (None, Some(15.0), Some(520.0), "window_contact_heating_c = Some(15.0)"),
+        (Some(15.0), None, Some(520.0), "window_lockout_prevailing_c = Some(15.0)"),
     ] {
         let mut resumed = request(Kind::Bdq, 2, &out, true);
         resumed.config.training.window_lockout_c = Some(15.0);
         resumed.config.training.window_lockout_heating_margin_k = Some(1.0);
         resumed.config.training.window_contact_heating_c = contact;
+        resumed.config.training.window_lockout_prevailing_c = season;
         resumed.config.training.daylight_floor_lux = floor;
         let error = format!("{:#}", train::train(resumed).await.unwrap_err());
         assert!(error.contains(says), "{error}");
@@ -481,15 +489,16 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
 }
 
 #[tokio::test]
-async fn a_lockout_margin_or_window_contact_without_a_lockout_is_refused_before_anything_is_written() {
+async fn a_lockout_margin_window_contact_or_heating_season_without_a_lockout_is_refused_before_anything_is_written() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
-    for (margin, contact) in [(Some(1.0), None), (None, Some(15.0))] {
+    for (margin, contact, season) in [(Some(1.0), None, None), (None, Some(15.0), None), (None, None, Some(15.0))] {
         let mut request = request(Kind::Bdq, 1, &out, false);
         request.config.training.window_lockout_heating_margin_k = margin;
         request.config.training.window_contact_heating_c = contact;
+        request.config.training.window_lockout_prevailing_c = season;
         let error = format!("{:#}", train::train(request).await.unwrap_err());
-        assert!(error.contains("set window_lockout_c too"), "{margin:?} {contact:?}: {error}");
+        assert!(error.contains("set window_lockout_c too"), "{margin:?} {contact:?} {season:?}: {error}");
         assert!(!out.exists());
     }
 }

@@ -131,8 +131,14 @@ pub fn window_lockout(
     min_outdoor_c: Option<f64>,
     heating_margin_k: Option<f64>,
     contact_heating_c: Option<f64>,
+    prevailing_min_c: Option<f64>,
 ) -> Option<WindowLockout> {
-    min_outdoor_c.map(|min_outdoor_c| WindowLockout { min_outdoor_c, heating_margin_k, contact_heating_c })
+    min_outdoor_c.map(|min_outdoor_c| WindowLockout {
+        min_outdoor_c,
+        heating_margin_k,
+        contact_heating_c,
+        prevailing_min_c,
+    })
 }
 
 /// The lights' daylight-responsive floor a training or checkpoint names,
@@ -171,6 +177,7 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         state.window_lockout_c,
         state.window_lockout_heating_margin_k,
         state.window_contact_heating_c,
+        state.window_lockout_prevailing_c,
     ));
     policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
     Ok((policy, state.kind))

@@ -85,8 +85,9 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(&config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
-    // The window's rules: each a finite value when given, and the margin and
-    // the contact only beside the lockout whose openings they qualify.
+    // The window's rules: each a finite value when given, and the margin,
+    // the contact and the heating season only beside the lockout whose
+    // openings they qualify.
     for (name, value, what, beside_lockout) in [
         ("window_lockout_c", training.window_lockout_c, "a temperature in °C", false),
         (
@@ -96,6 +97,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             true,
         ),
         ("window_contact_heating_c", training.window_contact_heating_c, "a temperature in °C", true),
+        ("window_lockout_prevailing_c", training.window_lockout_prevailing_c, "a temperature in °C", true),
     ] {
         ensure!(value.is_none_or(f64::is_finite), "[training] {name} must be {what}, not {value:?}");
         ensure!(
@@ -160,31 +162,25 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             training.levels,
             training.window_range
         );
-        ensure!(
-            state.window_lockout_c == training.window_lockout_c,
-            "the checkpoint in {} was trained with window_lockout_c = {:?}; the configuration asks for {:?}",
-            out.display(),
-            state.window_lockout_c,
-            training.window_lockout_c
-        );
-        ensure!(
-            (state.window_lockout_heating_margin_k, state.daylight_floor_lux)
-                == (training.window_lockout_heating_margin_k, training.daylight_floor_lux),
-            "the checkpoint in {} was trained with window_lockout_heating_margin_k = {:?} and daylight_floor_lux = \
-             {:?}; the configuration asks for {:?} and {:?}",
-            out.display(),
-            state.window_lockout_heating_margin_k,
-            state.daylight_floor_lux,
-            training.window_lockout_heating_margin_k,
-            training.daylight_floor_lux
-        );
-        ensure!(
-            state.window_contact_heating_c == training.window_contact_heating_c,
-            "the checkpoint in {} was trained with window_contact_heating_c = {:?}; the configuration asks for {:?}",
-            out.display(),
-            state.window_contact_heating_c,
-            training.window_contact_heating_c
-        );
+        // The rules around the agent's choices: a resume under others would
+        // teach the same network from other consequences.
+        for (name, trained, asked) in [
+            ("window_lockout_c", state.window_lockout_c, training.window_lockout_c),
+            (
+                "window_lockout_heating_margin_k",
+                state.window_lockout_heating_margin_k,
+                training.window_lockout_heating_margin_k,
+            ),
+            ("window_contact_heating_c", state.window_contact_heating_c, training.window_contact_heating_c),
+            ("window_lockout_prevailing_c", state.window_lockout_prevailing_c, training.window_lockout_prevailing_c),
+            ("daylight_floor_lux", state.daylight_floor_lux, training.daylight_floor_lux),
+        ] {
+            ensure!(
+                trained == asked,
+                "the checkpoint in {} was trained with {name} = {trained:?}; the configuration asks for {asked:?}",
+                out.display()
+            );
+        }
         ensure!(
             state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
             "the checkpoint in {} was trained with lights_scheduled_shutoff = {}; the configuration asks for {}",
@@ -231,9 +227,13 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             .window_contact_heating_c
             .map(|c| format!("; while it is open the heating setpoint is at most {c} °C"))
             .unwrap_or_default();
+        let season = training
+            .window_lockout_prevailing_c
+            .map(|c| format!(", or while the last 24 hours' mean outdoor temperature is under {c} °C"))
+            .unwrap_or_default();
         eprintln!(
             "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not \
-             cooler{margin}{contact}"
+             cooler{season}{margin}{contact}"
         );
     }
     if let Some(lux) = training.daylight_floor_lux {
@@ -255,6 +255,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         training.window_lockout_c,
         training.window_lockout_heating_margin_k,
         training.window_contact_heating_c,
+        training.window_lockout_prevailing_c,
     ));
     policy.set_daylight_floor(daylight_floor(training.daylight_floor_lux, model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
@@ -374,6 +375,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 window_lockout_c: training.window_lockout_c,
                 window_lockout_heating_margin_k: training.window_lockout_heating_margin_k,
                 window_contact_heating_c: training.window_contact_heating_c,
+                window_lockout_prevailing_c: training.window_lockout_prevailing_c,
                 daylight_floor_lux: training.daylight_floor_lux,
                 warm_started_from: warm_started_from.as_deref(),
             };
@@ -468,6 +470,7 @@ struct Layout<'a> {
     window_lockout_c: Option<f64>,
     window_lockout_heating_margin_k: Option<f64>,
     window_contact_heating_c: Option<f64>,
+    window_lockout_prevailing_c: Option<f64>,
     daylight_floor_lux: Option<f64>,
     warm_started_from: Option<&'a str>,
 }
@@ -484,6 +487,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         window_lockout_c,
         window_lockout_heating_margin_k,
         window_contact_heating_c,
+        window_lockout_prevailing_c,
         daylight_floor_lux,
         warm_started_from,
     } = *layout;
@@ -502,6 +506,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         window_lockout_c,
         window_lockout_heating_margin_k,
         window_contact_heating_c,
+        window_lockout_prevailing_c,
         daylight_floor_lux,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,

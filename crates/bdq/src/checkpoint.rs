@@ -57,6 +57,11 @@ pub struct CheckpointState {
     /// open (`[training] window_contact_heating_c`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_contact_heating_c: Option<f64>,
+    /// The prevailing outdoor temperature under which the heating season's
+    /// lockout kept the window closed
+    /// (`[training] window_lockout_prevailing_c`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub window_lockout_prevailing_c: Option<f64>,
     /// The illuminance the lights' daylight-responsive floor kept
     /// (`[training] daylight_floor_lux`); greedy runs apply the same floor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -319,6 +324,7 @@ mod tests {
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
+            window_lockout_prevailing_c: None,
             daylight_floor_lux: None,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
@@ -388,6 +394,7 @@ mod tests {
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
+            window_lockout_prevailing_c: None,
             daylight_floor_lux: None,
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
@@ -436,6 +443,7 @@ mod tests {
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
+            window_lockout_prevailing_c: None,
             daylight_floor_lux: None,
             env_steps: 0,
             learn_steps: 0,

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use octopus_building::{
     ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HourlyTemperature, Policy,
-    RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowLockout,
+    RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -93,7 +93,7 @@ pub struct AgentPolicy {
     lights_scheduled_shutoff: bool,
     /// The window closed whatever the agent chose while the lockout forbids
     /// opening it.
-    window_lockout: Option<WindowLockout>,
+    window_lockout: Option<WindowGuard>,
     /// Within office hours, the lights never below the daylight-responsive
     /// level, whatever the agent chose.
     daylight_floor: Option<DaylightDimming>,
@@ -162,7 +162,7 @@ impl AgentPolicy {
     /// Keeps the window closed whatever the agent chooses while `lockout`
     /// forbids opening it; the window branch then acts when it allows.
     pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
-        self.window_lockout = lockout;
+        self.window_lockout = lockout.map(WindowGuard::new);
     }
 
     /// Keeps the lights within office hours at least at `floor`'s level for
@@ -336,8 +336,8 @@ impl Policy for AgentPolicy {
             actuation.dimming = Some(0.0);
         }
         // Likewise the window branch's choice stays in the transition.
-        if let Some(lockout) = self.window_lockout {
-            lockout.apply(&context.observation, &mut actuation);
+        if let Some(guard) = self.window_lockout.as_mut() {
+            guard.apply(context, &mut actuation);
         }
         // And the lighting branch's.
         if let Some(floor) = self.daylight_floor {
@@ -356,6 +356,9 @@ impl Policy for AgentPolicy {
 
     fn end_of_episode(&mut self) {
         self.daylight.reset();
+        if let Some(guard) = self.window_lockout.as_mut() {
+            guard.reset();
+        }
         // The run period's end truncates the steps still summing their
         // returns: each is stored with the rewards it has, bootstrapping
         // from the last state seen.

@@ -25,7 +25,7 @@ pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{
     Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, Holding, InWireOrder, LockedWindow,
-    OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
+    OfficeHours, Policy, PrevailingOutdoor, RuleBased, RuleBasedSetback, WindowGuard, WindowLockout,
 };
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};

@@ -1,6 +1,8 @@
 //! Policies: what decides the actuation each step, given the building's
 //! view of the exchange. The agent crates implement [`Policy`] too.
 
+use std::collections::VecDeque;
+
 use chrono::{Datelike, NaiveDateTime, Timelike, Weekday};
 
 use octopus_control::{ControlError, Controller, Layout, Step};
@@ -231,6 +233,14 @@ pub struct WindowLockout {
     /// setpoint when a window contact opens, so that the air let in to cool
     /// the room is not heated again.
     pub contact_heating_c: Option<f64>,
+    /// With it, the heating season's lockout: the window stays closed while
+    /// the prevailing outdoor temperature (the mean of the last 24 hours'
+    /// readings, [`PrevailingOutdoor`]) is under this (°C). A mild winter
+    /// afternoon passes the one-step conditions, but under the contact the
+    /// opening then lets the room cool past comfort: under DDQN-HVAC's
+    /// setpoints in Merced's January a window an eighth open on the lockout
+    /// and contact took the PMV violation from 0.5 % to 6.7 %.
+    pub prevailing_min_c: Option<f64>,
 }
 
 impl WindowLockout {
@@ -245,13 +255,24 @@ impl WindowLockout {
         outdoor >= self.min_outdoor_c && outdoor < indoor && warm_enough
     }
 
+    /// Whether the heating season's lockout keeps the window closed at the
+    /// prevailing outdoor temperature `prevailing_c`; none without history.
+    pub fn in_heating_season(&self, prevailing_c: Option<f64>) -> bool {
+        match (self.prevailing_min_c, prevailing_c) {
+            (None, _) => false,
+            (Some(limit), Some(prevailing)) => prevailing < limit,
+            (Some(_), None) => true,
+        }
+    }
+
     /// Closes `actuation`'s window unless the lockout allows opening it,
-    /// read from `observation` and the heating setpoint `actuation` asks for;
-    /// with the contact, turns the heating down while the window stays open.
-    pub fn apply(&self, observation: &Observation<'_>, actuation: &mut Actuation) {
+    /// read from `observation`, the prevailing outdoor temperature and the
+    /// heating setpoint `actuation` asks for; with the contact, turns the
+    /// heating down while the window stays open.
+    pub fn apply(&self, observation: &Observation<'_>, prevailing_c: Option<f64>, actuation: &mut Actuation) {
         let (outdoor, indoor) =
             (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
-        if !self.allows(outdoor, indoor, actuation.heating_setpoint) {
+        if !self.allows(outdoor, indoor, actuation.heating_setpoint) || self.in_heating_season(prevailing_c) {
             actuation.window_opening = Some(0.0);
         }
         let open = actuation.window_opening.is_some_and(|opening| opening > 0.0);
@@ -259,6 +280,68 @@ impl WindowLockout {
             actuation.heating_setpoint =
                 Some(actuation.heating_setpoint.map_or(contact, |heating| heating.min(contact)));
         }
+    }
+}
+
+/// The prevailing outdoor temperature: the mean of the outdoor readings of
+/// the last 24 hours of the run period (fewer at its start), the running
+/// mean by which adaptive-comfort practice tells the seasons apart.
+#[derive(Debug, Clone, Default)]
+pub struct PrevailingOutdoor {
+    /// (seconds since the run period's start, °C), oldest first.
+    readings: VecDeque<(f64, f64)>,
+    sum: f64,
+}
+
+impl PrevailingOutdoor {
+    const SPAN_S: f64 = 24.0 * 3600.0;
+
+    /// Takes the reading at `time` (none is skipped) and returns the mean
+    /// over the 24 hours up to it; None before the first reading.
+    pub fn update(&mut self, time: f64, outdoor_c: Option<f64>) -> Option<f64> {
+        if let Some(outdoor) = outdoor_c {
+            self.readings.push_back((time, outdoor));
+            self.sum += outdoor;
+        }
+        while let Some(&(at, oldest)) = self.readings.front() {
+            if time - at < Self::SPAN_S {
+                break;
+            }
+            self.readings.pop_front();
+            self.sum -= oldest;
+        }
+        (!self.readings.is_empty()).then(|| self.sum / self.readings.len() as f64)
+    }
+
+    /// A new run period: no history.
+    pub fn reset(&mut self) {
+        self.readings.clear();
+        self.sum = 0.0;
+    }
+}
+
+/// A [`WindowLockout`] with the outdoor history its heating-season
+/// condition reads: what a policy holds to apply the lockout each step.
+#[derive(Debug, Clone)]
+pub struct WindowGuard {
+    pub lockout: WindowLockout,
+    prevailing: PrevailingOutdoor,
+}
+
+impl WindowGuard {
+    pub fn new(lockout: WindowLockout) -> WindowGuard {
+        WindowGuard { lockout, prevailing: PrevailingOutdoor::default() }
+    }
+
+    /// [`WindowLockout::apply`] at `context`'s step; call once per decision.
+    pub fn apply(&mut self, context: &Context<'_>, actuation: &mut Actuation) {
+        let prevailing = self.prevailing.update(context.time, context.observation.get(Sensor::OutdoorTemperature));
+        self.lockout.apply(&context.observation, prevailing, actuation);
+    }
+
+    /// A new run period: no outdoor history.
+    pub fn reset(&mut self) {
+        self.prevailing.reset();
     }
 }
 
@@ -343,17 +426,18 @@ impl<P: Policy> Policy for DaylightDimmed<P> {
 /// with `--window-lockout`), or any controller's window made safe.
 pub struct LockedWindow<P> {
     pub inner: P,
-    pub lockout: WindowLockout,
+    pub guard: WindowGuard,
 }
 
 impl<P: Policy> Policy for LockedWindow<P> {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let mut actuation = self.inner.act(context)?;
-        self.lockout.apply(&context.observation, &mut actuation);
+        self.guard.apply(context, &mut actuation);
         Ok(actuation)
     }
 
     fn end_of_episode(&mut self) {
+        self.guard.reset();
         self.inner.end_of_episode()
     }
 }
@@ -443,7 +527,12 @@ mod tests {
 
     #[test]
     fn the_window_lockout_opens_only_to_cooler_outdoor_air_above_its_limit() {
-        let lockout = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: None };
+        let lockout = WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: None,
+            contact_heating_c: None,
+            prevailing_min_c: None,
+        };
         let with_margin = WindowLockout { heating_margin_k: Some(1.0), ..lockout };
         // (outdoor, indoor, heating setpoint): allowed without and with a 1 K margin.
         let cases = [
@@ -463,6 +552,68 @@ mod tests {
             assert_eq!(lockout.allows(outdoor, indoor, heating), allowed, "{at}");
             assert_eq!(with_margin.allows(outdoor, indoor, heating), allowed_with_margin, "{at}, 1 K margin");
         }
+    }
+
+    #[test]
+    fn the_prevailing_outdoor_temperature_is_the_mean_of_the_last_24_hours() {
+        let hour = 3600.0;
+        let mut prevailing = PrevailingOutdoor::default();
+        // (hours since the start, reading °C): the mean of the readings within 24 h.
+        let cases = [
+            (0.0, Some(0.0), Some(0.0)),
+            (12.0, Some(12.0), Some(6.0)),
+            (18.0, None, Some(6.0)),
+            (23.9, Some(24.0), Some(12.0)),
+            (24.0, Some(12.0), Some(16.0)),
+            (40.0, Some(30.0), Some(22.0)),
+            (70.0, None, None),
+        ];
+        for (at, reading, mean) in cases {
+            let got = prevailing.update(at * hour, reading);
+            assert_eq!(got.map(|m| (m * 1e9).round() / 1e9), mean, "at {at} h");
+        }
+        prevailing.update(80.0 * hour, Some(5.0));
+        prevailing.reset();
+        assert_eq!(prevailing.update(0.0, Some(20.0)), Some(20.0), "a new run period forgets the last");
+    }
+
+    #[test]
+    fn the_heating_season_keeps_the_window_closed_until_the_last_day_averages_its_limit() {
+        let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
+        let clock = NaiveDate::from_ymd_opt(2017, 1, 16).unwrap().and_hms_opt(14, 0, 0).unwrap();
+        let lockout = WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: None,
+            contact_heating_c: None,
+            prevailing_min_c: None,
+        };
+        let held = Actuation { window_opening: Some(0.125), ..Actuation::default() };
+        let mut one_step =
+            LockedWindow { inner: Holding { inner: RuleBased::default(), held }, guard: WindowGuard::new(lockout) };
+        let mut season = LockedWindow {
+            inner: Holding { inner: RuleBased::default(), held },
+            guard: WindowGuard::new(WindowLockout { prevailing_min_c: Some(15.0), ..lockout }),
+        };
+        // A cold night then a mild afternoon; later a warm spell: (hours,
+        // outdoor °C) and the opening without and with the heating season.
+        let cases = [
+            (0.0, 5.0, 0.0, 0.0),
+            (8.0, 8.0, 0.0, 0.0),
+            (14.0, 17.0, 0.125, 0.0),
+            (30.0, 16.0, 0.125, 0.0),
+            (40.0, 20.0, 0.125, 0.125),
+            (41.0, 12.0, 0.0, 0.0),
+        ];
+        for (hours, outdoor, opening, in_season) in cases {
+            let outputs = [outdoor, 22.0];
+            let context =
+                Context { time: hours * 3600.0, clock, observation: Observation::new(&roles, &outputs), reward: None };
+            assert_eq!(one_step.act(&context).unwrap().window_opening, Some(opening), "{hours} h, {outdoor} °C");
+            let got = season.act(&context).unwrap().window_opening;
+            assert_eq!(got, Some(in_season), "{hours} h, {outdoor} °C, heating season");
+        }
+        assert!(!lockout.in_heating_season(None));
+        assert!(WindowLockout { prevailing_min_c: Some(15.0), ..lockout }.in_heating_season(None));
     }
 
     #[test]
@@ -488,7 +639,12 @@ mod tests {
         let held = Actuation { window_opening: Some(0.125), slat_angle: Some(90.0), ..Actuation::default() };
         let mut policy = LockedWindow {
             inner: Holding { inner: RuleBased::default(), held },
-            lockout: WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: None },
+            guard: WindowGuard::new(WindowLockout {
+                min_outdoor_c: 15.0,
+                heating_margin_k: None,
+                contact_heating_c: None,
+                prevailing_min_c: None,
+            }),
         };
         // (outdoor, indoor) °C: open only to cooler air at 15 °C or more.
         let cases = [([18.0, 24.0], 0.125), ([12.0, 24.0], 0.0), ([26.0, 24.0], 0.0)];
@@ -503,7 +659,12 @@ mod tests {
     #[test]
     fn the_window_contact_lowers_the_heating_setpoint_only_while_the_window_is_open() {
         let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
-        let contact = WindowLockout { min_outdoor_c: 15.0, heating_margin_k: None, contact_heating_c: Some(15.0) };
+        let contact = WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: None,
+            contact_heating_c: Some(15.0),
+            prevailing_min_c: None,
+        };
         // (outdoor, indoor) °C, (heating, cooling, window) asked:
         // (heating, cooling, window) sent.
         let cases = [
@@ -521,7 +682,7 @@ mod tests {
                 window_opening: Some(window),
                 ..Actuation::default()
             };
-            contact.apply(&observation, &mut actuation);
+            contact.apply(&observation, None, &mut actuation);
             let (heating, cooling, window) = sent;
             let expected = Actuation {
                 heating_setpoint: Some(heating),

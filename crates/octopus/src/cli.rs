@@ -175,6 +175,11 @@ pub struct Common {
     /// the heating setpoint drops to this (°C).
     #[arg(long, value_name = "CELSIUS", requires = "window_lockout")]
     pub window_contact: Option<f64>,
+    /// With --window-lockout, the heating season's lockout: also keep the
+    /// window closed while the last 24 hours' mean outdoor temperature is
+    /// under this (°C).
+    #[arg(long, value_name = "CELSIUS", requires = "window_lockout")]
+    pub window_lockout_season: Option<f64>,
     /// Dim the controller's lights within office hours to what keeps this
     /// many lux at the desk with the daylight last measured there.
     #[arg(long, value_name = "LUX")]

@@ -221,13 +221,17 @@ pub enum ControllerEntry {
     /// `heating_margin_k` while the room is less than that above the heating
     /// setpoint (`--window-lockout`, `--window-lockout-margin`); with
     /// `contact_heating_c` the heating setpoint drops to that while the
-    /// window is open (`--window-contact`).
+    /// window is open (`--window-contact`); with `prevailing_min_c` it stays
+    /// closed while the last 24 hours' mean outdoor temperature is under
+    /// that, the heating season (`--window-lockout-season`).
     WindowLockout {
         min_outdoor_c: f64,
         #[serde(default)]
         heating_margin_k: Option<f64>,
         #[serde(default)]
         contact_heating_c: Option<f64>,
+        #[serde(default)]
+        prevailing_min_c: Option<f64>,
         controller: Box<ControllerEntry>,
     },
     /// Another controller whose lights, within office hours, keep
@@ -428,6 +432,11 @@ pub struct TrainingEntry {
     /// heating setpoint drops to this many °C, so that the cool air let in
     /// is not heated again. None (the default): the agent's setpoint stands.
     pub window_contact_heating_c: Option<f64>,
+    /// With the lockout, the heating season's: the window also stays closed
+    /// while the mean outdoor temperature of the last 24 hours is under this
+    /// many °C, so that a mild winter afternoon does not let the room cool
+    /// past comfort. None (the default): no such condition.
+    pub window_lockout_prevailing_c: Option<f64>,
     /// Within office hours the lights never dim below what keeps this many
     /// lux at the desk with the daylight last measured there (daylight-
     /// responsive controls, ASHRAE 90.1 §9.4.1.1); the agent chooses how far
@@ -533,6 +542,7 @@ impl Default for TrainingEntry {
             window_lockout_c: None,
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
+            window_lockout_prevailing_c: None,
             daylight_floor_lux: None,
             keep_episode_output: false,
             learner_sync_steps: 96,
@@ -739,7 +749,7 @@ mod tests {
             &path,
             "[controller]\nkind = \"daylight-dimming\"\ntarget_lux = 520.0\n\
              [controller.controller]\nkind = \"window-lockout\"\nmin_outdoor_c = 15.0\nheating_margin_k = 1.0\n\
-             contact_heating_c = 15.0\ncontroller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
+             contact_heating_c = 15.0\nprevailing_min_c = 15.0\ncontroller = { kind = \"agent\", checkpoint = \"agents/bdq\" }\n",
         )
         .unwrap();
         let config = load_config(&path).unwrap();
@@ -750,6 +760,7 @@ mod tests {
             min_outdoor_c: 15.0,
             heating_margin_k: Some(1.0),
             contact_heating_c: Some(15.0),
+            prevailing_min_c: Some(15.0),
             controller,
         } = &**controller
         else {

@@ -70,6 +70,7 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
             min_outdoor_c,
             heating_margin_k: common.window_lockout_margin,
             contact_heating_c: common.window_contact,
+            prevailing_min_c: common.window_lockout_season,
             controller: Box::new(controller),
         },
         None => controller,

@@ -9,7 +9,8 @@ use std::sync::{Arc, OnceLock};
 use anyhow::{bail, ensure, Context, Result};
 use octopus_building::{
     BuildingController, BuildingSetup, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, Holding,
-    HourlyTemperature, InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowLockout,
+    HourlyTemperature, InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowGuard,
+    WindowLockout,
 };
 use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
@@ -220,7 +221,13 @@ pub(crate) fn policy(
             let held = fixed_actuation(values)?;
             (Box::new(Holding { inner, held }), format!("{label}, holding {}", values_label(values)))
         }
-        ControllerEntry::WindowLockout { min_outdoor_c, heating_margin_k, contact_heating_c, controller } => {
+        ControllerEntry::WindowLockout {
+            min_outdoor_c,
+            heating_margin_k,
+            contact_heating_c,
+            prevailing_min_c,
+            controller,
+        } => {
             ensure!(min_outdoor_c.is_finite(), "the window lockout must be a temperature in °C, not {min_outdoor_c}");
             ensure!(
                 heating_margin_k.is_none_or(f64::is_finite),
@@ -230,17 +237,24 @@ pub(crate) fn policy(
                 contact_heating_c.is_none_or(f64::is_finite),
                 "the window contact's heating setpoint must be a temperature in °C, not {contact_heating_c:?}"
             );
+            ensure!(
+                prevailing_min_c.is_none_or(f64::is_finite),
+                "the heating season's lockout must be a temperature in °C, not {prevailing_min_c:?}"
+            );
             let (inner, label) = policy(controller, model, forecast)?;
             let lockout = WindowLockout {
                 min_outdoor_c: *min_outdoor_c,
                 heating_margin_k: *heating_margin_k,
                 contact_heating_c: *contact_heating_c,
+                prevailing_min_c: *prevailing_min_c,
             };
             let margin = heating_margin_k.map(|k| format!(" or within {k} K of heating")).unwrap_or_default();
             let contact = contact_heating_c.map(|c| format!(", heating at {c} °C while open")).unwrap_or_default();
+            let season =
+                prevailing_min_c.map(|c| format!(" or while the last 24 h averaged under {c} °C")).unwrap_or_default();
             (
-                Box::new(LockedWindow { inner, lockout }),
-                format!("{label}, window locked out below {min_outdoor_c} °C{margin}{contact}"),
+                Box::new(LockedWindow { inner, guard: WindowGuard::new(lockout) }),
+                format!("{label}, window locked out below {min_outdoor_c} °C{season}{margin}{contact}"),
             )
         }
         ControllerEntry::DaylightDimming { target_lux, controller } => {
