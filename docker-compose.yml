@@ -92,6 +92,9 @@ services:
   settings-independent-targets:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-independent-targets.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-independent-targets", "--quiet"]
+  settings-heating-season-merced:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-heating-season-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-heating-season-merced", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

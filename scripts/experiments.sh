@@ -22,7 +22,8 @@
 # the budgets; SEEDS (default "0") the main agents' seeds, seed 0's run
 # named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
 # fewest episodes a selected snapshot has; AGENTS (default "bdq ddqn-hvac")
-# the agents select chooses; JOBS (default 2) trainings run at
+# the agents and CITIES (default "chicago merced") the cities select
+# chooses for; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -39,6 +40,7 @@ ddqn_episodes="${DDQN_EPISODES:-$main_episodes}"
 sweep_episodes="${SWEEP_EPISODES:-24}"
 read -r -a seeds <<< "${SEEDS:-0}"
 read -r -a agents <<< "${AGENTS:-bdq ddqn-hvac}"
+read -r -a cities <<< "${CITIES:-chicago merced}"
 select_from="${SELECT_FROM:-40}"
 # Weather for choosing among agents, never trained on and not the held-out
 # seed the report's held-out table uses (1,000,000).
@@ -197,7 +199,7 @@ case "${1:-}" in
     # CITY-AGENT/selection-ranking.csv.
     mkdir -p "$runs/select"
     pids=()
-    for city in chicago merced; do
+    for city in "${cities[@]}"; do
       select_city "$city" &
       pids+=($!)
     done
@@ -385,9 +387,10 @@ case "${1:-}" in
     # The most the subsystems DDQN-HVAC leaves alone could add to its
     # setpoints, each on a rule that a practitioner would run: the window
     # an eighth (or a sixteenth, a quarter, a half) open on the mixed-mode
-    # lockout, alone, with the 1 K interlock above the heating setpoint, and
+    # lockout, alone, with the 1 K interlock above the heating setpoint,
     # with the window contact that drops the heating setpoint to 15 °C
-    # while it is open; the lights dimmed with the daylight to 520 lux
+    # while it is open, and with the contact through a heating season (shut
+    # while the last 24 hours averaged under 15 °C); the lights dimmed with the daylight to 520 lux
     # behind a blind at 90° (open). DDQN-HVAC cannot run with the blind
     # held open (its state has only ever seen it closed, and it then heats a
     # January with twice the energy), so the blind and daylight rows are the
@@ -418,6 +421,8 @@ case "${1:-}" in
               --set "window_opening=$opening" --window-lockout 15 --window-lockout-margin 1
             ceiling_row "$city" "$period" "$controller" "window $opening lockout contact 15" \
               --set "window_opening=$opening" --window-lockout 15 --window-contact 15
+            ceiling_row "$city" "$period" "$controller" "window $opening lockout contact 15 season 15" \
+              --set "window_opening=$opening" --window-lockout 15 --window-contact 15 --window-lockout-season 15
           done
         done
         ceiling_row "$city" "$period" setback "daylight 520 blind 90" --daylight-dimming 520 --set slat_angle=90

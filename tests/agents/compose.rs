@@ -79,9 +79,9 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     // The paper's sweeps (five reward rows, four ablation steps), the main
     // table's four agents, the paper's settings, four steps between them
     // and ours, five after ours, ours before its window lockout, ours
-    // before its window/HVAC interlock and daylight floor, and ours before
-    // its window contact.
-    assert_eq!(services.len(), 27);
+    // before its window/HVAC interlock and daylight floor, ours before its
+    // window contact, and ours in Merced with a heating season.
+    assert_eq!(services.len(), 28);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))

@@ -173,6 +173,22 @@ async fn the_window_lockout_closes_a_held_window_unless_cooler_air_can_cool_a_ro
     assert!(open > 0 && closed > 0, "{open} steps open, {closed} closed: the day should have both");
 }
 
+/// `controller` under the window lockout at 15 °C, with the contact's
+/// heating setpoint and the heating season's limit given.
+fn locked_at_15(
+    contact_heating_c: Option<f64>,
+    prevailing_min_c: Option<f64>,
+    controller: ControllerEntry,
+) -> ControllerEntry {
+    ControllerEntry::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: None,
+        contact_heating_c,
+        prevailing_min_c,
+        controller: Box::new(controller),
+    }
+}
+
 #[tokio::test]
 async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_energyplus_heats_nothing_then() {
     let scratch = tempfile::tempdir().unwrap();
@@ -180,17 +196,14 @@ async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_
     // room's temperature on July nights: with the window held an eighth
     // open on Chicago's cool 1 July, the lockout alone lets the reheat warm
     // the air let in (10.5 kWh that day).
-    let held_open = |contact_heating_c| ControllerEntry::WindowLockout {
-        min_outdoor_c: 15.0,
-        heating_margin_k: None,
-        contact_heating_c,
-        prevailing_min_c: None,
-        controller: Box::new(ControllerEntry::Fixed {
+    let held_open = |contact_heating_c| {
+        let fixed = ControllerEntry::Fixed {
             values: with(&[("heating_setpoint", 23.0), ("cooling_setpoint", 25.0), ("window_opening", 0.125)])
                 .into_iter()
                 .map(|(k, v)| (k.to_owned(), v))
                 .collect(),
-        }),
+        };
+        locked_at_15(contact_heating_c, None, fixed)
     };
     let contact = run(&office(), "7/1-7/1", held_open(Some(15.0)), &scratch.path().join("contact")).await;
     let lockout = run(&office(), "7/1-7/1", held_open(None), &scratch.path().join("lockout")).await;
@@ -228,15 +241,12 @@ async fn the_heating_season_keeps_the_window_shut_on_a_mild_merced_january_after
     let scratch = tempfile::tempdir().unwrap();
     // Merced's TMY3 21-22 January: a cold day, then an afternoon at 15-17 °C
     // that passes the one-step lockout; the last 24 hours average under 15.
-    let held_open = |prevailing_min_c| ControllerEntry::WindowLockout {
-        min_outdoor_c: 15.0,
-        heating_margin_k: None,
-        contact_heating_c: Some(15.0),
-        prevailing_min_c,
-        controller: Box::new(ControllerEntry::Holding {
+    let held_open = |prevailing_min_c| {
+        let setback = ControllerEntry::Holding {
             values: BTreeMap::from([("window_opening".to_string(), 0.125)]),
             controller: Box::new(ControllerEntry::rule_based_setback()),
-        }),
+        };
+        locked_at_15(Some(15.0), prevailing_min_c, setback)
     };
     let (config, model) = (ConfigFile::default, office());
     let one_step = run_in(MERCED, config(), &model, "1/21-1/22", held_open(None), &scratch.path().join("one")).await;

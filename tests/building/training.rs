@@ -134,8 +134,14 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
     assert_eq!(bdq_agent.learn_steps, 0);
     let provenance = state.warm_started_from.expect("the checkpoint says where it started");
     assert!(provenance.starts_with("ddqn-hvac of 1 episodes in") && provenance.ends_with("checkpoint"), "{provenance}");
+    // Equal to rounding: libtorch may sum a layer in another order from one
+    // run to the next (a busy machine gets other kernels), which moved one
+    // value's last digit (-0.04024607 against -0.040246066) in a run beside
+    // four trainings.
     for probe in [vec![0.0; state.state_size], vec![0.5; state.state_size], vec![-1.0; state.state_size]] {
-        assert_eq!(bdq_agent.q_values(&probe)[0], ddqn_agent.q_values(&probe)[0], "the HVAC branch is DDQN-HVAC's");
+        let (ours, theirs) = (&bdq_agent.q_values(&probe)[0], &ddqn_agent.q_values(&probe)[0]);
+        assert_eq!(ours.len(), theirs.len());
+        assert!(ours.iter().zip(theirs).all(|(a, b)| (a - b).abs() < 1e-6), "the HVAC branch is DDQN-HVAC's");
     }
 
     // Frozen, the trunk and HVAC branch stay DDQN-HVAC's (its setpoint
