@@ -390,11 +390,11 @@ case "${1:-}" in
     # lockout, alone, with the 1 K interlock above the heating setpoint,
     # with the window contact that drops the heating setpoint to 15 °C
     # while it is open, and with the contact through a heating season (shut
-    # while the last 24 hours averaged under 15 °C); the lights dimmed with the daylight to 520 lux
-    # behind a blind at 90° (open). DDQN-HVAC cannot run with the blind
-    # held open (its state has only ever seen it closed, and it then heats a
-    # January with twice the energy), so the blind and daylight rows are the
-    # setback's.
+    # while the last 24 hours averaged under 15 °C); the lights dimmed with
+    # the daylight to 520 lux behind a blind at 90° (open). DDQN-HVAC cannot
+    # run with the blind held open (its state has only ever seen it closed,
+    # and it then heats a January with twice the energy), so the blind and
+    # daylight rows are the setback's.
     table="$runs/ceiling.csv"
     echo "city,period,controller,rules,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation" > "$table"
     ceiling_row() {

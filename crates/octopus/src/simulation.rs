@@ -229,18 +229,13 @@ pub(crate) fn policy(
             controller,
         } => {
             ensure!(min_outdoor_c.is_finite(), "the window lockout must be a temperature in °C, not {min_outdoor_c}");
-            ensure!(
-                heating_margin_k.is_none_or(f64::is_finite),
-                "the window lockout's margin must be a temperature difference in K, not {heating_margin_k:?}"
-            );
-            ensure!(
-                contact_heating_c.is_none_or(f64::is_finite),
-                "the window contact's heating setpoint must be a temperature in °C, not {contact_heating_c:?}"
-            );
-            ensure!(
-                prevailing_min_c.is_none_or(f64::is_finite),
-                "the heating season's lockout must be a temperature in °C, not {prevailing_min_c:?}"
-            );
+            for (value, what) in [
+                (heating_margin_k, "the window lockout's margin must be a temperature difference in K"),
+                (contact_heating_c, "the window contact's heating setpoint must be a temperature in °C"),
+                (prevailing_min_c, "the heating season's lockout must be a temperature in °C"),
+            ] {
+                ensure!(value.is_none_or(f64::is_finite), "{what}, not {value:?}");
+            }
             let (inner, label) = policy(controller, model, forecast)?;
             let lockout = WindowLockout {
                 min_outdoor_c: *min_outdoor_c,
