@@ -7,7 +7,7 @@
 #                                      warm start after ours (run it after ship: it starts from the
 #                                      shipped DDQN-HVAC agent)
 #   scripts/experiments.sh select       each main agent chosen among its runs' snapshots (every
-#                                      seed's, from SELECT_FROM episodes on) on validation weather
+#                                      seed's, from SELECT_FROM episodes on) on two validation weathers
 #   scripts/experiments.sh seeds        every seed's last agent, greedy on the TMY3 (runs/seeds.csv)
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
@@ -45,6 +45,10 @@ select_from="${SELECT_FROM:-40}"
 # Weather for choosing among agents, never trained on and not the held-out
 # seed the report's held-out table uses (1,000,000).
 validation_seed=1000001
+# A second validation weather, so that the choice does not rest on one
+# weather's luck: the candidates within the limits on the first must keep
+# them here too to be chosen first.
+second_validation_seed=1000002
 # The settings table's steps that train-settings trains and compare runs
 # (besides the paper's and ours, which come from the sweep and the main runs).
 settings_steps=(settings-penalty-annealed-gaussian settings-penalty-epsilon-per-branch settings-ours-epsilon-each-branch
@@ -94,61 +98,94 @@ seeded() {
   echo "$copy"
 }
 
-# rank_snapshots TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." prints
-# select's ranking of TABLE's snapshots as CSV, best first: by how far they
-# are outside the comfort limits in all (0 for those within them), then by
-# their mean energy relative to rule-based's.
+# rank_snapshots TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." [SECOND "JANUARY_..." "JULY_..."]
+# prints select's ranking of TABLE's snapshots as CSV, best first: by how
+# far they are outside the comfort limits in all (0 for those within them),
+# on the validation weather and, for those SECOND (the same columns, on the
+# second validation weather) holds, there too; then by their mean energy
+# relative to rule-based's on the validation weather.
 rank_snapshots() {
-  echo "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,outside_limits"
-  awk -F, -v jan="$2" -v jul="$3" '
+  echo "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,outside_limits,second_outside_limits"
+  awk -F, -v jan="$2" -v jul="$3" -v jan2="${5:-0 0}" -v jul2="${6:-0 0}" '
     function max0(x) { return x > 0 ? x : 0 }
-    BEGIN { split(jan, j, " "); split(jul, u, " "); rule["january"] = j[1]; pmv["january"] = j[2];
-            rule["july"] = u[1]; pmv["july"] = u[2] }
-    NR > 1 {
+    BEGIN { split(jan, j, " "); split(jul, u, " "); pmv[1, "january"] = j[2]; pmv[1, "july"] = u[2]
+            rule["january"] = j[1]; rule["july"] = u[1]
+            split(jan2, j, " "); split(jul2, u, " "); pmv[2, "january"] = j[2]; pmv[2, "july"] = u[2] }
+    FNR == 1 { weather++; next }
+    {
       gsub(/"/, ""); key = $1 "," $2
+      w = weather; outside = max0($5 - pmv[w, $3]) + max0($6 - 0.02) + max0($7 - 0.02)
+      if (w == 2) { second[key] += outside; seconds[key]++; next }
       kwh[key, $3] = $4; pmvv[key, $3] = $5; lux[key, $3] = $6; if ($7 > co2[key]) co2[key] = $7
       score[key] += $4 / rule[$3] / 2; months[key]++
-      excess[key] += max0($5 - pmv[$3]) + max0($6 - 0.02) + max0($7 - 0.02)
+      excess[key] += outside
     }
     END {
       for (key in score) {
         if (months[key] != 2) continue
-        printf "%s,%.1f,%.1f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f\n", key, kwh[key, "january"], kwh[key, "july"],
-          pmvv[key, "january"], pmvv[key, "july"], lux[key, "january"], lux[key, "july"], co2[key], score[key],
-          excess[key]
+        both = seconds[key] == 2 ? second[key] : ""
+        printf "%.4f,%s,%.1f,%.1f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s\n", excess[key] + both, key, kwh[key, "january"],
+          kwh[key, "july"], pmvv[key, "january"], pmvv[key, "july"], lux[key, "january"], lux[key, "july"], co2[key],
+          score[key], excess[key], both == "" ? "" : sprintf("%.4f", both)
       }
-    }' "$1" | sort -t, -k11,11g -k10,10g | awk '{ print NR "," $0 }'
+    }' "$1" ${4:+"$4"} | sort -t, -k1,1g -k11,11g | cut -d, -f2- | awk '{ print NR "," $0 }'
+}
+
+# eval_snapshot SNAPSHOT CONFIG CITY PERIOD SEED: one line of select's
+# tables, the snapshot greedy on that validation weather.
+eval_snapshot() {
+  local snapshot=$1 config=$2 city=$3 period=$4 seed=$5 episodes
+  episodes=$((10#${snapshot##*episode-}))
+  rm -rf "$runs/select/eval-$city"
+  "$octopus" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
+    --weather-seed "$seed" --json --out "$runs/select/eval-$city" < /dev/null | tail -1 |
+    jq -r --arg run "$(basename "$(dirname "$(dirname "$snapshot")")")" --arg episodes "$episodes" \
+      --arg period "$period" \
+      '[$run, $episodes, $period, .energy_kwh, .pmv.violation_rate, .illuminance.violation_rate,
+        .co2.violation_rate] | @csv'
 }
 
 # select_city CITY: select's work for one city (see there).
 select_city() {
-  local city=$1 limits=() period agent config table snapshot episodes rule ranking chosen run score
+  local city=$1 limits=() second_limits=() period agent config table second snapshot episodes rule ranking chosen
+  local run score seed header
   for period in january july; do
-    rm -rf "$runs/select/$city-$period"
-    rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
-      --weather-seed "$validation_seed" --out "$runs/select/$city-$period" --json | tail -1)
-    limits+=("$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")")
+    for seed in "$validation_seed" "$second_validation_seed"; do
+      rm -rf "$runs/select/$city-$period-$seed"
+      rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
+        --weather-seed "$seed" --out "$runs/select/$city-$period-$seed" --json | tail -1)
+      rule=$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")
+      if [ "$seed" = "$validation_seed" ]; then limits+=("$rule"); else second_limits+=("$rule"); fi
+    done
   done
   for agent in "${agents[@]}"; do
     config=$(config_of "$city" "$agent")
     table="$runs/$city-$agent/selection.csv"
-    echo "run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    second="$runs/$city-$agent/selection-second.csv"
+    header="run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation"
+    echo "$header" > "$table"
     for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
       [ -f "$snapshot/state.json" ] || continue
       episodes=$((10#${snapshot##*episode-}))
       [ "$episodes" -ge "$select_from" ] || continue
       for period in january july; do
-        rm -rf "$runs/select/eval-$city"
-        "$octopus" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
-          --weather-seed "$validation_seed" --json --out "$runs/select/eval-$city" | tail -1 |
-          jq -r --arg run "$(basename "$(dirname "$(dirname "$snapshot")")")" --arg episodes "$episodes" \
-            --arg period "$period" \
-            '[$run, $episodes, $period, .energy_kwh, .pmv.violation_rate, .illuminance.violation_rate,
-              .co2.violation_rate] | @csv' >> "$table"
+        eval_snapshot "$snapshot" "$config" "$city" "$period" "$validation_seed" >> "$table"
       done
     done
     ranking="$runs/$city-$agent/selection-ranking.csv"
     rank_snapshots "$table" "${limits[0]}" "${limits[1]}" > "$ranking"
+    # Those within the limits on the validation weather run on the second
+    # one too, and only those within them there as well are chosen first.
+    echo "$header" > "$second"
+    tail -n +2 "$ranking" | while IFS=, read -r _ run episodes _ _ _ _ _ _ _ _ outside _; do
+      [ "$outside" = 0.0000 ] || continue
+      snapshot=$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")
+      for period in january july; do
+        eval_snapshot "$snapshot" "$config" "$city" "$period" "$second_validation_seed" >> "$second"
+      done
+    done
+    rank_snapshots "$table" "${limits[0]}" "${limits[1]}" "$second" "${second_limits[0]}" "${second_limits[1]}" \
+      > "$ranking"
     chosen=$(sed -n 2p "$ranking")
     [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
     IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
@@ -192,10 +229,13 @@ case "${1:-}" in
     # runs greedily on the validation weather in January and July. The
     # chosen one meets the target's comfort limits in both months (PMV
     # violation at most rule-based's + 3 points, illuminance and CO2 at
-    # most 2 %) and has the lowest mean energy relative to rule-based; when
-    # none meets them, the one nearest to them. It is copied to
-    # CITY-AGENT/selected/, which compare and ship then use, and every
-    # candidate's runs go to CITY-AGENT/selection.csv and the ranking to
+    # most 2 %), keeps them on a second validation weather too (rule-based's
+    # there plus 3 points), and has the lowest mean energy relative to
+    # rule-based on the first; when none meets them, the one nearest to them
+    # (candidates outside the limits on the first do not run on the second).
+    # It is copied to CITY-AGENT/selected/, which compare and ship then use,
+    # and every candidate's runs go to CITY-AGENT/selection.csv (the second
+    # weather's to selection-second.csv) and the ranking to
     # CITY-AGENT/selection-ranking.csv.
     mkdir -p "$runs/select"
     pids=()
@@ -322,6 +362,9 @@ case "${1:-}" in
         mkdir -p "$results/data/selection"
         cp "$run/selection.csv" "$results/data/selection/$(basename "$run").csv"
         cp "$run/selection-ranking.csv" "$results/data/selection/$(basename "$run")-ranking.csv"
+        if [ -f "$run/selection-second.csv" ]; then
+          cp "$run/selection-second.csv" "$results/data/selection/$(basename "$run")-second.csv"
+        fi
       fi
     done
     for comparison in "${cases[@]}" "${sweep[@]}"; do
@@ -350,6 +393,9 @@ case "${1:-}" in
       if [ -f "$data/selection/$name-ranking.csv" ]; then
         cp "$data/selection/$name.csv" "$runs/$name/selection.csv"
         cp "$data/selection/$name-ranking.csv" "$runs/$name/selection-ranking.csv"
+        if [ -f "$data/selection/$name-second.csv" ]; then
+          cp "$data/selection/$name-second.csv" "$runs/$name/selection-second.csv"
+        fi
       fi
     done
     for comparison in "$data"/comparisons/*; do

@@ -125,6 +125,23 @@ pub struct Candidate {
     pub energy_vs_rule_based: f64,
     /// How far it is outside the comfort limits, summed (0: within them).
     pub outside_limits: f64,
+    /// The same on the second validation weather, which only the
+    /// candidates within the limits on the first run on (None for the
+    /// others, and in rankings made before there was a second).
+    #[serde(default)]
+    pub second_outside_limits: Option<f64>,
+}
+
+impl Candidate {
+    /// "yes" or "no" on the second validation weather, "–" where it did
+    /// not run there.
+    fn on_second_weather(&self) -> &'static str {
+        match self.second_outside_limits {
+            Some(outside) if outside == 0.0 => "yes",
+            Some(_) => "no",
+            None => "–",
+        }
+    }
 }
 
 /// Everything the RUN folders hold.
@@ -531,18 +548,20 @@ fn selection_table(text: &mut String, training: &[TrainingRun]) {
         "`scripts/experiments.sh select` ran every kept snapshot of each agent's runs (all its seeds) greedily in \
          January and July on validation weather (seed 1,000,001, neither trained on nor the held-out seed). \
          Candidates within the comfort limits (PMV violation at most rule-based's + 3 points, illuminance and CO2 \
-         at most 2 %, in both months) rank first, by their mean energy relative to rule-based; the others after \
-         them, by how far outside the limits they are. Rank 1 is the agent of the tables above. Shown: the best \
-         {CANDIDATES_SHOWN} and each run's last snapshot.\n"
+         at most 2 %, in both months) ran on a second validation weather (seed 1,000,002) too, where the limits \
+         are rule-based's there. Those within the limits on both rank first, by their mean energy relative to \
+         rule-based on the first; the others after them, by how far outside the limits they are on both. A \
+         ranking without a second weather (\"–\") was made before select ran one. Rank 1 is the agent of the \
+         tables above. Shown: the best {CANDIDATES_SHOWN} and each run's last snapshot.\n"
     );
     for run in chosen {
         let _ = writeln!(text, "**{}** ({} candidates)\n", run.name, run.selection.len());
         let _ = writeln!(
             text,
             "| rank | run | episodes | January kWh | July kWh | PMV viol. Jan / Jul | lux viol. Jan / Jul | vs \
-             rule-based | within limits |"
+             rule-based | within limits | on the second weather |"
         );
-        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
+        let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|");
         let mut last: BTreeMap<&str, u64> = BTreeMap::new();
         for candidate in &run.selection {
             let episodes = last.entry(candidate.run.as_str()).or_default();
@@ -554,7 +573,7 @@ fn selection_table(text: &mut String, training: &[TrainingRun]) {
             }
             let _ = writeln!(
                 text,
-                "| {} | {} | {} | {:.0} | {:.0} | {} / {} | {} / {} | {} | {} |",
+                "| {} | {} | {} | {:.0} | {:.0} | {} / {} | {} / {} | {} | {} | {} |",
                 candidate.rank,
                 candidate.run,
                 candidate.episodes,
@@ -565,7 +584,8 @@ fn selection_table(text: &mut String, training: &[TrainingRun]) {
                 percent(candidate.january_illuminance_violation),
                 percent(candidate.july_illuminance_violation),
                 signed_percent(Some(1.0 - candidate.energy_vs_rule_based)),
-                if candidate.outside_limits == 0.0 { "yes" } else { "no" }
+                if candidate.outside_limits == 0.0 { "yes" } else { "no" },
+                candidate.on_second_weather()
             );
         }
         let _ = writeln!(text);
@@ -809,11 +829,17 @@ mod tests {
         .unwrap();
         let header = "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,\
                       january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,\
-                      outside_limits\n";
+                      outside_limits,second_outside_limits\n";
         let mut ranking = header.to_owned();
         for rank in 1..=7 {
             let (run, episodes) = if rank == 7 { ("bdq-run-seed1", 80) } else { ("bdq-run", 84 - 4 * rank) };
-            ranking += &format!("{rank},{run},{episodes},1500,600,0.02,0.01,0.0,0.01,0,0.{},0\n", 70 + rank);
+            // Rank 2 kept the limits on the first validation weather only.
+            let second = match rank {
+                1 => "0",
+                2 => "0.013",
+                _ => "",
+            };
+            ranking += &format!("{rank},{run},{episodes},1500,600,0.02,0.01,0.0,0.01,0,0.{},0,{second}\n", 70 + rank);
         }
         std::fs::write(training.join("selection-ranking.csv"), ranking).unwrap();
 
@@ -851,7 +877,9 @@ mod tests {
         assert!(held_out.contains("| +5.0 % | -5.0 % |"), "{held_out}");
         assert!(held_out.contains("energy **missed**"), "{held_out}");
         let chosen = &text[text.find("## Choosing each agent").expect("a selection table")..];
-        assert!(chosen.contains("| 1 | bdq-run | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +29.0 % | yes |"));
+        assert!(chosen.contains("| 1 | bdq-run | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +29.0 % | yes | yes |"));
+        assert!(chosen.contains("| 2 | bdq-run | 76 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +28.0 % | yes | no |"));
+        assert!(chosen.contains("| 7 | bdq-run-seed1 | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +23.0 % | yes | – |"));
         assert!(!chosen.contains("| 6 | bdq-run | 60 |"), "below the best five and not its run's last: {chosen}");
         assert!(chosen.contains("| 7 | bdq-run-seed1 | 80 |"), "a seed's last snapshot is shown: {chosen}");
     }
@@ -877,11 +905,20 @@ mod tests {
         std::fs::write(training.join("episodes.csv"), "episode,period,total_reward,energy_kwh,wall_s\n0,July,-1,2,3\n")
             .unwrap();
         std::fs::write(training.join("kind"), "ddqn-hvac\n").unwrap();
+        // Rankings committed before select ran a second validation weather.
+        std::fs::write(
+            training.join("selection-ranking.csv"),
+            "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,\
+             january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,\
+             outside_limits\n1,chicago-ddqn-hvac,80,1500,600,0.02,0.01,0.0,0.01,0,0.7,0\n",
+        )
+        .unwrap();
 
         let runs = read_runs(&[ablation.clone(), training]).unwrap();
         assert!(runs.ablation[0].get("bdq").unwrap().daily_kwh.is_empty());
         assert!((runs.ablation[0].saved("bdq", "rule-based").unwrap() - 0.05).abs() < 1e-12);
         assert_eq!(runs.training[0].kind, "ddqn-hvac");
+        assert_eq!(runs.training[0].selection[0].second_outside_limits, None);
 
         // A main case is drawn day by day, so there it is an error.
         let main = scratch.path().join("main-chicago-january");
