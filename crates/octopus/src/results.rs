@@ -877,9 +877,13 @@ mod tests {
         assert!(held_out.contains("| +5.0 % | -5.0 % |"), "{held_out}");
         assert!(held_out.contains("energy **missed**"), "{held_out}");
         let chosen = &text[text.find("## Choosing each agent").expect("a selection table")..];
-        assert!(chosen.contains("| 1 | bdq-run | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +29.0 % | yes | yes |"));
-        assert!(chosen.contains("| 2 | bdq-run | 76 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +28.0 % | yes | no |"));
-        assert!(chosen.contains("| 7 | bdq-run-seed1 | 80 | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +23.0 % | yes | – |"));
+        for (row, saved, second) in
+            [("1 | bdq-run | 80", 29, "yes"), ("2 | bdq-run | 76", 28, "no"), ("7 | bdq-run-seed1 | 80", 23, "–")]
+        {
+            let line =
+                format!("| {row} | 1500 | 600 | 2.0 % / 1.0 % | 0.0 % / 1.0 % | +{saved}.0 % | yes | {second} |");
+            assert!(chosen.contains(&line), "{line} in {chosen}");
+        }
         assert!(!chosen.contains("| 6 | bdq-run | 60 |"), "below the best five and not its run's last: {chosen}");
         assert!(chosen.contains("| 7 | bdq-run-seed1 | 80 |"), "a seed's last snapshot is shown: {chosen}");
     }
