@@ -95,9 +95,9 @@ services:
   settings-heating-season-merced:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-heating-season-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-heating-season-merced", "--quiet"]
-  settings-heating-season-pmv-penalty-1.5-merced:
+  settings-window-contact-merced:
     <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-heating-season-pmv-penalty-1.5-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-heating-season-pmv-penalty-1.5-merced", "--quiet"]
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-window-contact-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-window-contact-merced", "--quiet"]
   settings-pmv-penalty-0.75-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-pmv-penalty-0.75-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-pmv-penalty-0.75-chicago", "--quiet"]
