@@ -132,14 +132,22 @@ pub struct Candidate {
     pub second_outside_limits: Option<f64>,
 }
 
+/// "yes" for a candidate no distance outside the comfort limits.
+fn within(outside_limits: f64) -> &'static str {
+    if outside_limits == 0.0 {
+        "yes"
+    } else {
+        "no"
+    }
+}
+
 impl Candidate {
     /// "yes" or "no" on the second validation weather, "–" where it did
     /// not run there.
     fn on_second_weather(&self) -> &'static str {
         match self.second_outside_limits {
-            Some(outside) if outside == 0.0 => "yes",
-            Some(_) => "no",
             None => "–",
+            Some(outside) => within(outside),
         }
     }
 }
@@ -550,16 +558,17 @@ fn selection_table(text: &mut String, training: &[TrainingRun]) {
          Candidates within the comfort limits (PMV violation at most rule-based's + 3 points, illuminance and CO2 \
          at most 2 %, in both months) ran on a second validation weather (seed 1,000,002) too, where the limits \
          are rule-based's there. Those within the limits on both rank first, by their mean energy relative to \
-         rule-based on the first; the others after them, by how far outside the limits they are on both. A \
-         ranking without a second weather (\"–\") was made before select ran one. Rank 1 is the agent of the \
-         tables above. Shown: the best {CANDIDATES_SHOWN} and each run's last snapshot.\n"
+         rule-based on the first; the others after them, by how far outside the limits they are on both. \
+         \"–\": not run on the second weather (outside the limits on the first, or ranked before select ran a \
+         second). Rank 1 is the agent of the tables above. Shown: the best {CANDIDATES_SHOWN} and each run's \
+         last snapshot.\n"
     );
     for run in chosen {
         let _ = writeln!(text, "**{}** ({} candidates)\n", run.name, run.selection.len());
         let _ = writeln!(
             text,
             "| rank | run | episodes | January kWh | July kWh | PMV viol. Jan / Jul | lux viol. Jan / Jul | vs \
-             rule-based | within limits | on the second weather |"
+             rule-based | within limits | on the second weather too |"
         );
         let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|");
         let mut last: BTreeMap<&str, u64> = BTreeMap::new();
@@ -584,7 +593,7 @@ fn selection_table(text: &mut String, training: &[TrainingRun]) {
                 percent(candidate.january_illuminance_violation),
                 percent(candidate.july_illuminance_violation),
                 signed_percent(Some(1.0 - candidate.energy_vs_rule_based)),
-                if candidate.outside_limits == 0.0 { "yes" } else { "no" },
+                within(candidate.outside_limits),
                 candidate.on_second_weather()
             );
         }
