@@ -82,7 +82,7 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     // before its window/HVAC interlock and daylight floor, ours before its
     // window contact, ours in Merced with a heating season (and with 1.5
     // times the PMV penalty), and ours in Chicago with 0.75 times it.
-    assert_eq!(services.len(), 30);
+    assert_eq!(services.len(), 31);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))
