@@ -98,9 +98,9 @@ services:
   settings-window-contact-merced:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-window-contact-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-window-contact-merced", "--quiet"]
-  settings-pmv-penalty-1.5-chicago:
+  settings-window-contact-chicago:
     <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-pmv-penalty-1.5-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-pmv-penalty-1.5-chicago", "--quiet"]
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-window-contact-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-window-contact-chicago", "--quiet"]
   settings-pmv-penalty-0.75-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-pmv-penalty-0.75-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-pmv-penalty-0.75-chicago", "--quiet"]
