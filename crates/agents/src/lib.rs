@@ -147,8 +147,57 @@ pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<Daylig
     target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
 }
 
-/// The greedy policy of a saved agent, for `run --controller agent` and `eval`.
+/// An ensemble's file in its folder: `members = ["DIR", ...]`, checkpoint
+/// folders relative to it.
+pub const ENSEMBLE_FILE: &str = "ensemble.toml";
+
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EnsembleFile {
+    members: Vec<std::path::PathBuf>,
+}
+
+/// The greedy policy of a saved agent, for `run --controller agent` and
+/// `eval`; of an ensemble when `dir` holds an `ensemble.toml`: the greedy
+/// actions of its members' mean Q-values, members trained alike (kind,
+/// building, state, actions and the rules around them).
 pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
+    let file = dir.join(ENSEMBLE_FILE);
+    if !file.exists() {
+        return single_greedy_policy(dir, model);
+    }
+    let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
+    let ensemble: EnsembleFile = toml::from_str(&text).with_context(|| format!("invalid {}", file.display()))?;
+    let Some((first, rest)) = ensemble.members.split_first() else {
+        bail!("{} names no members", file.display());
+    };
+    let (mut policy, kind) = single_greedy_policy(&dir.join(first), model)?;
+    let alike = |state: &checkpoint::CheckpointState| {
+        let mut state = state.clone();
+        (state.hyperparameters.seed, state.env_steps, state.learn_steps, state.episodes, state.optimizer_steps) =
+            Default::default();
+        state.warm_started_from = None;
+        state
+    };
+    let reference = alike(&checkpoint::read_state(&dir.join(first))?);
+    let mut members = Vec::with_capacity(rest.len());
+    for member in rest {
+        let path = dir.join(member);
+        let (agent, state) =
+            checkpoint::load(&path).with_context(|| format!("cannot load the agent in {}", path.display()))?;
+        ensure!(
+            alike(&state) == reference,
+            "the ensemble's member {} was not trained like {}: they differ in more than seed, counters and weights",
+            path.display(),
+            dir.join(first).display()
+        );
+        members.push(agent);
+    }
+    policy.set_ensemble(members);
+    Ok((policy, format!("{kind} ensemble of {}", ensemble.members.len())))
+}
+
+fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
     let (agent, state) =
         checkpoint::load(dir).with_context(|| format!("cannot load the agent in {}", dir.display()))?;
     let items = state_items(&state.state_items)

@@ -591,6 +591,14 @@ impl Agent {
         self.chooser().greedy(state)
     }
 
+    /// Each branch's advantages for one state, side by side (`Σ n_d`
+    /// values). Within a branch they differ from its Q-values by one
+    /// constant, so several agents' sums rank actions as their mean
+    /// Q-values do.
+    pub fn advantages(&self, state: &[f32]) -> Vec<f32> {
+        self.chooser().advantages(state)
+    }
+
     /// Greedy Q-values of each branch for one state (tests, diagnostics).
     pub fn q_values(&self, state: &[f32]) -> Vec<Vec<f32>> {
         tch::no_grad(|| {
@@ -770,19 +778,14 @@ struct Chooser<'a> {
 
 impl Chooser<'_> {
     fn greedy(&self, state: &[f32]) -> Vec<usize> {
+        best_per_branch(&self.advantages(state), self.branch_sizes)
+    }
+
+    fn advantages(&self, state: &[f32]) -> Vec<f32> {
         flush_subnormals_to_zero();
         let states = Tensor::from_slice(state).view([1, self.state_size]);
         let advantages = tch::no_grad(|| self.network.advantages(&states));
-        let flat = Vec::<f32>::try_from(advantages.squeeze_dim(0)).expect("a float vector");
-        let mut start = 0;
-        self.branch_sizes
-            .iter()
-            .map(|&n| {
-                let branch = &flat[start..start + n as usize];
-                start += n as usize;
-                branch.iter().enumerate().fold(0, |best, (i, &v)| if v > branch[best] { i } else { best })
-            })
-            .collect()
+        Vec::<f32>::try_from(advantages.squeeze_dim(0)).expect("a float vector")
     }
 
     fn epsilon(&self) -> f64 {
@@ -835,6 +838,20 @@ impl Chooser<'_> {
             }
         }
     }
+}
+
+/// The index of each branch's largest value in `flat`, the branches' values
+/// side by side; ties go to the lowest index.
+pub fn best_per_branch(flat: &[f32], branch_sizes: &[i64]) -> Vec<usize> {
+    let mut start = 0;
+    branch_sizes
+        .iter()
+        .map(|&n| {
+            let branch = &flat[start..start + n as usize];
+            start += n as usize;
+            branch.iter().enumerate().fold(0, |best, (i, &v)| if v > branch[best] { i } else { best })
+        })
+        .collect()
 }
 
 /// A copy of an agent's online network that chooses the actions while the

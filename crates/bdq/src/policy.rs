@@ -12,7 +12,7 @@ use octopus_building::{
 use octopus_control::ControlError;
 use rand::SeedableRng;
 
-use crate::bdq::{Actor, Agent, LearnStats, Transition};
+use crate::bdq::{best_per_branch, Actor, Agent, LearnStats, Transition};
 
 /// What one episode did, from the agent's side.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -101,6 +101,10 @@ pub struct AgentPolicy {
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
+    /// Further trained agents of the same shapes: greedy actions then
+    /// maximise the mean of all their Q-values and the agent's (an
+    /// ensemble); training leaves them alone.
+    ensemble: Vec<Agent>,
 }
 
 impl std::fmt::Debug for AgentPolicy {
@@ -145,6 +149,7 @@ impl AgentPolicy {
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
+            ensemble: Vec::new(),
         }
     }
 
@@ -170,6 +175,17 @@ impl AgentPolicy {
     /// branch then chooses how far above it.
     pub fn set_daylight_floor(&mut self, floor: Option<DaylightDimming>) {
         self.daylight_floor = floor;
+    }
+
+    /// Greedy actions then maximise the mean Q-value of the agent and
+    /// `members`, which must have its state size and branches.
+    pub fn set_ensemble(&mut self, members: Vec<Agent>) {
+        let agent = self.agent();
+        assert!(
+            members.iter().all(|m| m.state_size == agent.state_size && m.branch_sizes == agent.branch_sizes),
+            "an ensemble's members share the agent's shapes"
+        );
+        self.ensemble = members;
     }
 
     pub fn set_training(&mut self, training: bool, seed: u64) {
@@ -322,6 +338,16 @@ impl Policy for AgentPolicy {
         }
         let agent = self.agent.as_ref();
         let indices = match (&self.learner, self.training) {
+            (Learner::InTurn, false) if !self.ensemble.is_empty() => {
+                let agent = agent.expect("the agent is here in turn");
+                let mut sum = agent.advantages(&state);
+                for member in &self.ensemble {
+                    for (total, value) in sum.iter_mut().zip(member.advantages(&state)) {
+                        *total += value;
+                    }
+                }
+                best_per_branch(&sum, &agent.branch_sizes)
+            }
             (Learner::Beside(beside), true) => beside.actor.explore(&state, &mut self.rng),
             (Learner::Beside(beside), false) => beside.actor.greedy(&state),
             (Learner::InTurn, true) => agent.expect("the agent is here in turn").explore(&state, &mut self.rng),
