@@ -21,7 +21,9 @@
 # MAIN_EPISODES (80, for BDQ and DDQN-HVAC alike) and SWEEP_EPISODES (24) set
 # the budgets; SEEDS (default "0") the main agents' seeds, seed 0's run
 # named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
-# fewest episodes a selected snapshot has; AGENTS (default "bdq ddqn-hvac")
+# fewest episodes a selected snapshot has; ENSEMBLES (unset) makes select
+# choose among ensembles of the seeds' snapshots at the same episode instead
+# of among single snapshots; AGENTS (default "bdq ddqn-hvac")
 # the agents and CITIES (default "chicago merced") the cities select
 # chooses for; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
@@ -145,10 +147,29 @@ eval_snapshot() {
         .co2.violation_rate] | @csv'
 }
 
+# ensembles CITY-AGENT: with ENSEMBLES set, select's candidates are
+# ensembles, one per kept episode that every seed's run has: the seeds'
+# snapshots at that episode, in CITY-AGENT-ensemble/snapshots/episode-N.
+ensembles() {
+  local name=$1 snapshot episode members
+  rm -rf "$runs/$name-ensemble"
+  for snapshot in "$runs/$name"/snapshots/episode-*; do
+    episode=$(basename "$snapshot")
+    members=()
+    for run in "$runs/$name" "$runs/$name"-seed*; do
+      [ -d "$run/snapshots" ] || continue
+      [ -f "$run/snapshots/$episode/state.json" ] || continue 2
+      members+=("\"$(realpath "$run/snapshots/$episode")\"")
+    done
+    mkdir -p "$runs/$name-ensemble/snapshots/$episode"
+    (IFS=,; echo "members = [${members[*]}]") > "$runs/$name-ensemble/snapshots/$episode/ensemble.toml"
+  done
+}
+
 # select_city CITY: select's work for one city (see there).
 select_city() {
   local city=$1 limits=() second_limits=() period agent config table second snapshot episodes rule ranking chosen
-  local run score seed header
+  local run score seed header candidates
   for period in january july; do
     for seed in "$validation_seed" "$second_validation_seed"; do
       rm -rf "$runs/select/$city-$period-$seed"
@@ -164,8 +185,13 @@ select_city() {
     second="$runs/$city-$agent/selection-second.csv"
     header="run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation"
     echo "$header" > "$table"
-    for snapshot in "$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*; do
-      [ -f "$snapshot/state.json" ] || continue
+    candidates=("$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*)
+    if [ -n "${ENSEMBLES:-}" ]; then
+      ensembles "$city-$agent"
+      candidates=("$runs/$city-$agent-ensemble"/snapshots/episode-*)
+    fi
+    for snapshot in "${candidates[@]}"; do
+      [ -f "$snapshot/state.json" ] || [ -f "$snapshot/ensemble.toml" ] || continue
       episodes=$((10#${snapshot##*episode-}))
       [ "$episodes" -ge "$select_from" ] || continue
       for period in january july; do

@@ -3,4 +3,5 @@
 //! docker-compose sweep's training commands.
 
 mod compose;
+mod ensemble;
 mod shipped;

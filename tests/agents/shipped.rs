@@ -7,19 +7,19 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn repo() -> PathBuf {
+pub fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// The `octopus` binary beside this package's `octopus-agents`: the
 /// workspace's `cargo test` builds both (scripts/test.sh).
-fn octopus() -> PathBuf {
+pub fn octopus() -> PathBuf {
     let octopus = Path::new(env!("CARGO_BIN_EXE_octopus-agents")).with_file_name("octopus");
     assert!(octopus.is_file(), "{} is missing: run the workspace's tests (scripts/test.sh)", octopus.display());
     octopus
 }
 
-fn agents(city: &str) -> PathBuf {
+pub fn agents(city: &str) -> PathBuf {
     repo().join("energyplus_models/octopus_office/agents").join(city)
 }
 

@@ -185,16 +185,43 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         let path = dir.join(member);
         let (agent, state) =
             checkpoint::load(&path).with_context(|| format!("cannot load the agent in {}", path.display()))?;
+        let differences = differences(&alike(&state), &reference);
         ensure!(
-            alike(&state) == reference,
-            "the ensemble's member {} was not trained like {}: they differ in more than seed, counters and weights",
+            differences.is_empty(),
+            "the ensemble's member {} was not trained like {}: {}",
             path.display(),
-            dir.join(first).display()
+            dir.join(first).display(),
+            differences.join(", ")
         );
         members.push(agent);
     }
     policy.set_ensemble(members);
     Ok((policy, format!("{kind} ensemble of {}", ensemble.members.len())))
+}
+
+/// What two checkpoints' states record differently, one `name: this
+/// against that` per field (nested hyperparameters by their own names).
+fn differences(state: &checkpoint::CheckpointState, other: &checkpoint::CheckpointState) -> Vec<String> {
+    fn fields(state: &checkpoint::CheckpointState) -> serde_json::Map<String, serde_json::Value> {
+        let mut fields = match serde_json::to_value(state).expect("a checkpoint state serialises") {
+            serde_json::Value::Object(fields) => fields,
+            _ => unreachable!("a checkpoint state is a struct"),
+        };
+        if let Some(serde_json::Value::Object(hyperparameters)) = fields.remove("hyperparameters") {
+            fields.extend(hyperparameters);
+        }
+        fields
+    }
+    let (these, those) = (fields(state), fields(other));
+    let mut names: Vec<&String> = these.keys().chain(those.keys()).collect();
+    names.sort();
+    names.dedup();
+    let shown = |value: Option<&serde_json::Value>| value.map_or("none".to_owned(), |value| value.to_string());
+    names
+        .into_iter()
+        .filter(|name| these.get(*name) != those.get(*name))
+        .map(|name| format!("{name}: {} against {}", shown(these.get(name)), shown(those.get(name))))
+        .collect()
 }
 
 fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {

@@ -1097,6 +1097,40 @@ mod tests {
     }
 
     #[test]
+    fn each_branch_picks_its_first_largest_value() {
+        let cases: [(&[f32], &[i64], &[usize]); 4] = [
+            (&[0.0, 2.0, 1.0], &[3], &[1]),
+            (&[1.0, 1.0, 0.5, -1.0, -2.0], &[3, 2], &[0, 0]),
+            (&[-3.0, -1.0, 4.0, 4.0], &[2, 2], &[1, 0]),
+            (&[7.0], &[1], &[0]),
+        ];
+        for (flat, sizes, expected) in cases {
+            assert_eq!(best_per_branch(flat, sizes), expected, "{flat:?} over {sizes:?}");
+        }
+    }
+
+    #[test]
+    fn summed_advantages_rank_actions_as_the_mean_q_value_does() {
+        // What an ensemble's greedy step rests on: within a branch each
+        // agent's Q-values and advantages differ by one constant.
+        let agents: Vec<Agent> = (0..3)
+            .map(|seed| Agent::new(2, &[5, 4], Exploration::EpsilonGreedy, Hyperparameters { seed, ..tiny() }).unwrap())
+            .collect();
+        for state in [[0.3_f32, -1.2], [2.0, 0.5], [-0.7, 0.1]] {
+            let mut sum = vec![0.0; 9];
+            let mut mean_q = vec![vec![0.0; 5], vec![0.0; 4]];
+            for agent in &agents {
+                sum.iter_mut().zip(agent.advantages(&state)).for_each(|(total, a)| *total += a);
+                for (branch, q) in mean_q.iter_mut().zip(agent.q_values(&state)) {
+                    branch.iter_mut().zip(q).for_each(|(total, q)| *total += q / 3.0);
+                }
+            }
+            let by_q: Vec<usize> = mean_q.iter().map(|q| best_per_branch(q, &[q.len() as i64])[0]).collect();
+            assert_eq!(best_per_branch(&sum, &[5, 4]), by_q, "state {state:?}");
+        }
+    }
+
+    #[test]
     fn a_branch_with_its_own_trunk_does_not_read_the_shared_one() {
         let hp = Hyperparameters { own_trunks: vec![0], ..tiny() };
         let agent = Agent::new(2, &[3, 2], Exploration::EpsilonGreedy, hp).unwrap();
