@@ -9,6 +9,8 @@
 #   scripts/experiments.sh select       each main agent chosen among its runs' snapshots (every
 #                                      seed's, from SELECT_FROM episodes on) on two validation weathers
 #   scripts/experiments.sh seeds        every seed's last agent, greedy on the TMY3 (runs/seeds.csv)
+#   scripts/experiments.sh ensembles    the seeds' ensembles, last and chosen (after ENSEMBLES=1 select),
+#                                      greedy on the TMY3 and held-out weather (runs/ensembles.csv)
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
 #   scripts/experiments.sh report       results/README.md and figures from all of the above
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
@@ -149,7 +151,8 @@ eval_snapshot() {
 
 # ensembles CITY-AGENT: with ENSEMBLES set, select's candidates are
 # ensembles, one per kept episode that every seed's run has: the seeds'
-# snapshots at that episode, in CITY-AGENT-ensemble/snapshots/episode-N.
+# snapshots at that episode, in CITY-AGENT-ensemble/snapshots/episode-N;
+# select's tables and choice then go to CITY-AGENT-ensemble/ too.
 ensembles() {
   local name=$1 snapshot episode members
   rm -rf "$runs/$name-ensemble"
@@ -169,7 +172,7 @@ ensembles() {
 # select_city CITY: select's work for one city (see there).
 select_city() {
   local city=$1 limits=() second_limits=() period agent config table second snapshot episodes rule ranking chosen
-  local run score seed header candidates
+  local run score seed header candidates home
   for period in january july; do
     for seed in "$validation_seed" "$second_validation_seed"; do
       rm -rf "$runs/select/$city-$period-$seed"
@@ -181,15 +184,17 @@ select_city() {
   done
   for agent in "${agents[@]}"; do
     config=$(config_of "$city" "$agent")
-    table="$runs/$city-$agent/selection.csv"
-    second="$runs/$city-$agent/selection-second.csv"
-    header="run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation"
-    echo "$header" > "$table"
-    candidates=("$runs/$city-$agent"/snapshots/episode-* "$runs/$city-$agent"-seed*/snapshots/episode-*)
+    home="$runs/$city-$agent"
+    candidates=("$home"/snapshots/episode-* "$home"-seed*/snapshots/episode-*)
     if [ -n "${ENSEMBLES:-}" ]; then
       ensembles "$city-$agent"
-      candidates=("$runs/$city-$agent-ensemble"/snapshots/episode-*)
+      home="$runs/$city-$agent-ensemble"
+      candidates=("$home"/snapshots/episode-*)
     fi
+    table="$home/selection.csv"
+    second="$home/selection-second.csv"
+    header="run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation"
+    echo "$header" > "$table"
     for snapshot in "${candidates[@]}"; do
       [ -f "$snapshot/state.json" ] || [ -f "$snapshot/ensemble.toml" ] || continue
       episodes=$((10#${snapshot##*episode-}))
@@ -198,7 +203,7 @@ select_city() {
         eval_snapshot "$snapshot" "$config" "$city" "$period" "$validation_seed" >> "$table"
       done
     done
-    ranking="$runs/$city-$agent/selection-ranking.csv"
+    ranking="$home/selection-ranking.csv"
     rank_snapshots "$table" "${limits[0]}" "${limits[1]}" > "$ranking"
     # Those within the limits on the validation weather run on the second
     # one too, and only those within them there as well are chosen first.
@@ -215,9 +220,9 @@ select_city() {
     chosen=$(sed -n 2p "$ranking")
     [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
     IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
-    rm -rf "$runs/$city-$agent/selected"
-    cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$runs/$city-$agent/selected"
-    echo "selected $city-$agent: $run at $episodes episodes (mean energy / rule-based's $score on validation)"
+    rm -rf "$home/selected"
+    cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$home/selected"
+    echo "selected $(basename "$home"): $run at $episodes episodes (mean energy / rule-based's $score on validation)"
   done
   rm -rf "$runs/select/eval-$city"
 }
@@ -318,6 +323,37 @@ case "${1:-}" in
     done
     rm -rf "$runs/select/seeds-eval"
     ;;
+  ensembles)
+    # The ensembles of the results notes, both agents alike: for each city
+    # and agent, the eight seeds' last agents and the ensemble that
+    # `ENSEMBLES=1 select` chose, greedy on the TMY3 and on the held-out
+    # weather (runs/ensembles.csv).
+    table="$runs/ensembles.csv"
+    echo "city,agent,rule,episodes,weather_seed,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    for city in "${cities[@]}"; do
+      for agent in "${agents[@]}"; do
+        home="$runs/$city-$agent-ensemble"
+        [ -f "$home/selected/ensemble.toml" ] || { echo "ensembles: run ENSEMBLES=1 select for $city-$agent first" >&2; exit 1; }
+        last=$(find "$home/snapshots" -mindepth 1 -maxdepth 1 -name 'episode-*' | sort | tail -1)
+        chosen=$(sed -n 2p "$home/selection-ranking.csv" | cut -d, -f3)
+        for rule in last chosen; do
+          if [ "$rule" = last ]; then ensemble=$last; episodes=$((10#${last##*episode-})); else ensemble="$home/selected"; episodes=$chosen; fi
+          for seed in "" 1000000; do
+            for period in january july; do
+              rm -rf "$runs/select/ensembles-eval"
+              "$octopus" eval --checkpoint "$ensemble" --config "$(config_of "$city" "$agent")" --weather "$city" \
+                --period "$period" ${seed:+--weather-seed "$seed"} --json --out "$runs/select/ensembles-eval" |
+                tail -1 | jq -r --arg city "$city" --arg agent "$agent" --arg rule "$rule" --arg episodes "$episodes" \
+                  --arg seed "$seed" --arg period "$period" \
+                  '[$city, $agent, $rule, $episodes, $seed, $period, .energy_kwh, .hvac_kwh, .lights_kwh,
+                    .pmv.violation_rate, .illuminance.violation_rate, .co2.violation_rate] | @csv' >> "$table"
+            done
+          done
+        done
+      done
+    done
+    rm -rf "$runs/select/ensembles-eval"
+    ;;
   compare)
     # A comparison folder is the script's own: a rerun replaces it.
     # main_case CITY PERIOD OUT [ARGS]: both agents of CITY beside the baselines.
@@ -380,9 +416,11 @@ case "${1:-}" in
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
     [ -f "$runs/seeds.csv" ] && cp "$runs/seeds.csv" "$results/data/seeds.csv"
+    [ -f "$runs/ensembles.csv" ] && cp "$runs/ensembles.csv" "$results/data/ensembles.csv"
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
-        "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
+        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* \
+        "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
       if [ -f "$run/selection.csv" ]; then
         mkdir -p "$results/data/selection"
@@ -433,7 +471,17 @@ case "${1:-}" in
         cp "$summary" "$runs/sweep/$name/$(basename "$summary" .json)/summary.json"
       done
     done
-    for table in seeds.csv ceiling.csv; do
+    # The ensembles' choices have no training run of their own.
+    for ranking in "$data"/selection/*-ensemble-ranking.csv; do
+      [ -f "$ranking" ] || continue
+      name=$(basename "$ranking" -ranking.csv)
+      [ -e "$runs/$name" ] && continue
+      mkdir -p "$runs/$name"
+      cp "$ranking" "$runs/$name/selection-ranking.csv"
+      cp "$data/selection/$name.csv" "$runs/$name/selection.csv"
+      if [ -f "$data/selection/$name-second.csv" ]; then cp "$data/selection/$name-second.csv" "$runs/$name/selection-second.csv"; fi
+    done
+    for table in seeds.csv ceiling.csv ensembles.csv; do
       if [ -f "$data/$table" ] && [ ! -e "$runs/$table" ]; then cp "$data/$table" "$runs/$table"; fi
     done
     for city in chicago merced; do

@@ -1118,7 +1118,7 @@ mod tests {
             .collect();
         for state in [[0.3_f32, -1.2], [2.0, 0.5], [-0.7, 0.1]] {
             let mut sum = vec![0.0; 9];
-            let mut mean_q = vec![vec![0.0; 5], vec![0.0; 4]];
+            let mut mean_q = [vec![0.0; 5], vec![0.0; 4]];
             for agent in &agents {
                 sum.iter_mut().zip(agent.advantages(&state)).for_each(|(total, a)| *total += a);
                 for (branch, q) in mean_q.iter_mut().zip(agent.q_values(&state)) {
