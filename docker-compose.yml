@@ -104,6 +104,9 @@ services:
   settings-pmv-penalty-0.75-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-pmv-penalty-0.75-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-pmv-penalty-0.75-chicago", "--quiet"]
+  settings-wider-network-chicago:
+    <<: *octopus
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-wider-network-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-wider-network-chicago", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

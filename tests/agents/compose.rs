@@ -81,9 +81,10 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     // and ours, five after ours, ours before its window lockout, ours
     // before its window/HVAC interlock and daylight floor, ours before its
     // window contact, ours in Merced with the heating season alone, ours in
-    // Chicago with 0.75 times the PMV penalty, and ours in each city before
-    // 1.5 times it (settings-window-contact-CITY).
-    assert_eq!(services.len(), 31);
+    // Chicago with 0.75 times the PMV penalty, ours in each city before
+    // 1.5 times it (settings-window-contact-CITY), and ours in Chicago with
+    // the paper's wider network.
+    assert_eq!(services.len(), 32);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
         .unwrap()
         .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))
