@@ -328,8 +328,16 @@ case "${1:-}" in
     # and agent, the eight seeds' last agents and the ensemble that
     # `ENSEMBLES=1 select` chose, greedy on the TMY3 and on the held-out
     # weather (runs/ensembles.csv).
+    # Rows of the cities and agents not measured now stay as they were.
     table="$runs/ensembles.csv"
+    previous=$(mktemp)
+    if [ -f "$table" ]; then cp "$table" "$previous"; fi
     echo "city,agent,rule,episodes,weather_seed,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation" > "$table"
+    tail -n +2 "$previous" | while IFS= read -r row; do
+      IFS=, read -r city agent _ <<< "$(tr -d '"' <<< "$row")"
+      [[ " ${cities[*]} " == *" $city "* && " ${agents[*]} " == *" $agent "* ]] || echo "$row"
+    done >> "$table"
+    rm -f "$previous"
     for city in "${cities[@]}"; do
       for agent in "${agents[@]}"; do
         home="$runs/$city-$agent-ensemble"
@@ -419,8 +427,8 @@ case "${1:-}" in
     [ -f "$runs/ensembles.csv" ] && cp "$runs/ensembles.csv" "$results/data/ensembles.csv"
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
-        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* \
-        "$runs/paper-chicago"; do
+        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/ablation-* "$runs"/rho-* \
+        "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
       if [ -f "$run/selection.csv" ]; then
         mkdir -p "$results/data/selection"
