@@ -164,14 +164,14 @@ struct EnsembleFile {
 pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
     let file = dir.join(ENSEMBLE_FILE);
     if !file.exists() {
-        return single_greedy_policy(dir, model);
+        return single_greedy_policy(dir, model).map(|(policy, state)| (policy, state.kind));
     }
     let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
     let ensemble: EnsembleFile = toml::from_str(&text).with_context(|| format!("invalid {}", file.display()))?;
     let Some((first, rest)) = ensemble.members.split_first() else {
         bail!("{} names no members", file.display());
     };
-    let (mut policy, kind) = single_greedy_policy(&dir.join(first), model)?;
+    let (mut policy, first_state) = single_greedy_policy(&dir.join(first), model)?;
     let alike = |state: &checkpoint::CheckpointState| {
         let mut state = state.clone();
         (state.hyperparameters.seed, state.env_steps, state.learn_steps, state.episodes, state.optimizer_steps) =
@@ -179,7 +179,7 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         state.warm_started_from = None;
         state
     };
-    let reference = alike(&checkpoint::read_state(&dir.join(first))?);
+    let reference = alike(&first_state);
     let mut members = Vec::with_capacity(rest.len());
     for member in rest {
         let path = dir.join(member);
@@ -196,7 +196,7 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         members.push(agent);
     }
     policy.set_ensemble(members);
-    Ok((policy, format!("{kind} ensemble of {}", ensemble.members.len())))
+    Ok((policy, format!("{} ensemble of {}", first_state.kind, ensemble.members.len())))
 }
 
 /// What two checkpoints' states record differently, one `name: this
@@ -224,7 +224,8 @@ fn differences(state: &checkpoint::CheckpointState, other: &checkpoint::Checkpoi
         .collect()
 }
 
-fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)> {
+/// One saved agent's greedy policy, with the state its checkpoint records.
+fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, checkpoint::CheckpointState)> {
     let (agent, state) =
         checkpoint::load(dir).with_context(|| format!("cannot load the agent in {}", dir.display()))?;
     let items = state_items(&state.state_items)
@@ -256,7 +257,7 @@ fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, Strin
         state.window_lockout_prevailing_c,
     ));
     policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
-    Ok((policy, state.kind))
+    Ok((policy, state))
 }
 
 #[cfg(test)]
