@@ -27,7 +27,8 @@
 # choose among ensembles of the seeds' snapshots at the same episode instead
 # of among single snapshots; AGENTS (default "bdq ddqn-hvac")
 # the agents and CITIES (default "chicago merced") the cities select
-# chooses for; JOBS (default 2) trainings run at
+# chooses for; VARIANT (unset) trains, chooses and measures both agents with
+# ours-VARIANT-CITY.toml and ddqn-VARIANT-CITY.toml instead; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -230,7 +231,8 @@ select_city() {
 # config_of CITY AGENT: the configuration AGENT (bdq or ddqn-hvac) trains
 # and runs with in CITY.
 config_of() {
-  if [ "$2" = ddqn-hvac ]; then echo "$experiments/ddqn-$1.toml"; else echo "$experiments/ours-$1.toml"; fi
+  local variant=${VARIANT:+-$VARIANT}
+  if [ "$2" = ddqn-hvac ]; then echo "$experiments/ddqn$variant-$1.toml"; else echo "$experiments/ours$variant-$1.toml"; fi
 }
 
 # The agent of CITY-AGENT that compare and ship use: the one select chose,

@@ -237,6 +237,37 @@ async fn the_window_contact_turns_the_heating_down_while_the_window_is_open_and_
 }
 
 #[tokio::test]
+async fn the_heating_setback_caps_the_rule_based_heating_outside_the_hvac_hours_and_energyplus_heats_less() {
+    let scratch = tempfile::tempdir().unwrap();
+    // Saturday 7 to Monday 9 January 2017 in Chicago: a weekend off, then
+    // Monday's pre-start from 5:00 and its office hours.
+    let capped = ControllerEntry::HeatingSetback { cap_c: 16.67, controller: Box::new(ControllerEntry::RuleBased) };
+    let setback = run(&office(), "1/7-1/9", capped, &scratch.path().join("setback")).await;
+    let rule_based = run(&office(), "1/7-1/9", ControllerEntry::RuleBased, &scratch.path().join("rule-based")).await;
+    let roles = &setback.controller.setup().roles;
+    let heating = roles.actuator_index(Actuator::HeatingSetpoint).unwrap();
+    let heating_seen = roles.sensor_index(Sensor::HeatingSetpoint).unwrap();
+    let hvac_hours = octopus_building::HeatingSetback::with_cap(16.67).hvac_hours;
+    let mut capped_steps = 0;
+    for (step, free) in setback.controller.records().iter().zip(rule_based.controller.records()) {
+        // A record's inputs were chosen at the start of its step.
+        let within = hvac_hours.contains(step.clock - chrono::Duration::minutes(15));
+        let expected = if within { free.applied[heating] } else { 16.67 };
+        assert!((step.applied[heating] - expected).abs() < 1e-9, "at {}", step.clock);
+        assert!((step.outputs[heating_seen] - step.applied[heating]).abs() < 1e-6, "at {}", step.clock);
+        capped_steps += usize::from(!within);
+    }
+    assert_eq!(capped_steps, 96 * 2 + 20 + 24, "the weekend, Monday before 5:00 and from 18:00");
+    let heat = |o: &Outcome<Box<dyn Policy>>| total(o, Sensor::HeatingCoilEnergy);
+    assert!(
+        heat(&setback) < 0.8 * heat(&rule_based),
+        "heating {} J with the setback vs {} J without",
+        heat(&setback),
+        heat(&rule_based)
+    );
+}
+
+#[tokio::test]
 async fn the_heating_season_keeps_the_window_shut_on_a_mild_merced_january_afternoon_that_the_lockout_alone_opens() {
     let scratch = tempfile::tempdir().unwrap();
     // Merced's TMY3 21-22 January: a cold day, then an afternoon at 15-17 °C

@@ -434,6 +434,36 @@ async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_
 }
 
 #[tokio::test]
+async fn with_the_heating_setback_the_agents_heating_setpoint_is_capped_outside_the_hvac_hours_only() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("ddqn-hvac");
+    let mut capped = request(Kind::DdqnHvac, 1, &out, false);
+    capped.config.training.heating_setback_c = Some(16.67);
+    train::train(capped).await.expect("training runs");
+    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!(state.heating_setback_c, Some(16.67), "the checkpoint records the rule");
+
+    // 10 January 2017 was a Tuesday: the HVAC hours are 5:00-18:00.
+    let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
+    let heating = outcome.controller.setup().roles.actuator_index(octopus_building::Actuator::HeatingSetpoint).unwrap();
+    let hvac_hours = octopus_building::HeatingSetback::with_cap(16.67).hvac_hours;
+    // A record's inputs were chosen at the start of its step, a step earlier.
+    let (within, outside): (Vec<_>, Vec<_>) = outcome
+        .controller
+        .records()
+        .iter()
+        .map(|r| (hvac_hours.contains(r.clock - chrono::Duration::minutes(15)), r.applied[heating]))
+        .partition(|(within, _)| *within);
+    assert_eq!((within.len(), outside.len()), (52, 44));
+    assert!(outside.iter().all(|&(_, setpoint)| setpoint <= 16.67), "{outside:?}");
+
+    let mut resumed = request(Kind::DdqnHvac, 2, &out, true);
+    resumed.config.training.heating_setback_c = None;
+    let error = format!("{:#}", train::train(resumed).await.unwrap_err());
+    assert!(error.contains("heating_setback_c = Some(16.67)"), "{error}");
+}
+
+#[tokio::test]
 async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_daylight_leaves_to_520_lux() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");

@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{ActionConfig, DaylightDimming, HourlyTemperature, Policy, WindowLockout};
+use octopus_building::{ActionConfig, DaylightDimming, HeatingSetback, HourlyTemperature, Policy, WindowLockout};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -256,6 +256,7 @@ fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, check
         state.window_contact_heating_c,
         state.window_lockout_prevailing_c,
     ));
+    policy.set_heating_setback(state.heating_setback_c.map(HeatingSetback::with_cap));
     policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
     Ok((policy, state))
 }

@@ -12,7 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
-use octopus_building::{BuildingController, Policy, Summary};
+use octopus_building::{BuildingController, HeatingSetback, OfficeHours, Policy, Summary};
 
 use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
@@ -106,6 +106,11 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         );
     }
     ensure!(
+        training.heating_setback_c.is_none_or(f64::is_finite),
+        "[training] heating_setback_c must be a temperature in °C, not {:?}",
+        training.heating_setback_c
+    );
+    ensure!(
         training.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
         "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
         training.daylight_floor_lux
@@ -173,6 +178,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             ),
             ("window_contact_heating_c", state.window_contact_heating_c, training.window_contact_heating_c),
             ("window_lockout_prevailing_c", state.window_lockout_prevailing_c, training.window_lockout_prevailing_c),
+            ("heating_setback_c", state.heating_setback_c, training.heating_setback_c),
             ("daylight_floor_lux", state.daylight_floor_lux, training.daylight_floor_lux),
         ] {
             ensure!(
@@ -236,6 +242,12 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
              cooler{season}{margin}{contact}"
         );
     }
+    if let Some(cap) = training.heating_setback_c {
+        let OfficeHours { start_hour, end_hour } = HeatingSetback::with_cap(cap).hvac_hours;
+        eprintln!(
+            "octopus train: outside weekdays {start_hour}:00–{end_hour}:00 the heating setpoint is at most {cap} °C"
+        );
+    }
     if let Some(lux) = training.daylight_floor_lux {
         eprintln!("octopus train: within office hours the lights dim no lower than what keeps {lux} lux at the desk");
     }
@@ -257,6 +269,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         training.window_contact_heating_c,
         training.window_lockout_prevailing_c,
     ));
+    policy.set_heating_setback(training.heating_setback_c.map(HeatingSetback::with_cap));
     policy.set_daylight_floor(daylight_floor(training.daylight_floor_lux, model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
@@ -376,6 +389,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 window_lockout_heating_margin_k: training.window_lockout_heating_margin_k,
                 window_contact_heating_c: training.window_contact_heating_c,
                 window_lockout_prevailing_c: training.window_lockout_prevailing_c,
+                heating_setback_c: training.heating_setback_c,
                 daylight_floor_lux: training.daylight_floor_lux,
                 warm_started_from: warm_started_from.as_deref(),
             };
@@ -471,6 +485,7 @@ struct Layout<'a> {
     window_lockout_heating_margin_k: Option<f64>,
     window_contact_heating_c: Option<f64>,
     window_lockout_prevailing_c: Option<f64>,
+    heating_setback_c: Option<f64>,
     daylight_floor_lux: Option<f64>,
     warm_started_from: Option<&'a str>,
 }
@@ -488,6 +503,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         window_lockout_heating_margin_k,
         window_contact_heating_c,
         window_lockout_prevailing_c,
+        heating_setback_c,
         daylight_floor_lux,
         warm_started_from,
     } = *layout;
@@ -507,6 +523,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         window_lockout_heating_margin_k,
         window_contact_heating_c,
         window_lockout_prevailing_c,
+        heating_setback_c,
         daylight_floor_lux,
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,

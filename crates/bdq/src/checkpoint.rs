@@ -62,6 +62,10 @@ pub struct CheckpointState {
     /// (`[training] window_lockout_prevailing_c`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub window_lockout_prevailing_c: Option<f64>,
+    /// The heating setpoint's cap outside the HVAC hours
+    /// (`[training] heating_setback_c`); greedy runs apply the same cap.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heating_setback_c: Option<f64>,
     /// The illuminance the lights' daylight-responsive floor kept
     /// (`[training] daylight_floor_lux`); greedy runs apply the same floor.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -325,6 +329,7 @@ mod tests {
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
             window_lockout_prevailing_c: None,
+            heating_setback_c: None,
             daylight_floor_lux: None,
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
@@ -395,6 +400,7 @@ mod tests {
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
             window_lockout_prevailing_c: None,
+            heating_setback_c: None,
             daylight_floor_lux: None,
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
@@ -444,6 +450,7 @@ mod tests {
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
             window_lockout_prevailing_c: None,
+            heating_setback_c: None,
             daylight_floor_lux: None,
             env_steps: 0,
             learn_steps: 0,

@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HourlyTemperature, Policy,
-    RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HeatingSetback, HourlyTemperature,
+    Policy, RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -94,6 +94,9 @@ pub struct AgentPolicy {
     /// The window closed whatever the agent chose while the lockout forbids
     /// opening it.
     window_lockout: Option<WindowGuard>,
+    /// The heating setpoint capped outside the HVAC hours, whatever the
+    /// agent chose.
+    heating_setback: Option<HeatingSetback>,
     /// Within office hours, the lights never below the daylight-responsive
     /// level, whatever the agent chose.
     daylight_floor: Option<DaylightDimming>,
@@ -144,6 +147,7 @@ impl AgentPolicy {
             baseline: RuleBased::default(),
             lights_scheduled_shutoff: false,
             window_lockout: None,
+            heating_setback: None,
             daylight_floor: None,
             daylight: DaylightReading::default(),
             stats: EpisodeStats::default(),
@@ -168,6 +172,13 @@ impl AgentPolicy {
     /// forbids opening it; the window branch then acts when it allows.
     pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
         self.window_lockout = lockout.map(WindowGuard::new);
+    }
+
+    /// Caps the heating setpoint outside the HVAC hours whatever the agent
+    /// chooses; the setpoint branch then acts freely within them and below
+    /// the cap.
+    pub fn set_heating_setback(&mut self, setback: Option<HeatingSetback>) {
+        self.heating_setback = setback;
     }
 
     /// Keeps the lights within office hours at least at `floor`'s level for
@@ -360,6 +371,13 @@ impl Policy for AgentPolicy {
         // preference there.
         if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
             actuation.dimming = Some(0.0);
+        }
+        // Likewise the setpoint branch's choice stays in the transition, so
+        // that the choices above the cap, which change nothing there, learn
+        // the same value. The cap comes before the window's rules, whose
+        // interlock reads the setpoint in effect.
+        if let Some(setback) = self.heating_setback {
+            setback.apply(context.clock, &mut actuation);
         }
         // Likewise the window branch's choice stays in the transition.
         if let Some(guard) = self.window_lockout.as_mut() {

@@ -442,6 +442,60 @@ impl<P: Policy> Policy for LockedWindow<P> {
     }
 }
 
+/// The heating setback that energy codes require of an office's HVAC
+/// (ASHRAE 90.1 §6.4.3.3.2: setback controls with an optimum start): outside
+/// the HVAC schedule the heating setpoint is at most `cap_c`, whatever a
+/// controller asks; within it, from a pre-start hour to the end of office
+/// hours on weekdays, every setpoint stands. A controller chooses below the
+/// cap freely, and the pre-start leaves it the hours to warm the room's mass
+/// before the occupants come.
+///
+/// Why: the trained agents' January heating outside those hours scatters
+/// upwards where the energy is the only reward term that tells their
+/// choices apart (Merced: BDQ asked for 18 °C or more in 398 of 2096
+/// unoccupied steps, DDQN-HVAC in 112, for 81 kWh more heating). The
+/// setback baseline's own floor and hours ([`RuleBasedSetback`]) are what
+/// this office was measured to keep its occupied comfort with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HeatingSetback {
+    pub cap_c: f64,
+    pub hvac_hours: OfficeHours,
+}
+
+impl HeatingSetback {
+    /// The cap at `cap_c` outside the setback baseline's HVAC hours.
+    pub fn with_cap(cap_c: f64) -> HeatingSetback {
+        HeatingSetback { cap_c, hvac_hours: RuleBasedSetback::default().hvac_hours }
+    }
+
+    /// Caps `actuation`'s heating setpoint outside the HVAC hours; one left
+    /// to the building's own schedule is set to the cap there.
+    pub fn apply(&self, clock: NaiveDateTime, actuation: &mut Actuation) {
+        if !self.hvac_hours.contains(clock) {
+            actuation.heating_setpoint =
+                Some(actuation.heating_setpoint.map_or(self.cap_c, |heating| heating.min(self.cap_c)));
+        }
+    }
+}
+
+/// Another policy under the [`HeatingSetback`] (`--heating-setback`).
+pub struct CappedHeating<P> {
+    pub inner: P,
+    pub setback: HeatingSetback,
+}
+
+impl<P: Policy> Policy for CappedHeating<P> {
+    fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
+        let mut actuation = self.inner.act(context)?;
+        self.setback.apply(context.clock, &mut actuation);
+        Ok(actuation)
+    }
+
+    fn end_of_episode(&mut self) {
+        self.inner.end_of_episode()
+    }
+}
+
 /// Another policy with some actuators held at fixed values, whatever it
 /// chooses: what one subsystem costs or saves under a trained agent, without
 /// training it again.
@@ -510,6 +564,29 @@ mod tests {
                 (actuation.dimming, actuation.slat_angle, actuation.window_opening),
                 (Some(lights), Some(180.0), Some(0.0))
             );
+        }
+    }
+
+    #[test]
+    fn the_heating_setback_caps_heating_outside_the_hvac_hours_only() {
+        let roles = RoleMap::default();
+        let at = |d, h| NaiveDate::from_ymd_opt(2017, 1, d).unwrap().and_hms_opt(h, 0, 0).unwrap();
+        let asks = |heating: Option<f64>| Actuation { heating_setpoint: heating, ..Actuation::default() };
+        let mut capped =
+            CappedHeating { inner: FixedPolicy(asks(Some(21.0))), setback: HeatingSetback::with_cap(16.0) };
+        // Monday 2 January: capped at 4:00 and 18:00, free from the 5:00
+        // pre-start to the end of office hours; Sunday capped all day.
+        let cases = [(at(2, 4), 16.0), (at(2, 5), 21.0), (at(2, 12), 21.0), (at(2, 18), 16.0), (at(1, 12), 16.0)];
+        for (clock, heating) in cases {
+            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
+            assert_eq!(capped.act(&context).unwrap().heating_setpoint, Some(heating), "{clock}");
+        }
+        // A choice below the cap stands; none asked gets the cap.
+        let setback = HeatingSetback::with_cap(16.0);
+        for (asked, applied) in [(Some(12.0), Some(12.0)), (None, Some(16.0))] {
+            let mut actuation = asks(asked);
+            setback.apply(at(1, 3), &mut actuation);
+            assert_eq!(actuation.heating_setpoint, applied, "{asked:?}");
         }
     }
 

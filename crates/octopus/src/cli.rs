@@ -180,6 +180,11 @@ pub struct Common {
     /// under this (°C).
     #[arg(long, value_name = "CELSIUS", requires = "window_lockout")]
     pub window_lockout_season: Option<f64>,
+    /// Cap the controller's heating setpoint at this (°C) outside the HVAC
+    /// hours of the setback baseline (weekdays 5:00 to 18:00): the heating
+    /// setback with an optimum start that energy codes require.
+    #[arg(long, value_name = "CELSIUS")]
+    pub heating_setback: Option<f64>,
     /// Dim the controller's lights within office hours to what keeps this
     /// many lux at the desk with the daylight last measured there.
     #[arg(long, value_name = "LUX")]

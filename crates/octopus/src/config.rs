@@ -238,6 +238,9 @@ pub enum ControllerEntry {
     /// `target_lux` at the desk with the daylight last measured there
     /// (`--daylight-dimming`).
     DaylightDimming { target_lux: f64, controller: Box<ControllerEntry> },
+    /// Another controller whose heating setpoint is at most `cap_c` outside
+    /// the setback baseline's HVAC hours (`--heating-setback`).
+    HeatingSetback { cap_c: f64, controller: Box<ControllerEntry> },
 }
 
 impl ControllerEntry {
@@ -252,7 +255,8 @@ impl ControllerEntry {
             ControllerEntry::Agent { checkpoint } => Some(checkpoint),
             ControllerEntry::Holding { controller, .. }
             | ControllerEntry::WindowLockout { controller, .. }
-            | ControllerEntry::DaylightDimming { controller, .. } => controller.checkpoint_mut(),
+            | ControllerEntry::DaylightDimming { controller, .. }
+            | ControllerEntry::HeatingSetback { controller, .. } => controller.checkpoint_mut(),
             _ => None,
         }
     }
@@ -263,7 +267,8 @@ impl ControllerEntry {
             ControllerEntry::Agent { .. } => true,
             ControllerEntry::Holding { controller, .. }
             | ControllerEntry::WindowLockout { controller, .. }
-            | ControllerEntry::DaylightDimming { controller, .. } => controller.is_an_agent(),
+            | ControllerEntry::DaylightDimming { controller, .. }
+            | ControllerEntry::HeatingSetback { controller, .. } => controller.is_an_agent(),
             _ => false,
         }
     }
@@ -437,6 +442,12 @@ pub struct TrainingEntry {
     /// many °C, so that a mild winter afternoon does not let the room cool
     /// past comfort. None (the default): no such condition.
     pub window_lockout_prevailing_c: Option<f64>,
+    /// Outside the setback baseline's HVAC hours (weekdays 5:00 to 18:00)
+    /// the heating setpoint is at most this many °C whatever the agent asks:
+    /// the setback with an optimum start that energy codes require
+    /// (`octopus_building::HeatingSetback`). None (the default, and the
+    /// paper's): every choice stands.
+    pub heating_setback_c: Option<f64>,
     /// Within office hours the lights never dim below what keeps this many
     /// lux at the desk with the daylight last measured there (daylight-
     /// responsive controls, ASHRAE 90.1 §9.4.1.1); the agent chooses how far
@@ -543,6 +554,7 @@ impl Default for TrainingEntry {
             window_lockout_heating_margin_k: None,
             window_contact_heating_c: None,
             window_lockout_prevailing_c: None,
+            heating_setback_c: None,
             daylight_floor_lux: None,
             keep_episode_output: false,
             learner_sync_steps: 96,

@@ -75,6 +75,10 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         },
         None => controller,
     };
+    let controller = match common.heating_setback {
+        Some(cap_c) => ControllerEntry::HeatingSetback { cap_c, controller: Box::new(controller) },
+        None => controller,
+    };
     let controller = match common.daylight_dimming {
         Some(target_lux) => ControllerEntry::DaylightDimming { target_lux, controller: Box::new(controller) },
         None => controller,

@@ -8,9 +8,9 @@ use std::sync::{Arc, OnceLock};
 
 use anyhow::{bail, ensure, Context, Result};
 use octopus_building::{
-    BuildingController, BuildingSetup, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, Holding,
-    HourlyTemperature, InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased, RuleBasedSetback, WindowGuard,
-    WindowLockout,
+    BuildingController, BuildingSetup, CappedHeating, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy,
+    HeatingSetback, Holding, HourlyTemperature, InWireOrder, LockedWindow, OfficeHours, Policy, RuleBased,
+    RuleBasedSetback, WindowGuard, WindowLockout,
 };
 use octopus_control::Setback;
 use octopus_cosim::energyplus::locate_validator_python;
@@ -262,6 +262,16 @@ pub(crate) fn policy(
             let dimmed =
                 DaylightDimmed { inner, dimming, hours: OfficeHours::default(), reading: DaylightReading::default() };
             (Box::new(dimmed), format!("{label}, lights dimmed to {target_lux} lux with daylight"))
+        }
+        ControllerEntry::HeatingSetback { cap_c, controller } => {
+            ensure!(cap_c.is_finite(), "the heating setback must be a temperature in °C, not {cap_c}");
+            let (inner, label) = policy(controller, model, forecast)?;
+            let setback = HeatingSetback::with_cap(*cap_c);
+            let OfficeHours { start_hour, end_hour } = setback.hvac_hours;
+            (
+                Box::new(CappedHeating { inner, setback }),
+                format!("{label}, heating at most {cap_c} °C outside weekdays {start_hour}:00–{end_hour}:00"),
+            )
         }
         ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
             Some(load) => load(checkpoint, model, forecast)?,
