@@ -107,18 +107,18 @@ services:
   settings-wider-network-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-wider-network-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-wider-network-chicago", "--quiet"]
-  heating-setback-chicago-bdq:
+  before-heating-setback-chicago-bdq:
     <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ours-heating-setback-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/heating-setback-chicago-bdq", "--quiet"]
-  heating-setback-chicago-ddqn-hvac:
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-before-heating-setback-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/before-heating-setback-chicago-bdq", "--quiet"]
+  before-heating-setback-chicago-ddqn-hvac:
     <<: *octopus
-    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-heating-setback-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/heating-setback-chicago-ddqn-hvac", "--quiet"]
-  heating-setback-merced-bdq:
+    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-before-heating-setback-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/before-heating-setback-chicago-ddqn-hvac", "--quiet"]
+  before-heating-setback-merced-bdq:
     <<: *octopus
-    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/ours-heating-setback-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/heating-setback-merced-bdq", "--quiet"]
-  heating-setback-merced-ddqn-hvac:
+    command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-before-heating-setback-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/before-heating-setback-merced-bdq", "--quiet"]
+  before-heating-setback-merced-ddqn-hvac:
     <<: *octopus
-    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-heating-setback-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/heating-setback-merced-ddqn-hvac", "--quiet"]
+    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/ddqn-before-heating-setback-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/before-heating-setback-merced-ddqn-hvac", "--quiet"]
   settings-warm-start:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/settings-warm-start.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-warm-start", "--quiet"]

@@ -429,8 +429,8 @@ case "${1:-}" in
     [ -f "$runs/ensembles.csv" ] && cp "$runs/ensembles.csv" "$results/data/ensembles.csv"
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
-        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/ablation-* "$runs"/rho-* \
-        "$runs"/settings-* "$runs/paper-chicago"; do
+        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/before-heating-setback-* \
+        "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
       if [ -f "$run/selection.csv" ]; then
         mkdir -p "$results/data/selection"

@@ -83,7 +83,7 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
     // window contact, ours in Merced with the heating season alone, ours in
     // Chicago with 0.75 times the PMV penalty, ours in each city before
     // 1.5 times it (settings-window-contact-CITY), and ours in Chicago with
-    // the paper's wider network, and both agents in each city under the
+    // the paper's wider network, and both agents in each city before the
     // heating setback.
     assert_eq!(services.len(), 36);
     let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
