@@ -447,8 +447,9 @@ impl<P: Policy> Policy for LockedWindow<P> {
 /// the HVAC schedule the heating setpoint is at most `cap_c`, whatever a
 /// controller asks; within it, from a pre-start hour to the end of office
 /// hours on weekdays, every setpoint stands. A controller chooses below the
-/// cap freely, and the pre-start leaves it the hours to warm the room's mass
-/// before the occupants come.
+/// cap freely, and the fixed pre-start leaves it the hours to warm the
+/// room's mass before the occupants come: within them an agent decides when
+/// and how hard to warm up, the work an optimum-start controller does.
 ///
 /// Why: the trained agents' January heating outside those hours scatters
 /// upwards where the energy is the only reward term that tells their
