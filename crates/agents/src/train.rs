@@ -12,7 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
-use octopus_building::{BuildingController, HeatingSetback, OfficeHours, Policy, Summary};
+use octopus_building::{BuildingController, HeatingSetback, Policy, Summary};
 
 use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
@@ -243,10 +243,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         );
     }
     if let Some(cap) = training.heating_setback_c {
-        let OfficeHours { start_hour, end_hour } = HeatingSetback::with_cap(cap).hvac_hours;
-        eprintln!(
-            "octopus train: outside weekdays {start_hour}:00–{end_hour}:00 the heating setpoint is at most {cap} °C"
-        );
+        eprintln!("octopus train: {}, whatever the agent asks", HeatingSetback::with_cap(cap));
     }
     if let Some(lux) = training.daylight_floor_lux {
         eprintln!("octopus train: within office hours the lights dim no lower than what keeps {lux} lux at the desk");

@@ -479,6 +479,15 @@ impl HeatingSetback {
     }
 }
 
+/// "heating at most 16.67 °C outside weekdays 5:00–18:00": what runs and
+/// training say of the rule.
+impl std::fmt::Display for HeatingSetback {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let OfficeHours { start_hour, end_hour } = self.hvac_hours;
+        write!(f, "heating at most {} °C outside weekdays {start_hour}:00–{end_hour}:00", self.cap_c)
+    }
+}
+
 /// Another policy under the [`HeatingSetback`] (`--heating-setback`).
 pub struct CappedHeating<P> {
     pub inner: P,
@@ -582,6 +591,7 @@ mod tests {
             let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
             assert_eq!(capped.act(&context).unwrap().heating_setpoint, Some(heating), "{clock}");
         }
+        assert_eq!(HeatingSetback::with_cap(16.67).to_string(), "heating at most 16.67 °C outside weekdays 5:00–18:00");
         // A choice below the cap stands; none asked gets the cap.
         let setback = HeatingSetback::with_cap(16.0);
         for (asked, applied) in [(Some(12.0), Some(12.0)), (None, Some(16.0))] {

@@ -267,11 +267,7 @@ pub(crate) fn policy(
             ensure!(cap_c.is_finite(), "the heating setback must be a temperature in °C, not {cap_c}");
             let (inner, label) = policy(controller, model, forecast)?;
             let setback = HeatingSetback::with_cap(*cap_c);
-            let OfficeHours { start_hour, end_hour } = setback.hvac_hours;
-            (
-                Box::new(CappedHeating { inner, setback }),
-                format!("{label}, heating at most {cap_c} °C outside weekdays {start_hour}:00–{end_hour}:00"),
-            )
+            (Box::new(CappedHeating { inner, setback }), format!("{label}, {setback}"))
         }
         ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
             Some(load) => load(checkpoint, model, forecast)?,
