@@ -103,6 +103,7 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
                 clock: pair[0].clock,
                 observation: octopus_building::Observation::new(roles, &pair[0].outputs),
                 reward: Some(pair[0].terms),
+                measures: Some(pair[0].measures),
             };
             let actuation = octopus_building::Policy::act(&mut greedy, &context).unwrap();
             if k == 0 {

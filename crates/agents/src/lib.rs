@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{ActionConfig, DaylightDimming, HeatingSetback, HourlyTemperature, Policy, WindowLockout};
+use octopus_building::{HeatingSetback, HourlyTemperature, Policy};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -29,6 +29,7 @@ pub async fn run(cli: octopus::Cli) -> Result<()> {
         octopus::Command::Train(args) => train::command(args).await,
         octopus::Command::Eval(args) => evaluate::eval_command(args).await,
         octopus::Command::Compare(args) => evaluate::compare_command(args).await,
+        octopus::Command::Export(args) => export(&args),
         command => octopus::run_command(command).await,
     }
 }
@@ -47,6 +48,27 @@ fn load_greedy(
     let (mut policy, kind) = greedy_policy(checkpoint, model)?;
     policy.set_forecast(forecast.cloned());
     Ok((Box::new(policy), format!("{kind} ({})", checkpoint.display())))
+}
+
+/// `octopus export`: the checkpoint's greedy network as TorchScript. The
+/// file maps a `[batch, state]` float32 state (the encoder's, as
+/// `OctopusEnv(normalized_observation=True)` gives it) to each branch's
+/// advantages side by side, `[batch, Σ n_d]`; a branch's greedy action is
+/// its largest (the first of equals), as here.
+fn export(args: &octopus::cli::ExportArgs) -> Result<()> {
+    let (agent, state) = checkpoint::load(&args.checkpoint)
+        .with_context(|| format!("cannot load the agent in {}", args.checkpoint.display()))?;
+    agent
+        .export_greedy(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    println!(
+        "octopus export: {} agent ({} state values, branches {:?}) written to {}",
+        state.kind,
+        state.state_size,
+        state.branch_sizes,
+        args.out.display()
+    );
+    Ok(())
 }
 
 /// The `[agent]` table of a configuration as hyperparameters; the defaults
@@ -98,54 +120,7 @@ impl Kind {
     }
 }
 
-/// The action space of `branches` with `levels` per branch (hvac, lighting,
-/// blind, window), over the paper's ranges but the window's, which runs
-/// over `window_range`.
-pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64; 2]) -> Result<ActionConfig> {
-    let names = ["hvac", "lighting", "blind", "window"];
-    ensure!(levels.iter().all(|&n| n >= 2), "[training] levels must be at least 2 per branch, not {levels:?}");
-    let [low, high] = window_range;
-    ensure!(
-        (0.0..high).contains(&low) && high <= 1.0,
-        "[training] window_range must be two opening fractions with 0 <= low < high <= 1, not {window_range:?}"
-    );
-    let mut config = ActionConfig { branches: [false; 4], ..ActionConfig::default() };
-    (config.window.low, config.window.high) = (low, high);
-    let [hvac, lighting, blind, window] = levels;
-    config.hvac.count = hvac;
-    config.lighting.count = lighting;
-    config.blind.count = blind;
-    config.window.count = window;
-    for branch in branches {
-        let index = names
-            .iter()
-            .position(|n| n == branch)
-            .with_context(|| format!("unknown branch {branch:?} (known: {})", names.join(", ")))?;
-        config.branches[index] = true;
-    }
-    Ok(config)
-}
-
-/// The window lockout a training or checkpoint names.
-pub fn window_lockout(
-    min_outdoor_c: Option<f64>,
-    heating_margin_k: Option<f64>,
-    contact_heating_c: Option<f64>,
-    prevailing_min_c: Option<f64>,
-) -> Option<WindowLockout> {
-    min_outdoor_c.map(|min_outdoor_c| WindowLockout {
-        min_outdoor_c,
-        heating_margin_k,
-        contact_heating_c,
-        prevailing_min_c,
-    })
-}
-
-/// The lights' daylight-responsive floor a training or checkpoint names,
-/// for a model whose lights add `design_lux` at the desk.
-pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<DaylightDimming> {
-    target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
-}
+pub use octopus::config::{action_config, daylight_floor, window_lockout};
 
 /// An ensemble's file in its folder: `members = ["DIR", ...]`, checkpoint
 /// folders relative to it.

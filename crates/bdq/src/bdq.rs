@@ -599,6 +599,19 @@ impl Agent {
         self.chooser().advantages(state)
     }
 
+    /// Writes the online network's greedy path (state to each branch's
+    /// advantages, side by side) as a TorchScript module, traced on one
+    /// state, for Python without this crate (`octopus export`).
+    pub fn export_greedy(&self, path: &std::path::Path) -> Result<(), tch::TchError> {
+        let example = Tensor::zeros([1, self.state_size], (tch::Kind::Float, tch::Device::Cpu));
+        let module = tch::no_grad(|| {
+            tch::CModule::create_by_tracing("OctopusGreedy", "forward", &[example], &mut |inputs| {
+                vec![self.online.advantages(&inputs[0])]
+            })
+        })?;
+        module.save(path)
+    }
+
     /// Greedy Q-values of each branch for one state (tests, diagnostics).
     pub fn q_values(&self, state: &[f32]) -> Vec<Vec<f32>> {
         tch::no_grad(|| {

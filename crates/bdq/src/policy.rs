@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, Context, DaylightDimming, DaylightReading, HeatingSetback, HourlyTemperature,
-    Policy, RoleMap, RuleBased, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, AgentRules, Context, DaylightDimming, HeatingSetback, HourlyTemperature,
+    Policy, RoleMap, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -84,23 +84,9 @@ pub struct AgentPolicy {
     /// The agent's return settings, here because the agent may be away.
     n_step: usize,
     gamma: f32,
-    /// Actuators the agent's branches leave alone follow the rule-based
-    /// baseline (lights on the office schedule, blind and window closed), as
-    /// the paper sets its baselines.
-    baseline: RuleBased,
-    /// Lights off outside the baseline's office hours, whatever the agent
-    /// chose (an energy code's automatic shutoff).
-    lights_scheduled_shutoff: bool,
-    /// The window closed whatever the agent chose while the lockout forbids
-    /// opening it.
-    window_lockout: Option<WindowGuard>,
-    /// The heating setpoint capped outside the HVAC hours, whatever the
-    /// agent chose.
-    heating_setback: Option<HeatingSetback>,
-    /// Within office hours, the lights never below the daylight-responsive
-    /// level, whatever the agent chose.
-    daylight_floor: Option<DaylightDimming>,
-    daylight: DaylightReading,
+    /// What stands whatever the branches choose: the rule-based baseline
+    /// for the actuators they leave alone, and the rules set below.
+    rules: AgentRules,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -144,12 +130,7 @@ impl AgentPolicy {
             rng: rand::rngs::StdRng::seed_from_u64(seed),
             previous: None,
             pending: VecDeque::new(),
-            baseline: RuleBased::default(),
-            lights_scheduled_shutoff: false,
-            window_lockout: None,
-            heating_setback: None,
-            daylight_floor: None,
-            daylight: DaylightReading::default(),
+            rules: AgentRules::default(),
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -165,27 +146,27 @@ impl AgentPolicy {
     /// Turns the lights off outside office hours whatever the agent
     /// chooses; the agent's lighting branch then acts within them.
     pub fn set_lights_scheduled_shutoff(&mut self, on: bool) {
-        self.lights_scheduled_shutoff = on;
+        self.rules.lights_scheduled_shutoff = on;
     }
 
     /// Keeps the window closed whatever the agent chooses while `lockout`
     /// forbids opening it; the window branch then acts when it allows.
     pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
-        self.window_lockout = lockout.map(WindowGuard::new);
+        self.rules.window_lockout = lockout.map(WindowGuard::new);
     }
 
     /// Caps the heating setpoint outside the HVAC hours whatever the agent
     /// chooses; the setpoint branch then acts freely within them and below
     /// the cap.
     pub fn set_heating_setback(&mut self, setback: Option<HeatingSetback>) {
-        self.heating_setback = setback;
+        self.rules.heating_setback = setback;
     }
 
     /// Keeps the lights within office hours at least at `floor`'s level for
     /// the daylight last measured, whatever the agent chooses; the lighting
     /// branch then chooses how far above it.
     pub fn set_daylight_floor(&mut self, floor: Option<DaylightDimming>) {
-        self.daylight_floor = floor;
+        self.rules.daylight_floor = floor;
     }
 
     /// Greedy actions then maximise the mean Q-value of the agent and
@@ -364,33 +345,12 @@ impl Policy for AgentPolicy {
             (Learner::InTurn, true) => agent.expect("the agent is here in turn").explore(&state, &mut self.rng),
             (Learner::InTurn, false) => agent.expect("the agent is here in turn").greedy(&state),
         };
-        let mut actuation = self.baseline.act(context)?;
-        actuation.overlay(&self.space.actuation(&indices));
-        // The transition keeps the lighting branch's own choice: outside
-        // office hours it changes nothing, so that branch learns no
-        // preference there.
-        if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
-            actuation.dimming = Some(0.0);
-        }
-        // Likewise the setpoint branch's choice stays in the transition, so
-        // that the choices above the cap, which change nothing there, learn
-        // the same value. The cap comes before the window's rules, whose
-        // interlock reads the setpoint in effect.
-        if let Some(setback) = self.heating_setback {
-            setback.apply(context.clock, &mut actuation);
-        }
-        // Likewise the window branch's choice stays in the transition.
-        if let Some(guard) = self.window_lockout.as_mut() {
-            guard.apply(context, &mut actuation);
-        }
-        // And the lighting branch's.
-        if let Some(floor) = self.daylight_floor {
-            let daylight = self.daylight.usable(&context.observation, actuation.slat_angle);
-            if self.baseline.lighting.contains(context.clock) {
-                let level = floor.level(daylight);
-                actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
-            }
-        }
+        // The transition keeps each branch's own choice, not what the rules
+        // made of it: outside office hours the lighting branch changes
+        // nothing under the shutoff, and the setpoint choices above the
+        // setback's cap change nothing outside the HVAC hours, so they learn
+        // no preference there.
+        let actuation = self.rules.apply(context, &self.space.actuation(&indices))?;
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {
             callback(self.stats.steps);
@@ -399,10 +359,7 @@ impl Policy for AgentPolicy {
     }
 
     fn end_of_episode(&mut self) {
-        self.daylight.reset();
-        if let Some(guard) = self.window_lockout.as_mut() {
-            guard.reset();
-        }
+        self.rules.reset();
         // The run period's end truncates the steps still summing their
         // returns: each is stored with the rewards it has, bootstrapping
         // from the last state seen.

@@ -118,7 +118,7 @@ impl<P: Policy> Controller for BuildingController<P> {
             .ok_or_else(|| ControlError::new(format!("time stamp {} s is out of range", step.time)))?;
         let clock = self.setup.start + seconds;
         // The exchange at t = 0 carries the last warm-up step: not scored.
-        let reward = if step.time > 0.0 {
+        let (reward, measures) = if step.time > 0.0 {
             let measures = measure(&self.setup, &self.applied, &observation);
             let terms = self.setup.reward.terms(&measures);
             self.metrics.add(&measures, &terms);
@@ -130,11 +130,11 @@ impl<P: Policy> Controller for BuildingController<P> {
                 measures,
                 terms,
             });
-            Some(terms)
+            (Some(terms), Some(measures))
         } else {
-            None
+            (None, None)
         };
-        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward })?;
+        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward, measures })?;
         for ((input, wire), previous) in inputs.iter_mut().zip(&self.setup.roles.actuators).zip(&self.applied) {
             *input = actuation.get(wire.role).unwrap_or(*previous).clamp(wire.min, wire.max);
         }

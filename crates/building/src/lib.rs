@@ -24,7 +24,7 @@ pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{
-    CappedHeating, Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, HeatingSetback, Holding,
+    AgentRules, CappedHeating, Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, HeatingSetback, Holding,
     InWireOrder, LockedWindow, OfficeHours, Policy, PrevailingOutdoor, RuleBased, RuleBasedSetback, WindowGuard,
     WindowLockout,
 };

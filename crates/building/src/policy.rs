@@ -9,7 +9,7 @@ use octopus_control::{ControlError, Controller, Layout, Step};
 
 use crate::actions::Actuation;
 use crate::observation::Observation;
-use crate::reward::RewardTerms;
+use crate::reward::{RewardTerms, StepMeasures};
 use crate::roles::{Actuator, RoleMap, Sensor};
 
 /// What a policy sees at one decision.
@@ -23,6 +23,9 @@ pub struct Context<'a> {
     pub observation: Observation<'a>,
     /// The reward of the step that just ended; None at the warm-up exchange.
     pub reward: Option<RewardTerms>,
+    /// What the step that just ended measured (energy, comfort), the
+    /// reward's inputs; None at the warm-up exchange.
+    pub measures: Option<StepMeasures>,
 }
 
 /// A policy for the building's actuators.
@@ -506,6 +509,63 @@ impl<P: Policy> Policy for CappedHeating<P> {
     }
 }
 
+/// The rules a learning agent acts under, whatever its branches choose, in
+/// the order they apply: actuators outside the branches follow the
+/// rule-based baseline, the lights' scheduled shutoff, the heating setback,
+/// the window lockout (whose interlock reads the setpoint in effect), and
+/// the daylight floor. The Octopus agents and the Python environment's
+/// actions go through the same rules, so an agent acted from Python runs as
+/// it does here.
+#[derive(Debug, Clone, Default)]
+pub struct AgentRules {
+    /// Actuators the action leaves alone follow it (lights on the office
+    /// schedule, blind and window closed), as the paper sets its baselines.
+    pub baseline: RuleBased,
+    /// Lights off outside the baseline's office hours (an energy code's
+    /// automatic shutoff).
+    pub lights_scheduled_shutoff: bool,
+    /// The heating setpoint capped outside the HVAC hours.
+    pub heating_setback: Option<HeatingSetback>,
+    /// The window closed while the lockout forbids opening it.
+    pub window_lockout: Option<WindowGuard>,
+    /// Within office hours, the lights never below the daylight-responsive level.
+    pub daylight_floor: Option<DaylightDimming>,
+    pub daylight: DaylightReading,
+}
+
+impl AgentRules {
+    /// The actuation for `chosen` (what the branches chose) under the rules.
+    pub fn apply(&mut self, context: &Context<'_>, chosen: &Actuation) -> Result<Actuation, ControlError> {
+        let mut actuation = self.baseline.act(context)?;
+        actuation.overlay(chosen);
+        if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
+            actuation.dimming = Some(0.0);
+        }
+        if let Some(setback) = self.heating_setback {
+            setback.apply(context.clock, &mut actuation);
+        }
+        if let Some(guard) = self.window_lockout.as_mut() {
+            guard.apply(context, &mut actuation);
+        }
+        if let Some(floor) = self.daylight_floor {
+            let daylight = self.daylight.usable(&context.observation, actuation.slat_angle);
+            if self.baseline.lighting.contains(context.clock) {
+                let level = floor.level(daylight);
+                actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
+            }
+        }
+        Ok(actuation)
+    }
+
+    /// Forgets what the rules remember of the run (a new episode).
+    pub fn reset(&mut self) {
+        self.daylight.reset();
+        if let Some(guard) = self.window_lockout.as_mut() {
+            guard.reset();
+        }
+    }
+}
+
 /// Another policy with some actuators held at fixed values, whatever it
 /// chooses: what one subsystem costs or saves under a trained agent, without
 /// training it again.
@@ -564,7 +624,7 @@ mod tests {
         // off at 18:00; Sunday 1 January off all day.
         let cases = [(at(2, 4), 62.0), (at(2, 5), 72.0), (at(2, 12), 72.0), (at(2, 18), 62.0), (at(1, 12), 62.0)];
         for (clock, heating_f) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
+            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
             let actuation = policy.act(&context).unwrap();
             assert!((actuation.heating_setpoint.unwrap() - celsius(heating_f)).abs() < 1e-9, "{clock}");
             let cooling_f = if heating_f == 72.0 { 74.0 } else { 85.0 };
@@ -588,7 +648,7 @@ mod tests {
         // pre-start to the end of office hours; Sunday capped all day.
         let cases = [(at(2, 4), 16.0), (at(2, 5), 21.0), (at(2, 12), 21.0), (at(2, 18), 16.0), (at(1, 12), 16.0)];
         for (clock, heating) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
+            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
             assert_eq!(capped.act(&context).unwrap().heating_setpoint, Some(heating), "{clock}");
         }
         assert_eq!(HeatingSetback::with_cap(16.67).to_string(), "heating at most 16.67 °C outside weekdays 5:00–18:00");
@@ -605,7 +665,7 @@ mod tests {
     fn holding_overrides_the_held_actuators_and_passes_the_rest() {
         let roles = RoleMap::default();
         let clock = NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(12, 0, 0).unwrap();
-        let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None };
+        let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
         let inner = RuleBased::default().act(&context).unwrap();
         let held = Actuation { window_opening: Some(0.25), slat_angle: Some(90.0), ..Actuation::default() };
         let actuation = Holding { inner: RuleBased::default(), held }.act(&context).unwrap();
@@ -695,7 +755,7 @@ mod tests {
         for (hours, outdoor, opening, in_season) in cases {
             let outputs = [outdoor, 22.0];
             let context =
-                Context { time: hours * 3600.0, clock, observation: Observation::new(&roles, &outputs), reward: None };
+                Context { time: hours * 3600.0, clock, observation: Observation::new(&roles, &outputs), reward: None, measures: None };
             assert_eq!(one_step.act(&context).unwrap().window_opening, Some(opening), "{hours} h, {outdoor} °C");
             let got = season.act(&context).unwrap().window_opening;
             assert_eq!(got, Some(in_season), "{hours} h, {outdoor} °C, heating season");
@@ -737,7 +797,7 @@ mod tests {
         // (outdoor, indoor) °C: open only to cooler air at 15 °C or more.
         let cases = [([18.0, 24.0], 0.125), ([12.0, 24.0], 0.0), ([26.0, 24.0], 0.0)];
         for (outputs, opening) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &outputs), reward: None };
+            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &outputs), reward: None, measures: None };
             let actuation = policy.act(&context).unwrap();
             assert_eq!(actuation.window_opening, Some(opening), "{outputs:?}");
             assert_eq!(actuation.slat_angle, Some(90.0), "{outputs:?}");
@@ -817,7 +877,7 @@ mod tests {
         for ((hour, daylight), level) in cases {
             let outputs = [daylight];
             let context =
-                Context { time: 0.0, clock: at(hour), observation: Observation::new(&roles, &outputs), reward: None };
+                Context { time: 0.0, clock: at(hour), observation: Observation::new(&roles, &outputs), reward: None, measures: None };
             let actuation = policy.act(&context).unwrap();
             assert!((actuation.dimming.unwrap() - level).abs() < 1e-12, "{hour}:00, {daylight} lux");
         }

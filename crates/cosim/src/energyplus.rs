@@ -424,6 +424,7 @@ pub async fn run_energyplus(
         .stdout(log)
         .stderr(log_err)
         .kill_on_drop(true);
+    end_with_parent(&mut command);
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, dir = %dir.display(), port = prepared.address.port(), "spawning EnergyPlus");
     let started = Instant::now();
     let mut child = command.spawn().map_err(|source| RunError::Io {
@@ -642,6 +643,26 @@ pub async fn serve_prepared(
         Ok(summary) => Ok(Served { summary }),
         Err(source) => Err(RunError::Session { source, status: None, errors: severe_and_fatal(&prepared.dir) }),
     }
+}
+
+/// An EnergyPlus outlives no Octopus: when the thread that spawned it dies
+/// with its process (killed, or a Python that exits without closing its
+/// environment), the kernel kills it too, so that no simulation is left
+/// running that nobody will answer. Octopus spawns from threads that live
+/// until the run is over (tokio's workers, an environment's episode thread).
+fn end_with_parent(command: &mut Command) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl is async-signal-safe and touches nothing of the parent's.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = command;
 }
 
 #[cfg(test)]

@@ -26,6 +26,9 @@ pub enum Command {
     Compare(CompareArgs),
     /// Calibrate a model: run a grid of parameter values and rank them against a target.
     Calibrate(CalibrateArgs),
+    /// Write a trained agent's greedy network as TorchScript, for Python
+    /// (`torch.jit.load`): state in, each branch's advantages out.
+    Export(ExportArgs),
     /// Write the results README and figures from training runs and comparisons.
     Report(ReportArgs),
 }
@@ -118,6 +121,16 @@ pub struct EvalArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A checkpoint folder written by `octopus train`.
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// The TorchScript file to write.
+    #[arg(long)]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, Args)]

@@ -10,7 +10,8 @@ use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::StateItem;
 use octopus_building::{
-    Actuation, Actuator, ActuatorWire, ComfortRanges, Input, RewardConfig, RoleMap, Sensor, SensorWire,
+    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, DaylightDimming, Input, RewardConfig, RoleMap, Sensor,
+    SensorWire, WindowLockout,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -685,6 +686,56 @@ pub fn session_options(first_message_s: Option<f64>, read_s: Option<f64>) -> Res
     }
     Ok(options)
 }
+
+/// The action space of `branches` with `levels` per branch (hvac, lighting,
+/// blind, window), over the paper's ranges but the window's, which runs
+/// over `window_range`.
+pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64; 2]) -> Result<ActionConfig> {
+    let names = ["hvac", "lighting", "blind", "window"];
+    ensure!(levels.iter().all(|&n| n >= 2), "[training] levels must be at least 2 per branch, not {levels:?}");
+    let [low, high] = window_range;
+    ensure!(
+        (0.0..high).contains(&low) && high <= 1.0,
+        "[training] window_range must be two opening fractions with 0 <= low < high <= 1, not {window_range:?}"
+    );
+    let mut config = ActionConfig { branches: [false; 4], ..ActionConfig::default() };
+    (config.window.low, config.window.high) = (low, high);
+    let [hvac, lighting, blind, window] = levels;
+    config.hvac.count = hvac;
+    config.lighting.count = lighting;
+    config.blind.count = blind;
+    config.window.count = window;
+    for branch in branches {
+        let index = names
+            .iter()
+            .position(|n| n == branch)
+            .with_context(|| format!("unknown branch {branch:?} (known: {})", names.join(", ")))?;
+        config.branches[index] = true;
+    }
+    Ok(config)
+}
+
+/// The window lockout a training or checkpoint names.
+pub fn window_lockout(
+    min_outdoor_c: Option<f64>,
+    heating_margin_k: Option<f64>,
+    contact_heating_c: Option<f64>,
+    prevailing_min_c: Option<f64>,
+) -> Option<WindowLockout> {
+    min_outdoor_c.map(|min_outdoor_c| WindowLockout {
+        min_outdoor_c,
+        heating_margin_k,
+        contact_heating_c,
+        prevailing_min_c,
+    })
+}
+
+/// The lights' daylight-responsive floor a training or checkpoint names,
+/// for a model whose lights add `design_lux` at the desk.
+pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<DaylightDimming> {
+    target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
+}
+
 
 #[cfg(test)]
 mod tests {

@@ -19,7 +19,7 @@ pub const AGENTS_BINARY: &str = "octopus-agents";
 /// run and serve when their controller is one, by flag or configuration.
 pub fn needs_agents(command: &Command) -> bool {
     match command {
-        Command::Train(_) | Command::Eval(_) | Command::Compare(_) => true,
+        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => true,
         Command::Run(args) => controller_is_an_agent(&args.common),
         Command::Serve(args) => controller_is_an_agent(&args.common),
         Command::Calibrate(_) | Command::Report(_) => false,

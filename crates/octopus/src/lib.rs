@@ -12,6 +12,7 @@
 pub mod calibrate;
 pub mod cli;
 pub mod config;
+pub mod env;
 pub mod handoff;
 pub mod report;
 pub mod results;
@@ -60,8 +61,10 @@ pub async fn run_command(command: Command) -> Result<()> {
         Command::Serve(args) => serve::command(args).await,
         Command::Calibrate(args) => calibrate::command(args).await,
         Command::Report(args) => results::command(args),
-        Command::Train(_) | Command::Eval(_) | Command::Compare(_) => {
-            bail!("train, eval and compare run trained agents: they are octopus-agents' commands (it links libtorch)")
+        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {
+            bail!(
+                "train, eval, compare and export use trained agents: they are octopus-agents' commands (it links libtorch)"
+            )
         }
     }
 }

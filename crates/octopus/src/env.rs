@@ -1,0 +1,732 @@
+//! An episode driven from outside, one zone time step per call: the core of
+//! the Python environment (`crates/gym`, `octopus_gym`).
+//!
+//! The co-simulation is the one every command runs (`simulation::prepare`
+//! and `execute`: the model's controllable copy, the BCVTB server, EnergyPlus
+//! spawned and watched, the building controller's reward and metrics). It
+//! runs on a thread of its own, because EnergyPlus drives the exchange and
+//! the caller drives the steps; the policy it asks, [`Handoff`], hands each
+//! exchange to the caller and waits for the caller's action. Nothing here
+//! knows Python.
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use anyhow::{bail, ensure, Context as _, Result};
+use chrono::NaiveDateTime;
+use octopus_building::{
+    ActionSpace, Actuation, AgentRules, BuildingController, Context, HeatingSetback, Policy, RewardTerms,
+    StateEncoder, StateItem, StepMeasures, WindowGuard,
+};
+use octopus_control::ControlError;
+use octopus_cosim::EnergyPlus;
+use serde::Deserialize;
+
+use crate::config::{
+    self, action_config, daylight_floor, load_model, parse_period, window_lockout, ConfigFile, Model, RewardEntry,
+    VariationEntry,
+};
+use crate::report::{self, RunInfo};
+use crate::simulation::{execute, prepare, Simulation, Timing};
+
+/// What the environment is built on: the keyword arguments of
+/// `octopus_gym.OctopusEnv`, read at the edge as one serde struct.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    /// A model description (TOML); the bundled office by default.
+    pub model: Option<PathBuf>,
+    /// A bundled weather name or an EPW path; Chicago by default.
+    pub weather: Option<String>,
+    /// A month or `M/D-M/D`; the IDF's run period by default, as `run`.
+    pub period: Option<String>,
+    /// The state items by name; the paper's fifteen by default.
+    pub state: Option<Vec<String>>,
+    /// Earlier steps in the observation, besides the current one.
+    pub history: usize,
+    /// Levels per branch (hvac, lighting, blind, window), as `[training]`.
+    pub levels: Option<[usize; 4]>,
+    /// The window branch's opening range, as `[training] window_range`.
+    pub window_range: Option<[f64; 2]>,
+    /// As `[reward]`.
+    pub reward: RewardEntry,
+    /// As `[training.weather_variation]`; None runs the weather file as it is.
+    pub weather_variation: Option<VariationEntry>,
+    /// An EnergyPlus binary; found as `run` finds it by default.
+    pub energyplus: Option<PathBuf>,
+    /// Where the episodes' folders go; a fresh temporary folder by default.
+    pub workdir: Option<PathBuf>,
+    /// Keep the episodes' folders (EnergyPlus's output, the run's table row
+    /// and steps) instead of removing them.
+    pub keep_output: bool,
+    pub action_space: ActionKind,
+    /// Observations as the Octopus agents see them, each item min-max
+    /// normalised to [0, 1], instead of in physical units.
+    pub normalized_observation: bool,
+    /// The rules the Octopus agents act under, as in `[training]`.
+    pub rules: RulesEntry,
+}
+
+/// The two action spaces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionKind {
+    /// One level index per branch (the agents' branched space).
+    #[default]
+    Discrete,
+    /// One value per actuator, in physical units.
+    Continuous,
+}
+
+/// The rules that stand whatever the action (`octopus_building::AgentRules`),
+/// named as in `[training]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RulesEntry {
+    pub lights_scheduled_shutoff: bool,
+    pub window_lockout_c: Option<f64>,
+    pub window_lockout_heating_margin_k: Option<f64>,
+    pub window_contact_heating_c: Option<f64>,
+    pub window_lockout_prevailing_c: Option<f64>,
+    pub heating_setback_c: Option<f64>,
+    pub daylight_floor_lux: Option<f64>,
+}
+
+impl RulesEntry {
+    fn build(&self, model: &Model) -> Result<AgentRules> {
+        for (value, name) in [
+            (self.window_lockout_c, "window_lockout_c"),
+            (self.window_lockout_heating_margin_k, "window_lockout_heating_margin_k"),
+            (self.window_contact_heating_c, "window_contact_heating_c"),
+            (self.window_lockout_prevailing_c, "window_lockout_prevailing_c"),
+            (self.heating_setback_c, "heating_setback_c"),
+            (self.daylight_floor_lux, "daylight_floor_lux"),
+        ] {
+            ensure!(value.is_none_or(f64::is_finite), "rules: {name} must be a finite number, not {value:?}");
+        }
+        Ok(AgentRules {
+            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
+            heating_setback: self.heating_setback_c.map(HeatingSetback::with_cap),
+            window_lockout: window_lockout(
+                self.window_lockout_c,
+                self.window_lockout_heating_margin_k,
+                self.window_contact_heating_c,
+                self.window_lockout_prevailing_c,
+            )
+            .map(WindowGuard::new),
+            daylight_floor: daylight_floor(self.daylight_floor_lux, model.design_illuminance_lux),
+            ..AgentRules::default()
+        })
+    }
+}
+
+/// What one reset may change for its episode.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ResetOptions {
+    pub weather: Option<String>,
+    pub period: Option<String>,
+    /// The weather variation's seed for this episode (with `weather_variation`).
+    pub weather_seed: Option<u64>,
+    /// The actuators' values during EnergyPlus's warm-up, one per actuator in
+    /// physical units as a continuous action; the model's `initial` values
+    /// by default. (`run --controller fixed` warms up at its fixed values.)
+    pub warm_up: Option<Vec<f64>>,
+}
+
+/// The environment's spaces, as the Python front declares them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spaces {
+    /// The state items, newest frame first (`name`, then `name@-1`, … with history).
+    pub state_names: Vec<String>,
+    pub observation_low: Vec<f64>,
+    pub observation_high: Vec<f64>,
+    pub action_kind: ActionKind,
+    /// The model's actuators by role name, in role order.
+    pub action_names: Vec<String>,
+    /// The discrete space's branches and their sizes.
+    pub branch_names: Vec<String>,
+    pub branch_sizes: Vec<usize>,
+    /// The continuous space's bounds, per actuator.
+    pub action_low: Vec<f64>,
+    pub action_high: Vec<f64>,
+}
+
+/// One exchange as the caller sees it.
+#[derive(Debug, Clone)]
+pub struct StepView {
+    /// Seconds since the start of the run period; the next action applies from here.
+    pub time: f64,
+    pub clock: NaiveDateTime,
+    pub observation: Vec<f64>,
+    /// The reward of the step that just ended, and what it measured; None
+    /// at the exchange that starts the episode.
+    pub reward: Option<RewardTerms>,
+    pub measures: Option<StepMeasures>,
+}
+
+/// What a step returns.
+#[derive(Debug, Clone)]
+pub struct StepOutcome {
+    pub view: StepView,
+    /// The run period ended with this step (a truncation).
+    pub truncated: bool,
+    /// At the last step: the episode's summary, with `run --json`'s keys.
+    pub episode: Option<serde_json::Value>,
+}
+
+/// Why a step or reset gave no outcome.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    /// The caller's action does not fit the space; the episode goes on.
+    #[error("{0}")]
+    Action(String),
+    /// The caller asked to stop waiting (a KeyboardInterrupt); the episode is ended.
+    #[error("interrupted; the episode was ended")]
+    Interrupted,
+    #[error("{0:#}")]
+    Other(#[from] anyhow::Error),
+}
+
+/// The caller's choice, one step.
+enum Reply {
+    Act(Actuation),
+    Stop,
+}
+
+/// What the episode's thread tells the caller.
+enum Event {
+    /// The episode is prepared: its run period's last exchange, seconds.
+    EndTime(f64),
+    Step(StepView),
+    Ended(std::result::Result<serde_json::Value, String>),
+}
+
+/// The policy the co-simulation asks: each exchange goes to the caller, and
+/// the caller's action comes back through the rules.
+struct Handoff {
+    encoder: StateEncoder,
+    /// Each value's physical bounds, when the caller wants physical units
+    /// (the encoder normalises to [0, 1]).
+    physical: Option<Vec<(f64, f64)>>,
+    rules: AgentRules,
+    events: mpsc::Sender<Event>,
+    replies: mpsc::Receiver<Reply>,
+}
+
+impl Policy for Handoff {
+    fn act(&mut self, context: &Context<'_>) -> std::result::Result<Actuation, ControlError> {
+        let mut observation = self.encoder.push(&context.observation, context.clock);
+        if let Some(bounds) = &self.physical {
+            for (value, &(low, high)) in observation.iter_mut().zip(bounds) {
+                *value = (low + *value * (high - low)).clamp(low, high);
+            }
+        }
+        let view = StepView {
+            time: context.time,
+            clock: context.clock,
+            observation,
+            reward: context.reward,
+            measures: context.measures,
+        };
+        let closed = || ControlError::new("the environment was closed before the end of the run period");
+        self.events.send(Event::Step(view)).map_err(|_| closed())?;
+        match self.replies.recv() {
+            Ok(Reply::Act(chosen)) => self.rules.apply(context, &chosen),
+            Ok(Reply::Stop) | Err(_) => Err(closed()),
+        }
+    }
+}
+
+/// A running episode: its thread, and the two ends of the handoff.
+struct Episode {
+    replies: mpsc::Sender<Reply>,
+    events: mpsc::Receiver<Event>,
+    /// Fires when the episode must end without its EnergyPlus answering
+    /// (one that hangs before it connects).
+    cancel: Option<tokio::sync::oneshot::Sender<()>>,
+    thread: Option<JoinHandle<()>>,
+    dir: PathBuf,
+    /// The time stamp of the run period's last exchange, seconds.
+    end_time: f64,
+    /// A step was handed out and not answered yet.
+    waiting_for_action: bool,
+}
+
+impl Episode {
+    /// Ends the episode and its EnergyPlus, and waits for both.
+    fn end(&mut self) {
+        let _ = self.replies.send(Reply::Stop);
+        let Some(thread) = self.thread.take() else { return };
+        // An EnergyPlus that is simulating sends its next exchange within
+        // milliseconds, the handoff answers it with the stop, and the runner
+        // kills and reaps EnergyPlus; one that never does is cancelled.
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        while !thread.is_finished() && std::time::Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if let Some(cancel) = self.cancel.take() {
+            let _ = cancel.send(());
+        }
+        let _ = thread.join();
+    }
+}
+
+/// The environment: a model made ready, and at most one episode at a time.
+pub struct Env {
+    config: ConfigFile,
+    model: Model,
+    weather: String,
+    period: Option<String>,
+    items: Vec<StateItem>,
+    history: usize,
+    space: ActionSpace,
+    action_kind: ActionKind,
+    normalized: bool,
+    rules: RulesEntry,
+    variation: Option<octopus_weather::Variation>,
+    energyplus: EnergyPlus,
+    workdir: PathBuf,
+    /// The temporary folder the environment made itself, removed with it.
+    own_workdir: Option<tempfile::TempDir>,
+    keep_output: bool,
+    episodes: u64,
+    episode: Option<Episode>,
+    /// The step after the last was asked for: only a reset helps.
+    ended: bool,
+}
+
+impl Env {
+    /// Reads the model, finds EnergyPlus and checks every setting, so that
+    /// a wrong one fails here with the text the command line gives.
+    pub fn new(env: EnvConfig) -> Result<Env> {
+        let model_path = env.model.clone().unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
+        let model = load_model(&model_path)?;
+        let mut config = ConfigFile { reward: env.reward.clone(), ..ConfigFile::default() };
+        config.reward.build()?;
+        config.energyplus.keep_output = Some(env.keep_output);
+        let training = config::TrainingEntry::default();
+        let names = env.state.clone().unwrap_or_else(|| StateItem::paper().iter().map(|i| i.name().to_owned()).collect());
+        let items = config::state_items(&names)?;
+        StateEncoder::new(&model.roles, &items, env.history)?;
+        let levels = env.levels.unwrap_or(training.levels);
+        let actions = action_config(&training.branches, levels, env.window_range.unwrap_or(training.window_range))?;
+        let space = ActionSpace::new(actions, &model.roles);
+        env.rules.build(&model)?;
+        let variation = match &env.weather_variation {
+            Some(entry) => entry.variation()?,
+            None => None,
+        };
+        if let Some(period) = &env.period {
+            parse_period(period)?;
+        }
+        let weather = env.weather.clone().unwrap_or_else(|| "chicago".into());
+        check_weather(&weather)?;
+        let energyplus = runtime()?.block_on(EnergyPlus::locate(env.energyplus.as_deref()))?;
+        let (workdir, own_workdir) = match &env.workdir {
+            Some(dir) => {
+                std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+                (dir.clone(), None)
+            }
+            None => {
+                let dir = tempfile::Builder::new().prefix("octopus-env-").tempdir().context("cannot make a work folder")?;
+                (dir.path().to_owned(), Some(dir))
+            }
+        };
+        Ok(Env {
+            config,
+            model,
+            weather,
+            period: env.period,
+            items,
+            history: env.history,
+            space,
+            action_kind: env.action_space,
+            normalized: env.normalized_observation,
+            rules: env.rules,
+            variation,
+            energyplus,
+            workdir,
+            own_workdir,
+            keep_output: env.keep_output,
+            episodes: 0,
+            episode: None,
+            ended: false,
+        })
+    }
+
+    pub fn spaces(&self) -> Spaces {
+        let encoder = StateEncoder::new(&self.model.roles, &self.items, self.history).expect("checked in new");
+        let items = encoder.items();
+        let frames = self.history + 1;
+        let mut state_names = Vec::new();
+        let (mut low, mut high) = (Vec::new(), Vec::new());
+        for frame in 0..frames {
+            for item in &items {
+                state_names.push(if frame == 0 { item.name().to_owned() } else { format!("{}@-{frame}", item.name()) });
+                let (l, h) = if self.normalized { (0.0, 1.0) } else { item.bounds() };
+                low.push(l);
+                high.push(h);
+            }
+        }
+        let actuators = &self.model.roles.actuators;
+        Spaces {
+            state_names,
+            observation_low: low,
+            observation_high: high,
+            action_kind: self.action_kind,
+            action_names: actuators.iter().map(|a| a.role.name().to_owned()).collect(),
+            branch_names: self.space.branches.iter().map(|(branch, _)| branch.name().to_owned()).collect(),
+            branch_sizes: self.space.sizes(),
+            action_low: actuators.iter().map(|a| a.min).collect(),
+            action_high: actuators.iter().map(|a| a.max).collect(),
+        }
+    }
+
+    /// The folder the episodes go to.
+    pub fn workdir(&self) -> &Path {
+        &self.workdir
+    }
+
+    /// The running episode's folder, if any.
+    pub fn episode_dir(&self) -> Option<&Path> {
+        self.episode.as_ref().map(|e| e.dir.as_path())
+    }
+
+    /// Ends any episode and starts a fresh one, up to its first exchange.
+    /// `interrupted` is asked while waiting; when it says so the episode is
+    /// ended and [`EnvError::Interrupted`] returned.
+    pub fn reset(
+        &mut self,
+        options: &ResetOptions,
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> std::result::Result<StepView, EnvError> {
+        self.end_episode();
+        self.ended = false;
+        self.episodes += 1;
+        let period = options.period.clone().or_else(|| self.period.clone());
+        if let Some(period) = &period {
+            parse_period(period)?;
+        }
+        let weather = options.weather.clone().unwrap_or_else(|| self.weather.clone());
+        check_weather(&weather)?;
+        let dir = self.workdir.join(format!("episode-{:04}", self.episodes));
+        if dir.exists() {
+            std::fs::remove_dir_all(&dir).with_context(|| format!("cannot clear {}", dir.display()))?;
+        }
+        let weather_variation = match (self.variation, options.weather_seed) {
+            (Some(variation), seed) => Some((variation, seed.unwrap_or(self.episodes))),
+            (None, Some(_)) => {
+                return Err(anyhow::anyhow!("weather_seed needs weather_variation: the weather file runs as it is")
+                    .into())
+            }
+            (None, None) => None,
+        };
+        let mut model = self.model.clone();
+        if let Some(values) = &options.warm_up {
+            let actuation = match self.continuous_actuation(values) {
+                Ok(actuation) => actuation,
+                Err(EnvError::Action(error)) => return Err(anyhow::anyhow!("warm_up: {error}").into()),
+                Err(error) => return Err(error),
+            };
+            for wire in &mut model.roles.actuators {
+                wire.initial = actuation.get(wire.role).expect("one value per actuator");
+            }
+        }
+        let simulation = Simulation {
+            config: self.config.clone(),
+            model,
+            weather,
+            weather_variation,
+            period,
+            dir: dir.clone(),
+            energyplus: Some(self.energyplus.binary.clone()),
+            record: None,
+            connect_timeout_s: None,
+            read_timeout_s: None,
+        };
+        let encoder = StateEncoder::new(&self.model.roles, &self.items, self.history).expect("checked in new");
+        let rules = self.rules.build(&self.model)?;
+        let physical = (!self.normalized).then(|| {
+            let items = encoder.items();
+            (0..=self.history).flat_map(|_| items.iter().map(|item| item.bounds())).collect()
+        });
+        let (event_sender, events) = mpsc::channel();
+        let (replies, reply_receiver) = mpsc::channel();
+        let (cancel, cancelled) = tokio::sync::oneshot::channel();
+        let model_name = self.model.name.clone();
+        let keep_output = self.keep_output;
+        let thread = std::thread::Builder::new()
+            .name("octopus-env".into())
+            .spawn(move || {
+                let handoff_events = event_sender.clone();
+                let result = runtime().and_then(|runtime| {
+                    runtime.block_on(async move {
+                        tokio::select! {
+                            result = episode(simulation, &model_name, keep_output, encoder, physical, rules, handoff_events, reply_receiver) => result,
+                            _ = cancelled => Err(anyhow::anyhow!("the episode was cancelled")),
+                        }
+                    })
+                });
+                let _ = event_sender.send(Event::Ended(result.map_err(|error| format!("{error:#}"))));
+            })
+            .context("cannot start the episode's thread")?;
+        self.episode = Some(Episode {
+            replies,
+            events,
+            cancel: Some(cancel),
+            thread: Some(thread),
+            dir,
+            end_time: f64::INFINITY,
+            waiting_for_action: false,
+        });
+        match self.next_event(interrupted)? {
+            Event::Step(view) => Ok(view),
+            Event::EndTime(_) | Event::Ended(Ok(_)) => {
+                Err(anyhow::anyhow!("the run period ended before its first step").into())
+            }
+            Event::Ended(Err(error)) => {
+                self.end_episode();
+                Err(anyhow::anyhow!(error).into())
+            }
+        }
+    }
+
+    /// Checks `action` against the space (discrete: one level index per
+    /// branch; continuous: one value per actuator within its bounds).
+    pub fn actuation(&self, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
+        let spaces_len = match self.action_kind {
+            ActionKind::Discrete => self.space.branches.len(),
+            ActionKind::Continuous => self.model.roles.actuators.len(),
+        };
+        if action.len() != spaces_len {
+            return Err(EnvError::Action(format!(
+                "the action has {} values; this environment's {} space takes {spaces_len}",
+                action.len(),
+                match self.action_kind {
+                    ActionKind::Discrete => "discrete",
+                    ActionKind::Continuous => "continuous",
+                }
+            )));
+        }
+        match self.action_kind {
+            ActionKind::Discrete => {
+                let mut indices = Vec::with_capacity(action.len());
+                for ((branch, levels), &value) in self.space.branches.iter().zip(action) {
+                    if value.fract() != 0.0 || !(0.0..levels.count as f64).contains(&value) {
+                        return Err(EnvError::Action(format!(
+                            "the action is outside the space: {} = {value} is not a level index from 0 to {}",
+                            branch.name(),
+                            levels.count - 1
+                        )));
+                    }
+                    indices.push(value as usize);
+                }
+                Ok(self.space.actuation(&indices))
+            }
+            ActionKind::Continuous => self.continuous_actuation(action),
+        }
+    }
+
+    /// One value per actuator, each within its bounds.
+    fn continuous_actuation(&self, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
+        let actuators = &self.model.roles.actuators;
+        if action.len() != actuators.len() {
+            return Err(EnvError::Action(format!(
+                "{} values given; the model has {} actuators ({})",
+                action.len(),
+                actuators.len(),
+                actuators.iter().map(|a| a.role.name()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+        let mut actuation = Actuation::default();
+        for (wire, &value) in actuators.iter().zip(action) {
+            if !(wire.min..=wire.max).contains(&value) {
+                return Err(EnvError::Action(format!(
+                    "the action is outside the space: {} = {value} is outside [{}, {}]",
+                    wire.role.name(),
+                    wire.min,
+                    wire.max
+                )));
+            }
+            actuation.set(wire.role, value);
+        }
+        Ok(actuation)
+    }
+
+    /// Applies `action` from the current exchange on and returns the next
+    /// one: the run period's last is truncated, with the episode's summary.
+    pub fn step(
+        &mut self,
+        action: &[f64],
+        interrupted: &mut dyn FnMut() -> bool,
+    ) -> std::result::Result<StepOutcome, EnvError> {
+        if self.ended {
+            return Err(anyhow::anyhow!("the episode has ended (its run period is over, or it failed): call reset()")
+                .into());
+        }
+        let Some(episode) = self.episode.as_mut() else {
+            return Err(anyhow::anyhow!("no episode is running: call reset() first").into());
+        };
+        if !episode.waiting_for_action {
+            return Err(anyhow::anyhow!("no episode is running: call reset() first").into());
+        }
+        let actuation = self.actuation(action)?;
+        let episode = self.episode.as_mut().expect("checked above");
+        episode.waiting_for_action = false;
+        let _ = episode.replies.send(Reply::Act(actuation));
+        let view = match self.next_event(interrupted)? {
+            Event::Step(view) => view,
+            Event::EndTime(_) => unreachable!("next_event keeps the end time"),
+            Event::Ended(result) => {
+                self.ended = true;
+                self.end_episode();
+                let error = match result {
+                    Ok(_) => "EnergyPlus ended the run period early".to_owned(),
+                    Err(error) => error,
+                };
+                return Err(anyhow::anyhow!(error).into());
+            }
+        };
+        let episode = self.episode.as_mut().expect("a running episode");
+        if view.time + 0.5 < episode.end_time {
+            return Ok(StepOutcome { view, truncated: false, episode: None });
+        }
+        // The run period's last exchange: its answer is never applied, so it
+        // is the previous action's, and the session ends cleanly.
+        episode.waiting_for_action = false;
+        let _ = episode.replies.send(Reply::Act(Actuation::default()));
+        self.ended = true;
+        let summary = loop {
+            match self.next_event(interrupted)? {
+                Event::EndTime(_) => {}
+                Event::Step(_) => {
+                    let episode = self.episode.as_mut().expect("a running episode");
+                    episode.waiting_for_action = false;
+                    let _ = episode.replies.send(Reply::Act(Actuation::default()));
+                }
+                Event::Ended(Ok(summary)) => break summary,
+                Event::Ended(Err(error)) => {
+                    self.end_episode();
+                    return Err(anyhow::anyhow!(error).into());
+                }
+            }
+        };
+        self.end_episode();
+        Ok(StepOutcome { view, truncated: true, episode: Some(summary) })
+    }
+
+    /// Waits for the episode's next event, asking `interrupted` every 50 ms.
+    fn next_event(&mut self, interrupted: &mut dyn FnMut() -> bool) -> std::result::Result<Event, EnvError> {
+        let episode = self.episode.as_mut().expect("a running episode");
+        loop {
+            match episode.events.recv_timeout(Duration::from_millis(50)) {
+                Ok(Event::EndTime(end_time)) => episode.end_time = end_time,
+                Ok(Event::Step(view)) => {
+                    episode.waiting_for_action = true;
+                    return Ok(Event::Step(view));
+                }
+                Ok(ended) => return Ok(ended),
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    if interrupted() {
+                        self.ended = true;
+                        self.end_episode();
+                        return Err(EnvError::Interrupted);
+                    }
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Ok(Event::Ended(Err("the episode's thread ended without a word".into())))
+                }
+            }
+        }
+    }
+
+    /// Ends the running episode, if any, and removes its folder unless kept.
+    fn end_episode(&mut self) {
+        if let Some(mut episode) = self.episode.take() {
+            episode.end();
+            if !self.keep_output {
+                let _ = std::fs::remove_dir_all(&episode.dir);
+                let _ = std::fs::remove_file(episode.dir.with_extension("epw"));
+            }
+        }
+    }
+
+    /// Ends any episode; the work folder is removed unless kept. Harmless twice.
+    pub fn close(&mut self) {
+        self.end_episode();
+        self.ended = true;
+        if let Some(dir) = self.own_workdir.take() {
+            if self.keep_output {
+                let _ = dir.keep();
+            }
+        }
+    }
+}
+
+impl Drop for Env {
+    fn drop(&mut self) {
+        self.close();
+    }
+}
+
+/// One episode on the episode's thread: prepared, run to the end of its
+/// period, and summarised as `run --json` summarises a run.
+async fn episode(
+    simulation: Simulation,
+    model_name: &str,
+    keep_output: bool,
+    mut encoder: StateEncoder,
+    physical: Option<Vec<(f64, f64)>>,
+    rules: AgentRules,
+    events: mpsc::Sender<Event>,
+    replies: mpsc::Receiver<Reply>,
+) -> Result<serde_json::Value> {
+    let started = std::time::Instant::now();
+    let prepared = prepare(simulation, None).await?;
+    // t = 0 is the period's first midnight, and its last exchange ends its last day.
+    let _ = events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
+    encoder.set_forecast(Some(prepared.forecast.clone()));
+    let handoff = Handoff { encoder, physical, rules, events, replies };
+    let mut controller = BuildingController::new(prepared.setup()?, handoff);
+    let prepare_s = started.elapsed().as_secs_f64();
+    let report = execute(&prepared, &mut controller).await?;
+    let timing = Timing {
+        prepare_s,
+        until_connected_s: report.until_connected.as_secs_f64(),
+        session_s: report.summary.wall.as_secs_f64(),
+        after_session_s: report.after_session.as_secs_f64(),
+    };
+    let period = format!("{} {}", prepared.period.name, config::CALENDAR_YEAR);
+    let info = RunInfo {
+        model: model_name,
+        weather: &prepared.weather_label,
+        period: &period,
+        controller: "octopus_gym (actions from Python)",
+        mode: "env",
+        energyplus: Some(prepared.energyplus.version.to_string()),
+        dir: &report.dir,
+        timing: Some(timing),
+    };
+    let summary = controller.summary();
+    if keep_output {
+        report::write(&report.dir, &info, &summary, &report.summary, &controller.setup().roles, controller.records())?;
+    }
+    Ok(report::summary_json(&info, &summary, &report.summary))
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_current_thread().enable_all().build().context("cannot start a tokio runtime")
+}
+
+/// A weather name or file that `run` would refuse, refused here first.
+fn check_weather(weather: &str) -> Result<()> {
+    let (path, _) = config::weather(weather, &config::project_root());
+    if !path.is_file() {
+        let known: Vec<&str> = config::WEATHER.iter().map(|(name, ..)| *name).collect();
+        bail!("unknown weather {weather:?}: neither a bundled name ({}) nor an EPW file", known.join(", "));
+    }
+    Ok(())
+}
