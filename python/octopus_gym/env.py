@@ -63,7 +63,9 @@ class OctopusEnv(gymnasium.Env):
         energyplus: an EnergyPlus binary; found as ``octopus run`` finds it by default.
         workdir: where the episodes' folders go; a fresh temporary folder by default.
         action_space: ``"discrete"`` (``MultiDiscrete``: one level index per branch) or
-            ``"continuous"`` (``Box``: one value per actuator, in physical units).
+            ``"continuous"`` (``Box``: one value per actuator, in physical units; a heating
+            setpoint less than 0.1 K below the cooling setpoint, which EnergyPlus refuses,
+            moves with it to their midpoint, 0.1 K apart).
         keep_output: keep the episodes' folders (EnergyPlus's output, the table row and
             the per-step CSV) instead of removing them.
         normalized_observation: observations as the Octopus agents see them, each item

@@ -603,10 +603,16 @@ impl Agent {
     /// advantages, side by side) as a TorchScript module, traced on one
     /// state, for Python without this crate (`octopus export`).
     pub fn export_greedy(&self, path: &std::path::Path) -> Result<(), tch::TchError> {
+        // A copy whose weights need no gradient: a traced module keeps them
+        // as its constants.
+        let mut store = nn::VarStore::new(tch::Device::Cpu);
+        let network = Network::new(&store.root(), self.state_size, &self.branch_sizes, &self.hp);
+        store.copy(&self.online_store)?;
+        store.freeze();
         let example = Tensor::zeros([1, self.state_size], (tch::Kind::Float, tch::Device::Cpu));
         let module = tch::no_grad(|| {
             tch::CModule::create_by_tracing("OctopusGreedy", "forward", &[example], &mut |inputs| {
-                vec![self.online.advantages(&inputs[0])]
+                vec![network.advantages(&inputs[0])]
             })
         })?;
         module.save(path)

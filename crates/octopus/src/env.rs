@@ -69,6 +69,10 @@ pub struct EnvConfig {
     pub rules: RulesEntry,
 }
 
+/// The least a continuous action's cooling setpoint is above its heating
+/// setpoint, K (see `Env::continuous_actuation`).
+pub const MIN_DEADBAND_K: f64 = 0.1;
+
 /// The two action spaces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -76,7 +80,9 @@ pub enum ActionKind {
     /// One level index per branch (the agents' branched space).
     #[default]
     Discrete,
-    /// One value per actuator, in physical units.
+    /// One value per actuator, in physical units. A heating setpoint less
+    /// than [`MIN_DEADBAND_K`] below the cooling setpoint moves with it to
+    /// their midpoint, that far apart.
     Continuous,
 }
 
@@ -552,6 +558,18 @@ impl Env {
                 )));
             }
             actuation.set(wire.role, value);
+        }
+        // EnergyPlus ends a run whose heating setpoint is above its cooling
+        // setpoint (a fatal error of its dual-setpoint thermostat), and
+        // half of a continuous space's setpoint pairs are such: the two
+        // move to their midpoint, MIN_DEADBAND_K apart, so that every
+        // action of the space is one the building can take.
+        if let (Some(heating), Some(cooling)) = (actuation.heating_setpoint, actuation.cooling_setpoint) {
+            if heating > cooling - MIN_DEADBAND_K {
+                let middle = (heating + cooling) / 2.0;
+                actuation.heating_setpoint = Some(middle - MIN_DEADBAND_K / 2.0);
+                actuation.cooling_setpoint = Some(middle + MIN_DEADBAND_K / 2.0);
+            }
         }
         Ok(actuation)
     }

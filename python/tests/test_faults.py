@@ -1,0 +1,174 @@
+"""What goes wrong: bad input gets an exception with the command line's text,
+and nothing is left running, whatever ends the episode."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, energyplus_processes
+from octopus_gym import OctopusEnv, OctopusError
+
+ONE_DAY = "1/9-1/9"
+
+
+def cli_error(octopus, *args):
+    done = subprocess.run([str(octopus), *args], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode != 0
+    return done.stderr.strip().splitlines()[-1].removeprefix("octopus: error: ")
+
+
+def wait_until_gone(under, seconds=10.0):
+    deadline = time.monotonic() + seconds
+    while energyplus_processes(under) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return energyplus_processes(under)
+
+
+def test_energyplus_killed_mid_episode_fails_the_step_and_the_next_reset_works():
+    env = OctopusEnv(period=ONE_DAY)
+    try:
+        env.reset(seed=0)
+        for _ in range(10):
+            env.step(env.action_space.sample())
+        (victim,) = energyplus_processes(env.episode_dir)
+        os.kill(int(victim.split(":")[0]), signal.SIGKILL)
+        with pytest.raises(OctopusError, match="EnergyPlus"):
+            for _ in range(96):
+                env.step(env.action_space.sample())
+        with pytest.raises(OctopusError, match="call reset"):
+            env.step(env.action_space.sample())
+        env.reset()
+        _, _, _, truncated, _ = env.step(env.action_space.sample())
+        assert not truncated
+    finally:
+        env.close()
+
+
+def test_close_twice_is_harmless_and_ends_energyplus_and_the_folders():
+    env = OctopusEnv(period=ONE_DAY)
+    env.reset()
+    env.step(env.action_space.sample())
+    workdir = env.workdir
+    assert energyplus_processes(workdir)
+    env.close()
+    env.close()
+    assert energyplus_processes(workdir) == []
+    assert not os.path.exists(workdir), "the run folders are removed unless keep_output"
+
+
+def test_keep_output_keeps_the_episodes_folder_with_the_run_reports(tmp_path):
+    env = OctopusEnv(period=ONE_DAY, workdir=tmp_path, keep_output=True)
+    try:
+        env.reset()
+        while not env.step(env.action_space.sample())[3]:
+            pass
+    finally:
+        env.close()
+    episode = tmp_path / "episode-0001"
+    assert (episode / "summary.json").is_file() and (episode / "steps.csv").is_file()
+    assert (episode / "eplusout.err").is_file()
+
+
+DRIVER = textwrap.dedent(
+    """
+    import sys
+    from octopus_gym import OctopusEnv
+    env = OctopusEnv(period="january")
+    env.reset()
+    print(env.workdir, flush=True)
+    while True:
+        if env.step(env.action_space.sample())[3]:
+            env.reset()
+    """
+)
+
+
+@pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["keyboard-interrupt", "killed"])
+def test_a_python_interrupted_or_killed_mid_step_leaves_no_energyplus(how):
+    driver = subprocess.Popen([sys.executable, "-c", DRIVER], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    workdir = driver.stdout.readline().strip()
+    assert workdir, driver.stderr.read()
+    time.sleep(0.3)
+    assert energyplus_processes(workdir), "EnergyPlus runs while the driver steps"
+    driver.send_signal(how)
+    _, stderr = driver.communicate(timeout=30)
+    if how == signal.SIGINT:
+        assert "KeyboardInterrupt" in stderr, stderr
+    assert wait_until_gone(workdir) == []
+
+
+def test_a_wrong_action_raises_and_the_episode_goes_on():
+    env = OctopusEnv(period=ONE_DAY)
+    continuous = OctopusEnv(period=ONE_DAY, action_space="continuous")
+    try:
+        env.reset()
+        with pytest.raises(ValueError, match=r"shape \(1, 4\)"):
+            env.step(np.zeros((1, 4)))
+        with pytest.raises(ValueError, match="3 values; this environment's discrete space takes 4"):
+            env.step([0, 0, 0])
+        with pytest.raises(ValueError, match="hvac = 66 is not a level index from 0 to 65"):
+            env.step([66, 0, 0, 0])
+        with pytest.raises(ValueError, match="lighting = 1.5 is not a level index"):
+            env.step([0, 1.5, 0, 0])
+        continuous.reset()
+        with pytest.raises(ValueError, match=r"dimming = 2 is outside \[0, 1\]"):
+            continuous.step([21.0, 24.0, 2.0, 180.0, 0.0])
+        _, _, _, truncated, info = env.step([20, 0, 32, 0])
+        assert not truncated and info["time"] == 900.0, "the episode goes on after a refused action"
+    finally:
+        env.close()
+        continuous.close()
+
+
+def test_a_step_before_reset_or_after_the_end_raises():
+    env = OctopusEnv(period=ONE_DAY)
+    try:
+        with pytest.raises(OctopusError, match="call reset"):
+            env.step([0, 0, 0, 0])
+        env.reset()
+        while not env.step(env.action_space.sample())[3]:
+            pass
+        with pytest.raises(OctopusError, match="the episode has ended"):
+            env.step([0, 0, 0, 0])
+        assert energyplus_processes(env.workdir) == []
+    finally:
+        env.close()
+
+
+def test_a_misspelt_model_or_a_missing_energyplus_raise_the_command_lines_text(octopus, tmp_path):
+    model = ROOT / "energyplus_models" / "octopus_office" / "octopus_ofice.toml"
+    with pytest.raises(OctopusError) as raised:
+        OctopusEnv(model=model)
+    assert str(raised.value) == cli_error(octopus, "run", "--model", str(model))
+    missing = tmp_path / "no-energyplus"
+    with pytest.raises(OctopusError) as raised:
+        OctopusEnv(energyplus=missing)
+    assert str(raised.value) == cli_error(octopus, "run", "--energyplus", str(missing))
+    with pytest.raises(OctopusError, match="unknown weather"):
+        OctopusEnv(weather="chicgo")
+    with pytest.raises(ValueError, match="unknown field `weight`"):
+        OctopusEnv(reward={"weight": [1, 1, 1, 1]})
+    with pytest.raises(OctopusError, match="unknown state item \"pmw\""):
+        OctopusEnv(state=["pmw"])
+
+
+def test_an_energyplus_that_fails_on_its_input_quotes_its_severe_and_fatal_lines(tmp_path):
+    idf = (ROOT / "tests" / "models" / "lab.idf").read_text()
+    (tmp_path / "lab.idf").write_text(idf.replace("ZoneControl:Thermostat,", "ZoneControl:Thermostatt,", 1))
+    (tmp_path / "lab.toml").write_text((ROOT / "tests" / "models" / "lab.toml").read_text())
+    env = OctopusEnv(model=tmp_path / "lab.toml", period=ONE_DAY, action_space="continuous")
+    try:
+        with pytest.raises(OctopusError) as raised:
+            env.reset()
+        text = str(raised.value)
+        assert "** Severe  **" in text and "ZoneControl:Thermostatt" in text, text
+        assert "**  Fatal  **" in text, text
+        assert energyplus_processes(env.workdir) == []
+    finally:
+        env.close()

@@ -1,0 +1,92 @@
+"""The environment as Gymnasium sees it: registration, declared spaces, and
+Gymnasium's own environment checker on both action spaces."""
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import octopus_gym
+from octopus_gym import OctopusEnv
+
+ONE_DAY = "1/9-1/9"
+
+
+@pytest.mark.parametrize("action_space", ["discrete", "continuous"])
+def test_gymnasium_env_checker_passes(action_space):
+    env = OctopusEnv(period=ONE_DAY, action_space=action_space)
+    try:
+        check_env(env, skip_render_check=True)
+    finally:
+        env.close()
+
+
+def test_the_office_declares_the_papers_spaces_by_role_name():
+    env = gymnasium.make("octopus/Office-v0", period=ONE_DAY)
+    try:
+        office = env.unwrapped
+        assert isinstance(office, OctopusEnv)
+        assert office.action_names == ["heating_setpoint", "cooling_setpoint", "dimming", "slat_angle", "window_opening"]
+        assert office.branch_names == ["hvac", "lighting", "blind", "window"]
+        assert list(env.action_space.nvec) == [66, 33, 33, 33]
+        assert len(office.state_names) == 15 and office.state_names[0] == "outdoor_temperature"
+        assert env.observation_space.dtype == np.float32
+        assert env.observation_space.low[0] == -30.0 and env.observation_space.high[0] == 50.0
+    finally:
+        env.close()
+
+
+def test_a_continuous_space_is_in_physical_units_and_levels_shape_the_discrete_one():
+    continuous = OctopusEnv(period=ONE_DAY, action_space="continuous")
+    discrete = OctopusEnv(period=ONE_DAY, levels=[33, 9, 9, 5], history=1, normalized_observation=True)
+    try:
+        assert list(continuous.action_space.low) == [10.0, 12.0, 0.0, 1.0, 0.0]
+        assert list(continuous.action_space.high) == [32.0, 35.0, 1.0, 180.0, 1.0]
+        assert list(discrete.action_space.nvec) == [33, 9, 9, 5]
+        assert discrete.observation_space.shape == (30,)
+        assert discrete.state_names[15] == "outdoor_temperature@-1"
+        assert np.all(discrete.observation_space.low == 0.0) and np.all(discrete.observation_space.high == 1.0)
+    finally:
+        continuous.close()
+        discrete.close()
+
+
+def test_a_step_reports_the_reward_terms_energy_comfort_and_the_simulated_time():
+    env = OctopusEnv(period=ONE_DAY)
+    try:
+        observation, info = env.reset(seed=1)
+        assert info == {"time": 0.0, "date": "2017-01-09T00:00:00"}
+        assert observation in env.observation_space
+        _, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        assert (terminated, truncated) == (False, False)
+        assert info["date"] == "2017-01-09T00:15:00" and info["time"] == 900.0
+        assert set(info["reward_terms"]) == {"energy_kwh", "thermal", "visual", "air"}
+        assert info["energy_kwh"] == pytest.approx(info["hvac_kwh"] + info["lights_kwh"])
+        for key in ("pmv", "illuminance", "co2"):
+            assert isinstance(info[key], float)
+        assert info["occupied"] is False, "nobody is in the office at a quarter past midnight"
+        assert reward < 0.0
+    finally:
+        env.close()
+
+
+def test_the_last_step_truncates_with_the_episodes_summary_in_run_json_keys(octopus):
+    from conftest import run_json
+
+    cli = run_json(octopus, "run", "--period", ONE_DAY)
+    env = OctopusEnv(period=ONE_DAY)
+    try:
+        env.reset(seed=0)
+        steps = 0
+        while True:
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            steps += 1
+            assert terminated is False
+            if truncated:
+                break
+        assert steps == 96
+        assert info["date"] == "2017-01-10T00:00:00"
+        assert set(info["episode"]) == set(cli), "the same keys as run --json"
+        assert info["episode"]["steps"] == 96
+    finally:
+        env.close()
