@@ -90,12 +90,18 @@ DRIVER = textwrap.dedent(
 
 
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["keyboard-interrupt", "killed"])
-def test_a_python_interrupted_or_killed_mid_step_leaves_no_energyplus(how):
+def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyplus(how):
+    """EnergyPlus is stopped first, so that it neither answers the step nor
+    notices its peer is gone: Ctrl-C must still end the step, and a killed
+    Python must still take its EnergyPlus with it."""
     driver = subprocess.Popen([sys.executable, "-c", DRIVER], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     workdir = driver.stdout.readline().strip()
     assert workdir, driver.stderr.read()
     time.sleep(0.3)
-    assert energyplus_processes(workdir), "EnergyPlus runs while the driver steps"
+    running = energyplus_processes(workdir)
+    assert running, "EnergyPlus runs while the driver steps"
+    os.kill(int(running[0].split(":")[0]), signal.SIGSTOP)
+    time.sleep(0.2)
     driver.send_signal(how)
     _, stderr = driver.communicate(timeout=30)
     if how == signal.SIGINT:

@@ -59,3 +59,42 @@ def test_stable_baselines3_subproc_vec_env_steps_two_envs():
         assert infos[0]["date"] == "2017-01-09T01:00:00"
     finally:
         envs.close()
+
+
+def test_threads_overlap_because_a_step_lets_the_gil_go():
+    """With a switch interval longer than the test, a Python thread gives the
+    GIL up only where a call releases it: the two threads' steps interleave
+    only if each step does."""
+    import sys
+    import threading
+
+    order = []
+    envs = [OctopusEnv(period=ONE_DAY), OctopusEnv(period=ONE_DAY)]
+    barrier = threading.Barrier(2)
+
+    def episode(name, env):
+        env.reset(seed=0)
+        # Sampled beforehand: numpy's generator lets the GIL go too.
+        actions = [env.action_space.sample() for _ in range(96)]
+        barrier.wait()
+        for action in actions:
+            truncated = env.step(action)[3]
+            order.append(name)
+            if truncated:
+                return
+
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1000.0)
+    try:
+        threads = [threading.Thread(target=episode, args=(name, env)) for name, env in zip("ab", envs)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+        for env in envs:
+            env.close()
+    assert order.count("a") == order.count("b") == 96
+    switches = sum(1 for x, y in zip(order, order[1:]) if x != y)
+    assert switches > 10, f"the threads took turns only {switches} times: {''.join(order)}"

@@ -58,9 +58,7 @@ fn load_greedy(
 fn export(args: &octopus::cli::ExportArgs) -> Result<()> {
     let (agent, state) = checkpoint::load(&args.checkpoint)
         .with_context(|| format!("cannot load the agent in {}", args.checkpoint.display()))?;
-    agent
-        .export_greedy(&args.out)
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    agent.export_greedy(&args.out).with_context(|| format!("cannot write {}", args.out.display()))?;
     println!(
         "octopus export: {} agent ({} state values, branches {:?}) written to {}",
         state.kind,

@@ -24,9 +24,9 @@ pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{
-    AgentRules, CappedHeating, Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, HeatingSetback, Holding,
-    InWireOrder, LockedWindow, OfficeHours, Policy, PrevailingOutdoor, RuleBased, RuleBasedSetback, WindowGuard,
-    WindowLockout,
+    AgentRules, CappedHeating, Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, HeatingSetback,
+    Holding, InWireOrder, LockedWindow, OfficeHours, Policy, PrevailingOutdoor, RuleBased, RuleBasedSetback,
+    WindowGuard, WindowLockout,
 };
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};

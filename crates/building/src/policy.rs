@@ -624,7 +624,8 @@ mod tests {
         // off at 18:00; Sunday 1 January off all day.
         let cases = [(at(2, 4), 62.0), (at(2, 5), 72.0), (at(2, 12), 72.0), (at(2, 18), 62.0), (at(1, 12), 62.0)];
         for (clock, heating_f) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
+            let context =
+                Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
             let actuation = policy.act(&context).unwrap();
             assert!((actuation.heating_setpoint.unwrap() - celsius(heating_f)).abs() < 1e-9, "{clock}");
             let cooling_f = if heating_f == 72.0 { 74.0 } else { 85.0 };
@@ -648,7 +649,8 @@ mod tests {
         // pre-start to the end of office hours; Sunday capped all day.
         let cases = [(at(2, 4), 16.0), (at(2, 5), 21.0), (at(2, 12), 21.0), (at(2, 18), 16.0), (at(1, 12), 16.0)];
         for (clock, heating) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
+            let context =
+                Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
             assert_eq!(capped.act(&context).unwrap().heating_setpoint, Some(heating), "{clock}");
         }
         assert_eq!(HeatingSetback::with_cap(16.67).to_string(), "heating at most 16.67 °C outside weekdays 5:00–18:00");
@@ -665,7 +667,8 @@ mod tests {
     fn holding_overrides_the_held_actuators_and_passes_the_rest() {
         let roles = RoleMap::default();
         let clock = NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(12, 0, 0).unwrap();
-        let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
+        let context =
+            Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
         let inner = RuleBased::default().act(&context).unwrap();
         let held = Actuation { window_opening: Some(0.25), slat_angle: Some(90.0), ..Actuation::default() };
         let actuation = Holding { inner: RuleBased::default(), held }.act(&context).unwrap();
@@ -754,8 +757,13 @@ mod tests {
         ];
         for (hours, outdoor, opening, in_season) in cases {
             let outputs = [outdoor, 22.0];
-            let context =
-                Context { time: hours * 3600.0, clock, observation: Observation::new(&roles, &outputs), reward: None, measures: None };
+            let context = Context {
+                time: hours * 3600.0,
+                clock,
+                observation: Observation::new(&roles, &outputs),
+                reward: None,
+                measures: None,
+            };
             assert_eq!(one_step.act(&context).unwrap().window_opening, Some(opening), "{hours} h, {outdoor} °C");
             let got = season.act(&context).unwrap().window_opening;
             assert_eq!(got, Some(in_season), "{hours} h, {outdoor} °C, heating season");
@@ -797,7 +805,13 @@ mod tests {
         // (outdoor, indoor) °C: open only to cooler air at 15 °C or more.
         let cases = [([18.0, 24.0], 0.125), ([12.0, 24.0], 0.0), ([26.0, 24.0], 0.0)];
         for (outputs, opening) in cases {
-            let context = Context { time: 0.0, clock, observation: Observation::new(&roles, &outputs), reward: None, measures: None };
+            let context = Context {
+                time: 0.0,
+                clock,
+                observation: Observation::new(&roles, &outputs),
+                reward: None,
+                measures: None,
+            };
             let actuation = policy.act(&context).unwrap();
             assert_eq!(actuation.window_opening, Some(opening), "{outputs:?}");
             assert_eq!(actuation.slat_angle, Some(90.0), "{outputs:?}");
@@ -876,8 +890,13 @@ mod tests {
         let cases = [((12, 120.0), 0.8), ((9, 600.0), 0.0), ((20, 120.0), 0.0), ((7, 0.0), 0.0)];
         for ((hour, daylight), level) in cases {
             let outputs = [daylight];
-            let context =
-                Context { time: 0.0, clock: at(hour), observation: Observation::new(&roles, &outputs), reward: None, measures: None };
+            let context = Context {
+                time: 0.0,
+                clock: at(hour),
+                observation: Observation::new(&roles, &outputs),
+                reward: None,
+                measures: None,
+            };
             let actuation = policy.act(&context).unwrap();
             assert!((actuation.dimming.unwrap() - level).abs() < 1e-12, "{hour}:00, {daylight} lux");
         }

@@ -55,6 +55,12 @@ fn lock(env: &Mutex<Env>) -> std::sync::MutexGuard<'_, Env> {
     env.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
 }
 
+/// `f` on the environment, waiting for it without the GIL: another thread
+/// may hold it in a step, and that step needs the GIL to check signals.
+fn with_env<R: Send>(py: Python<'_>, env: &Mutex<Env>, f: impl FnOnce(&mut Env) -> R + Send) -> R {
+    py.detach(|| f(&mut lock(env)))
+}
+
 fn info<'py>(py: Python<'py>, view: &StepView) -> PyResult<Bound<'py, PyDict>> {
     let info = PyDict::new(py);
     info.set_item("time", view.time)?;
@@ -81,6 +87,9 @@ fn observation<'py>(py: Python<'py>, view: &StepView) -> Bound<'py, PyArray1<f32
     PyArray1::from_iter(py, view.observation.iter().map(|&value| value as f32))
 }
 
+/// A step's `(observation, reward, truncated, info)`.
+type Stepped<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, Bound<'py, PyDict>);
+
 #[pymethods]
 impl Core {
     /// `config`: `octopus::env::EnvConfig` as JSON.
@@ -94,7 +103,7 @@ impl Core {
 
     /// The spaces, as plain values for the Python front to declare.
     fn spaces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let spaces = lock(&self.env).spaces();
+        let spaces = with_env(py, &self.env, |env| env.spaces());
         let out = PyDict::new(py);
         out.set_item("state_names", spaces.state_names)?;
         out.set_item("observation_low", spaces.observation_low)?;
@@ -116,11 +125,7 @@ impl Core {
 
     /// A fresh episode up to its first exchange; `options`:
     /// `octopus::env::ResetOptions` as JSON.
-    fn reset<'py>(
-        &self,
-        py: Python<'py>,
-        options: &str,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
+    fn reset<'py>(&self, py: Python<'py>, options: &str) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
         let options: ResetOptions = serde_json::from_str(options)
             .map_err(|error| PyValueError::new_err(format!("invalid reset options: {error}")))?;
         let mut interrupt = None;
@@ -132,11 +137,7 @@ impl Core {
 
     /// Applies `action` (float64: level indices or physical values) and
     /// returns `(observation, reward, truncated, info)`.
-    fn step<'py>(
-        &self,
-        py: Python<'py>,
-        action: Vec<f64>,
-    ) -> PyResult<(Bound<'py, PyArray1<f32>>, f64, bool, Bound<'py, PyDict>)> {
+    fn step<'py>(&self, py: Python<'py>, action: Vec<f64>) -> PyResult<Stepped<'py>> {
         let mut interrupt = None;
         let outcome = py
             .detach(|| lock(&self.env).step(&action, &mut signals(&mut interrupt)))
@@ -152,17 +153,17 @@ impl Core {
 
     /// Ends any episode and its EnergyPlus; harmless twice.
     fn close(&self, py: Python<'_>) {
-        py.detach(|| lock(&self.env).close());
+        with_env(py, &self.env, |env| env.close());
     }
 
     #[getter]
-    fn workdir(&self) -> String {
-        lock(&self.env).workdir().display().to_string()
+    fn workdir(&self, py: Python<'_>) -> String {
+        with_env(py, &self.env, |env| env.workdir().display().to_string())
     }
 
     #[getter]
-    fn episode_dir(&self) -> Option<String> {
-        lock(&self.env).episode_dir().map(|dir| dir.display().to_string())
+    fn episode_dir(&self, py: Python<'_>) -> Option<String> {
+        with_env(py, &self.env, |env| env.episode_dir().map(|dir| dir.display().to_string()))
     }
 }
 

@@ -10,8 +10,8 @@ use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::StateItem;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, DaylightDimming, Input, RewardConfig, RoleMap, Sensor,
-    SensorWire, WindowLockout,
+    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, DaylightDimming, Input, RewardConfig, RoleMap,
+    Sensor, SensorWire, WindowLockout,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -735,7 +735,6 @@ pub fn window_lockout(
 pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<DaylightDimming> {
     target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
 }
-
 
 #[cfg(test)]
 mod tests {

@@ -17,8 +17,8 @@ use std::time::Duration;
 use anyhow::{bail, ensure, Context as _, Result};
 use chrono::NaiveDateTime;
 use octopus_building::{
-    ActionSpace, Actuation, AgentRules, BuildingController, Context, HeatingSetback, Policy, RewardTerms,
-    StateEncoder, StateItem, StepMeasures, WindowGuard,
+    ActionSpace, Actuation, AgentRules, BuildingController, Context, HeatingSetback, Policy, RewardTerms, StateEncoder,
+    StateItem, StepMeasures, WindowGuard,
 };
 use octopus_control::ControlError;
 use octopus_cosim::EnergyPlus;
@@ -269,7 +269,7 @@ impl Episode {
         // An EnergyPlus that is simulating sends its next exchange within
         // milliseconds, the handoff answers it with the stop, and the runner
         // kills and reaps EnergyPlus; one that never does is cancelled.
-        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        let deadline = std::time::Instant::now() + Duration::from_secs(2);
         while !thread.is_finished() && std::time::Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(5));
         }
@@ -314,7 +314,8 @@ impl Env {
         config.reward.build()?;
         config.energyplus.keep_output = Some(env.keep_output);
         let training = config::TrainingEntry::default();
-        let names = env.state.clone().unwrap_or_else(|| StateItem::paper().iter().map(|i| i.name().to_owned()).collect());
+        let names =
+            env.state.clone().unwrap_or_else(|| StateItem::paper().iter().map(|i| i.name().to_owned()).collect());
         let items = config::state_items(&names)?;
         StateEncoder::new(&model.roles, &items, env.history)?;
         let levels = env.levels.unwrap_or(training.levels);
@@ -337,7 +338,8 @@ impl Env {
                 (dir.clone(), None)
             }
             None => {
-                let dir = tempfile::Builder::new().prefix("octopus-env-").tempdir().context("cannot make a work folder")?;
+                let dir =
+                    tempfile::Builder::new().prefix("octopus-env-").tempdir().context("cannot make a work folder")?;
                 (dir.path().to_owned(), Some(dir))
             }
         };
@@ -425,8 +427,9 @@ impl Env {
         let weather_variation = match (self.variation, options.weather_seed) {
             (Some(variation), seed) => Some((variation, seed.unwrap_or(self.episodes))),
             (None, Some(_)) => {
-                return Err(anyhow::anyhow!("weather_seed needs weather_variation: the weather file runs as it is")
-                    .into())
+                return Err(
+                    anyhow::anyhow!("weather_seed needs weather_variation: the weather file runs as it is").into()
+                )
             }
             (None, None) => None,
         };
@@ -467,11 +470,12 @@ impl Env {
         let thread = std::thread::Builder::new()
             .name("octopus-env".into())
             .spawn(move || {
-                let handoff_events = event_sender.clone();
+                let handoff =
+                    Handoff { encoder, physical, rules, events: event_sender.clone(), replies: reply_receiver };
                 let result = runtime().and_then(|runtime| {
                     runtime.block_on(async move {
                         tokio::select! {
-                            result = episode(simulation, &model_name, keep_output, encoder, physical, rules, handoff_events, reply_receiver) => result,
+                            result = episode(simulation, &model_name, keep_output, handoff) => result,
                             _ = cancelled => Err(anyhow::anyhow!("the episode was cancelled")),
                         }
                     })
@@ -582,13 +586,11 @@ impl Env {
         interrupted: &mut dyn FnMut() -> bool,
     ) -> std::result::Result<StepOutcome, EnvError> {
         if self.ended {
-            return Err(anyhow::anyhow!("the episode has ended (its run period is over, or it failed): call reset()")
-                .into());
+            return Err(
+                anyhow::anyhow!("the episode has ended (its run period is over, or it failed): call reset()").into()
+            );
         }
-        let Some(episode) = self.episode.as_mut() else {
-            return Err(anyhow::anyhow!("no episode is running: call reset() first").into());
-        };
-        if !episode.waiting_for_action {
+        if !self.episode.as_ref().is_some_and(|episode| episode.waiting_for_action) {
             return Err(anyhow::anyhow!("no episode is running: call reset() first").into());
         }
         let actuation = self.actuation(action)?;
@@ -696,18 +698,13 @@ async fn episode(
     simulation: Simulation,
     model_name: &str,
     keep_output: bool,
-    mut encoder: StateEncoder,
-    physical: Option<Vec<(f64, f64)>>,
-    rules: AgentRules,
-    events: mpsc::Sender<Event>,
-    replies: mpsc::Receiver<Reply>,
+    mut handoff: Handoff,
 ) -> Result<serde_json::Value> {
     let started = std::time::Instant::now();
     let prepared = prepare(simulation, None).await?;
     // t = 0 is the period's first midnight, and its last exchange ends its last day.
-    let _ = events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
-    encoder.set_forecast(Some(prepared.forecast.clone()));
-    let handoff = Handoff { encoder, physical, rules, events, replies };
+    let _ = handoff.events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
+    handoff.encoder.set_forecast(Some(prepared.forecast.clone()));
     let mut controller = BuildingController::new(prepared.setup()?, handoff);
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
