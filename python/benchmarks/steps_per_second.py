@@ -3,9 +3,12 @@
     .venv/bin/python python/benchmarks/steps_per_second.py [--period january] [--runs 3]
 
 Prints, for one period and in one run:
-- `octopus run` (rule-based) and one environment under a random policy:
-  steps per second over the whole episode (EnergyPlus's start-up included)
-  and over the session alone (`session_wall_s`);
+- `octopus run` (rule-based), one environment under the same rule book
+  written in Python (python/examples/rule_based.py: the same actions, so
+  the same work for EnergyPlus), and one under a random policy: steps per
+  second over the whole episode (EnergyPlus's start-up included) and over
+  the session alone (`session_wall_s`). A random policy moves the blind
+  every step, which costs EnergyPlus itself more than a still one;
 - Gymnasium's AsyncVectorEnv over 1, 2 and 4 environments under a random
   policy: steps per second of all of them together, and the speed-up on 1.
 Medians over --runs repetitions, alternated so that drifts hit all alike.
@@ -15,15 +18,17 @@ import argparse
 import json
 import statistics
 import subprocess
+import sys
 import time
 from pathlib import Path
 
-import numpy as np
 from gymnasium.vector import AsyncVectorEnv
 
 from octopus_gym import OctopusEnv
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "python" / "examples"))
+import rule_based  # noqa: E402
 
 
 def cli_run(period: str) -> tuple[float, float, int]:
@@ -37,15 +42,19 @@ def cli_run(period: str) -> tuple[float, float, int]:
     return wall, summary["session_wall_s"], summary["steps"]
 
 
-def env_run(period: str, seed: int) -> tuple[float, float, int]:
-    env = OctopusEnv(period=period)
+def env_run(period: str, seed: int, policy: str) -> tuple[float, float, int]:
+    env = OctopusEnv(period=period, action_space="continuous" if policy == "rule-based" else "discrete")
     env.action_space.seed(seed)
     try:
         started = time.perf_counter()
-        env.reset(seed=seed)
+        _, info = env.reset(seed=seed)
         steps = 0
         while True:
-            _, _, _, truncated, info = env.step(env.action_space.sample())
+            if policy == "rule-based":
+                action = rule_based.rule_based_action(env, info)
+            else:
+                action = env.action_space.sample()
+            _, _, _, truncated, info = env.step(action)
             steps += 1
             if truncated:
                 break
@@ -77,28 +86,29 @@ def main() -> None:
     parser.add_argument("--period", default="january")
     parser.add_argument("--runs", type=int, default=3)
     args = parser.parse_args()
-    cli, env = [], []
+    runs = {"octopus run (rule-based)": [], "OctopusEnv (rule-based)": [], "OctopusEnv (random)": []}
     vectors = {1: [], 2: [], 4: []}
     for run in range(args.runs):
-        cli.append(cli_run(args.period))
-        env.append(env_run(args.period, run))
+        runs["octopus run (rule-based)"].append(cli_run(args.period))
+        runs["OctopusEnv (rule-based)"].append(env_run(args.period, run, "rule-based"))
+        runs["OctopusEnv (random)"].append(env_run(args.period, run, "random"))
         for n in vectors:
             vectors[n].append(vector_run(args.period, n, run))
     median = statistics.median
-    cli_rate = median(steps / wall for wall, _, steps in cli)
-    env_rate = median(steps / wall for wall, _, steps in env)
-    cli_session = median(steps / session for _, session, steps in cli)
-    env_session = median(steps / session for _, session, steps in env)
     print(f"period {args.period}, {args.runs} runs each, medians")
-    print(f"octopus run (rule-based): {cli_rate:7.0f} steps/s whole run, {cli_session:7.0f} steps/s session")
-    print(f"OctopusEnv (random):      {env_rate:7.0f} steps/s whole run, {env_session:7.0f} steps/s session"
-          f"  ({env_rate / cli_rate:.2f} and {env_session / cli_session:.2f} of the CLI's)")
+    rates = {}
+    for name, results in runs.items():
+        whole = median(steps / wall for wall, _, steps in results)
+        session = median(steps / session for _, session, steps in results)
+        rates[name] = (whole, session)
+        cli_whole, cli_session = rates["octopus run (rule-based)"]
+        print(f"{name:<26} {whole:6.0f} steps/s whole run ({whole / cli_whole:.2f} of the CLI's), "
+              f"{session:6.0f} steps/s session ({session / cli_session:.2f})")
     base = median(vectors[1])
-    for n, rates in vectors.items():
-        print(f"AsyncVectorEnv x{n}:        {median(rates):7.0f} steps/s  ({median(rates) / base:.2f}x one env)")
-    print(json.dumps({"cli": cli_rate, "env": env_rate, "cli_session": cli_session, "env_session": env_session,
-                      "vector": {n: median(r) for n, r in vectors.items()}, "all": {"cli": cli, "env": env,
-                      "vector": vectors}}))
+    for n, vector_rates in vectors.items():
+        print(f"AsyncVectorEnv x{n} (random) {median(vector_rates):6.0f} steps/s ({median(vector_rates) / base:.2f}x x1)")
+    print(json.dumps({"rates": rates, "vector": {n: median(r) for n, r in vectors.items()},
+                      "all": {"runs": runs, "vector": vectors}}))
 
 
 if __name__ == "__main__":

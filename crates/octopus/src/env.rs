@@ -239,7 +239,7 @@ impl Policy for Handoff {
         };
         let closed = || ControlError::new("the environment was closed before the end of the run period");
         self.events.send(Event::Step(view)).map_err(|_| closed())?;
-        match self.replies.recv() {
+        match receive_soon(&self.replies, None) {
             Ok(Reply::Act(chosen)) => self.rules.apply(context, &chosen),
             Ok(Reply::Stop) | Err(_) => Err(closed()),
         }
@@ -642,7 +642,7 @@ impl Env {
     fn next_event(&mut self, interrupted: &mut dyn FnMut() -> bool) -> std::result::Result<Event, EnvError> {
         let episode = self.episode.as_mut().expect("a running episode");
         loop {
-            match episode.events.recv_timeout(Duration::from_millis(50)) {
+            match receive_soon(&episode.events, Some(Duration::from_millis(50))) {
                 Ok(Event::EndTime(end_time)) => episode.end_time = end_time,
                 Ok(Event::Step(view)) => {
                     episode.waiting_for_action = true;
@@ -730,6 +730,34 @@ async fn episode(
         report::write(&report.dir, &info, &summary, &report.summary, &controller.setup().roles, controller.records())?;
     }
     Ok(report::summary_json(&info, &summary, &report.summary))
+}
+
+/// How long a side of the handoff keeps looking for the other's answer
+/// before it sleeps: the caller's turn takes microseconds, EnergyPlus's a
+/// fraction of a millisecond, and a sleeping thread woken from another CPU
+/// costs tens of microseconds each time. Measured on Chicago's January with
+/// the rule book in Python: 3,900 steps/s of session with blocking waits,
+/// 4,450 with this, against `octopus run`'s 5,150.
+const SPIN: Duration = Duration::from_micros(1000);
+
+/// The next message within [`SPIN`] if it comes that soon, yielding the
+/// CPU in between, else after blocking (for at most `timeout`).
+fn receive_soon<T>(
+    receiver: &mpsc::Receiver<T>,
+    timeout: Option<Duration>,
+) -> std::result::Result<T, mpsc::RecvTimeoutError> {
+    let started = std::time::Instant::now();
+    while started.elapsed() < SPIN {
+        match receiver.try_recv() {
+            Ok(message) => return Ok(message),
+            Err(mpsc::TryRecvError::Disconnected) => return Err(mpsc::RecvTimeoutError::Disconnected),
+            Err(mpsc::TryRecvError::Empty) => std::thread::yield_now(),
+        }
+    }
+    match timeout {
+        Some(timeout) => receiver.recv_timeout(timeout),
+        None => receiver.recv().map_err(|_| mpsc::RecvTimeoutError::Disconnected),
+    }
 }
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
