@@ -1,19 +1,30 @@
 # One training service per experiment configuration: the paper's sweeps (the
 # five reward-weight rows and the four-step subsystem ablation), the main
-# table's agents, the paper's own settings, three steps of the settings table
-# between the paper's and ours, and two after ours (BDQ started from the
-# shipped DDQN-HVAC agent, free or with the copied weights fixed). Each writes its own run folder under
-# ./runs/sweep on the host. With a bigger machine:
-#   docker compose up --build              # every service at once
-#   docker compose up rho-2-3-1-1          # one of them
-#   EPISODES=200 docker compose up         # a smaller budget
-# A stopped service continues where it was with `--resume` (see README).
-# The image is the Dockerfile's: its entrypoint is the octopus binary, so each
-# `command` is octopus's arguments.
+# table's agents, the paper's own settings, the steps of the settings table
+# between the paper's and ours, and the variants tried after ours. Each
+# writes its own run folder under ./runs/sweep on the host, as the image's
+# user (uid 1000: `chown 1000 runs/sweep`, or set OCTOPUS_USER=UID:GID):
+#   docker-compose build                  # the image (OCTOPUS_BUILDER and
+#                                         # OCTOPUS_RUNTIME: the bases, see
+#                                         # scripts/docker-base.sh)
+#   docker-compose up rho-2-3-1-1         # one service
+#   EPISODES=200 docker-compose up        # every service, a smaller budget
+# A service stopped and started again continues from its last checkpoint
+# (the image's entrypoint turns `--out DIR` into `--resume DIR` once DIR has
+# one). The same file deploys on a Docker Swarm with docker-stack.yml (see
+# there). `docker compose` (the plugin) reads it as Debian's docker-compose
+# does. The image's entrypoint runs octopus, so each `command` is octopus's
+# arguments.
 
 x-octopus: &octopus
-  build: .
+  build:
+    context: .
+    network: host
+    args:
+      BUILDER: ${OCTOPUS_BUILDER:-rust:1-bookworm}
+      RUNTIME: ${OCTOPUS_RUNTIME:-debian:bookworm-slim}
   image: octopus
+  user: ${OCTOPUS_USER:-1000:1000}
   volumes:
     - ./runs:/octopus/runs
 

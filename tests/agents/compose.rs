@@ -1,6 +1,9 @@
-//! `docker-compose.yml` stays true to the Dockerfile and the command line:
-//! no Docker engine runs here, so every service's command is parsed with
-//! the binary's own argument parser, and every file it names is loaded.
+//! `docker-compose.yml` and `docker-stack.yml` stay true to the Dockerfile
+//! and the command line: CI runs no Docker engine (scripts/docker-check.sh
+//! builds and runs them for real), so the Dockerfile's stages and arguments
+//! are read, every service's command is parsed with the binary's own
+//! argument parser, every file it names is loaded, and the image's
+//! entrypoint is run on a stand-in binary.
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -34,18 +37,88 @@ fn field<'a>(service: &'a Yaml, key: &str) -> &'a Yaml {
     }
 }
 
+/// The Dockerfile's two stages and its bases' defaults: a build stage on
+/// `BUILDER`, and a runtime stage on `RUNTIME` that holds what the build
+/// staged and no toolchain, runs as a user of its own with the run folders
+/// on a volume, and enters through the resuming entrypoint in the folder
+/// that holds the bundled models, so commands are octopus's arguments with
+/// checkout paths.
+fn dockerfile_bases() -> (String, String) {
+    let dockerfile = std::fs::read_to_string(root().join("Dockerfile")).unwrap();
+    let default = |name: &str| {
+        let line = dockerfile.lines().find(|l| l.starts_with(&format!("ARG {name}="))).expect("an ARG for each base");
+        line.split_once('=').unwrap().1.to_owned()
+    };
+    let stages: Vec<&str> = dockerfile.split("\nFROM ").skip(1).collect();
+    assert_eq!(stages.len(), 2, "a build stage and a runtime stage");
+    assert!(stages[0].starts_with("${BUILDER} AS build"), "{}", stages[0]);
+    let runtime = stages[1];
+    assert!(runtime.starts_with("${RUNTIME}\n"), "{runtime}");
+    assert!(runtime.contains("COPY --from=build /stage/ /"), "the runtime takes what the build staged");
+    for absent in ["cargo", "COPY . .", "target/"] {
+        assert!(!runtime.contains(absent), "the runtime stage has no {absent}");
+    }
+    for line in ["USER octopus", "WORKDIR /octopus", "VOLUME /octopus/runs", "ENTRYPOINT [\"/octopus/bin/octopus-container\"]"] {
+        assert!(runtime.lines().any(|l| l == line), "the runtime stage has {line}");
+    }
+    (default("BUILDER"), default("RUNTIME"))
+}
+
+#[test]
+fn the_stack_file_deploys_every_compose_service_on_a_volume_restarting_on_failure() {
+    let load = |file: &str| {
+        YamlLoader::load_from_str(&std::fs::read_to_string(root().join(file)).unwrap()).unwrap().remove(0)
+    };
+    let (compose, stack) = (load("docker-compose.yml"), load("docker-stack.yml"));
+    let names = |doc: &Yaml| -> BTreeSet<String> {
+        doc["services"].as_hash().unwrap().keys().map(|k| k.as_str().unwrap().to_owned()).collect()
+    };
+    assert_eq!(names(&stack), names(&compose), "docker-stack.yml names every compose service");
+    for (name, service) in stack["services"].as_hash().unwrap() {
+        let volumes: Vec<&str> = service["volumes"].as_vec().unwrap().iter().filter_map(Yaml::as_str).collect();
+        assert_eq!(volumes, ["runs:/octopus/runs"], "{name:?}: on the stack's volume, where the compose file's ./runs was");
+        assert_eq!(service["deploy"]["restart_policy"]["condition"].as_str(), Some("on-failure"), "{name:?}");
+    }
+    assert!(stack["volumes"]["runs"] != Yaml::BadValue, "the stack declares its volume");
+}
+
+/// The entrypoint on a stand-in octopus that prints its arguments.
+fn entrypoint(args: &[&str]) -> String {
+    let output = std::process::Command::new(root().join("scripts/container-entrypoint.sh"))
+        .args(args)
+        .env("OCTOPUS_BIN", "echo")
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8(output.stdout).unwrap().trim().to_owned()
+}
+
+#[test]
+fn the_images_entrypoint_resumes_a_training_run_that_has_a_checkpoint() {
+    let scratch = tempfile::tempdir().unwrap();
+    let run = scratch.path().join("run");
+    let run = run.to_str().unwrap();
+    let train = ["train", "--agent", "bdq", "--episodes", "3", "--out", run, "--quiet"];
+    assert_eq!(entrypoint(&train), train.join(" "), "a new run starts as given");
+    std::fs::create_dir_all(scratch.path().join("run/checkpoint")).unwrap();
+    assert_eq!(entrypoint(&train), train.join(" "), "a folder without a checkpoint is left to train to judge");
+    std::fs::write(scratch.path().join("run/checkpoint/state.json"), "{}").unwrap();
+    let cases: [(&[&str], String); 3] = [
+        (&train, format!("train --agent bdq --episodes 3 --resume {run} --quiet")),
+        (&["train", &format!("--out={run}"), "--episodes", "3"], format!("train --resume {run} --episodes 3")),
+        (&["run", "--out", run], format!("run --out {run}")),
+    ];
+    for (args, expected) in cases {
+        assert_eq!(entrypoint(args), expected, "{args:?}");
+    }
+}
+
 #[test]
 fn every_compose_service_runs_a_command_the_binary_accepts() {
     let text = std::fs::read_to_string(root().join("docker-compose.yml")).unwrap();
     let docs = YamlLoader::load_from_str(&text).expect("docker-compose.yml is YAML");
     let services = docs[0]["services"].as_hash().expect("a services map");
-    // The image's entrypoint is the binary and its working folder the
-    // checkout, so commands are octopus's arguments with checkout paths.
-    let dockerfile = std::fs::read_to_string(root().join("Dockerfile")).unwrap();
-    assert!(
-        dockerfile.contains("WORKDIR /octopus")
-            && dockerfile.contains("ENTRYPOINT [\"/octopus/target/release/octopus\"]")
-    );
+    let (builder, runtime) = dockerfile_bases();
 
     let mut outs = BTreeSet::new();
     let mut configs = BTreeSet::new();
@@ -54,7 +127,11 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         let volumes: Vec<&str> =
             field(service, "volumes").as_vec().map(|v| v.iter().filter_map(Yaml::as_str).collect()).unwrap_or_default();
         assert_eq!(volumes, ["./runs:/octopus/runs"], "{name}: runs land on the host");
-        assert_eq!(field(service, "build").as_str(), Some("."), "{name} builds the Dockerfile");
+        let build = field(service, "build");
+        assert_eq!(build["context"].as_str(), Some("."), "{name} builds the Dockerfile");
+        let arg = |key: &str| build["args"][key].as_str().map(expand);
+        assert_eq!(arg("BUILDER").as_deref(), Some(builder.as_str()), "{name}: the Dockerfile's default builder");
+        assert_eq!(arg("RUNTIME").as_deref(), Some(runtime.as_str()), "{name}: the Dockerfile's default runtime");
         let words: Vec<String> = field(service, "command")
             .as_vec()
             .unwrap_or_else(|| panic!("{name}: command is a list"))
