@@ -58,7 +58,9 @@ fn dockerfile_bases() -> (String, String) {
     for absent in ["cargo", "COPY . .", "target/"] {
         assert!(!runtime.contains(absent), "the runtime stage has no {absent}");
     }
-    for line in ["USER octopus", "WORKDIR /octopus", "VOLUME /octopus/runs", "ENTRYPOINT [\"/octopus/bin/octopus-container\"]"] {
+    for line in
+        ["USER octopus", "WORKDIR /octopus", "VOLUME /octopus/runs", "ENTRYPOINT [\"/octopus/bin/octopus-container\"]"]
+    {
         assert!(runtime.lines().any(|l| l == line), "the runtime stage has {line}");
     }
     (default("BUILDER"), default("RUNTIME"))
@@ -66,9 +68,8 @@ fn dockerfile_bases() -> (String, String) {
 
 #[test]
 fn the_stack_file_deploys_every_compose_service_on_a_volume_restarting_on_failure() {
-    let load = |file: &str| {
-        YamlLoader::load_from_str(&std::fs::read_to_string(root().join(file)).unwrap()).unwrap().remove(0)
-    };
+    let load =
+        |file: &str| YamlLoader::load_from_str(&std::fs::read_to_string(root().join(file)).unwrap()).unwrap().remove(0);
     let (compose, stack) = (load("docker-compose.yml"), load("docker-stack.yml"));
     let names = |doc: &Yaml| -> BTreeSet<String> {
         doc["services"].as_hash().unwrap().keys().map(|k| k.as_str().unwrap().to_owned()).collect()
@@ -76,7 +77,11 @@ fn the_stack_file_deploys_every_compose_service_on_a_volume_restarting_on_failur
     assert_eq!(names(&stack), names(&compose), "docker-stack.yml names every compose service");
     for (name, service) in stack["services"].as_hash().unwrap() {
         let volumes: Vec<&str> = service["volumes"].as_vec().unwrap().iter().filter_map(Yaml::as_str).collect();
-        assert_eq!(volumes, ["runs:/octopus/runs"], "{name:?}: on the stack's volume, where the compose file's ./runs was");
+        assert_eq!(
+            volumes,
+            ["runs:/octopus/runs"],
+            "{name:?}: on the stack's volume, where the compose file's ./runs was"
+        );
         assert_eq!(service["deploy"]["restart_policy"]["condition"].as_str(), Some("on-failure"), "{name:?}");
     }
     assert!(stack["volumes"]["runs"] != Yaml::BadValue, "the stack declares its volume");

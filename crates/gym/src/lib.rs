@@ -15,7 +15,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use octopus::env::{ActionKind, Env, EnvConfig, EnvError, ResetOptions, StepView};
+use octopus::env::{Env, EnvConfig, EnvError, ResetOptions, StepView};
 
 pyo3::create_exception!(
     _core,
@@ -108,13 +108,7 @@ impl Core {
         out.set_item("state_names", spaces.state_names)?;
         out.set_item("observation_low", spaces.observation_low)?;
         out.set_item("observation_high", spaces.observation_high)?;
-        out.set_item(
-            "action_kind",
-            match spaces.action_kind {
-                ActionKind::Discrete => "discrete",
-                ActionKind::Continuous => "continuous",
-            },
-        )?;
+        out.set_item("action_kind", spaces.action_kind.name())?;
         out.set_item("action_names", spaces.action_names)?;
         out.set_item("branch_names", spaces.branch_names)?;
         out.set_item("branch_sizes", spaces.branch_sizes)?;

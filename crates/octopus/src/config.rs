@@ -617,6 +617,11 @@ impl Period {
         (self.end - self.begin).num_days() as u64 + 1
     }
 
+    /// The run period as reports name it (`January 2017`).
+    pub fn label(&self) -> String {
+        format!("{} {CALENDAR_YEAR}", self.name)
+    }
+
     /// Zone steps at four a hour, as the bundled models run.
     pub fn steps(&self) -> u64 {
         self.days() * 96

@@ -86,6 +86,16 @@ pub enum ActionKind {
     Continuous,
 }
 
+impl ActionKind {
+    /// As `action_space` names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionKind::Discrete => "discrete",
+            ActionKind::Continuous => "continuous",
+        }
+    }
+}
+
 /// The rules that stand whatever the action (`octopus_building::AgentRules`),
 /// named as in `[training]`.
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
@@ -435,7 +445,7 @@ impl Env {
         };
         let mut model = self.model.clone();
         if let Some(values) = &options.warm_up {
-            let actuation = match self.continuous_actuation(values) {
+            let actuation = match continuous_actuation(&self.model.roles, values) {
                 Ok(actuation) => actuation,
                 Err(EnvError::Action(error)) => return Err(anyhow::anyhow!("warm_up: {error}").into()),
                 Err(error) => return Err(error),
@@ -507,75 +517,7 @@ impl Env {
     /// Checks `action` against the space (discrete: one level index per
     /// branch; continuous: one value per actuator within its bounds).
     pub fn actuation(&self, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
-        let spaces_len = match self.action_kind {
-            ActionKind::Discrete => self.space.branches.len(),
-            ActionKind::Continuous => self.model.roles.actuators.len(),
-        };
-        if action.len() != spaces_len {
-            return Err(EnvError::Action(format!(
-                "the action has {} values; this environment's {} space takes {spaces_len}",
-                action.len(),
-                match self.action_kind {
-                    ActionKind::Discrete => "discrete",
-                    ActionKind::Continuous => "continuous",
-                }
-            )));
-        }
-        match self.action_kind {
-            ActionKind::Discrete => {
-                let mut indices = Vec::with_capacity(action.len());
-                for ((branch, levels), &value) in self.space.branches.iter().zip(action) {
-                    if value.fract() != 0.0 || !(0.0..levels.count as f64).contains(&value) {
-                        return Err(EnvError::Action(format!(
-                            "the action is outside the space: {} = {value} is not a level index from 0 to {}",
-                            branch.name(),
-                            levels.count - 1
-                        )));
-                    }
-                    indices.push(value as usize);
-                }
-                Ok(self.space.actuation(&indices))
-            }
-            ActionKind::Continuous => self.continuous_actuation(action),
-        }
-    }
-
-    /// One value per actuator, each within its bounds.
-    fn continuous_actuation(&self, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
-        let actuators = &self.model.roles.actuators;
-        if action.len() != actuators.len() {
-            return Err(EnvError::Action(format!(
-                "{} values given; the model has {} actuators ({})",
-                action.len(),
-                actuators.len(),
-                actuators.iter().map(|a| a.role.name()).collect::<Vec<_>>().join(", ")
-            )));
-        }
-        let mut actuation = Actuation::default();
-        for (wire, &value) in actuators.iter().zip(action) {
-            if !(wire.min..=wire.max).contains(&value) {
-                return Err(EnvError::Action(format!(
-                    "the action is outside the space: {} = {value} is outside [{}, {}]",
-                    wire.role.name(),
-                    wire.min,
-                    wire.max
-                )));
-            }
-            actuation.set(wire.role, value);
-        }
-        // EnergyPlus ends a run whose heating setpoint is above its cooling
-        // setpoint (a fatal error of its dual-setpoint thermostat), and
-        // half of a continuous space's setpoint pairs are such: the two
-        // move to their midpoint, MIN_DEADBAND_K apart, so that every
-        // action of the space is one the building can take.
-        if let (Some(heating), Some(cooling)) = (actuation.heating_setpoint, actuation.cooling_setpoint) {
-            if heating > cooling - MIN_DEADBAND_K {
-                let middle = (heating + cooling) / 2.0;
-                actuation.heating_setpoint = Some(middle - MIN_DEADBAND_K / 2.0);
-                actuation.cooling_setpoint = Some(middle + MIN_DEADBAND_K / 2.0);
-            }
-        }
-        Ok(actuation)
+        actuation(self.action_kind, &self.space, &self.model.roles, action)
     }
 
     /// Applies `action` from the current exchange on and returns the next
@@ -708,13 +650,8 @@ async fn episode(
     let mut controller = BuildingController::new(prepared.setup()?, handoff);
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
-    let timing = Timing {
-        prepare_s,
-        until_connected_s: report.until_connected.as_secs_f64(),
-        session_s: report.summary.wall.as_secs_f64(),
-        after_session_s: report.after_session.as_secs_f64(),
-    };
-    let period = format!("{} {}", prepared.period.name, config::CALENDAR_YEAR);
+    let timing = Timing::of(prepare_s, &report);
+    let period = prepared.period.label();
     let info = RunInfo {
         model: model_name,
         weather: &prepared.weather_label,
@@ -730,6 +667,83 @@ async fn episode(
         report::write(&report.dir, &info, &summary, &report.summary, &controller.setup().roles, controller.records())?;
     }
     Ok(report::summary_json(&info, &summary, &report.summary))
+}
+
+/// `action` checked against the space of `kind` (discrete: one level index
+/// per branch of `space`; continuous: one value per actuator of `roles`
+/// within its bounds).
+fn actuation(
+    kind: ActionKind,
+    space: &ActionSpace,
+    roles: &octopus_building::RoleMap,
+    action: &[f64],
+) -> std::result::Result<Actuation, EnvError> {
+    let spaces_len = match kind {
+        ActionKind::Discrete => space.branches.len(),
+        ActionKind::Continuous => roles.actuators.len(),
+    };
+    if action.len() != spaces_len {
+        return Err(EnvError::Action(format!(
+            "the action has {} values; this environment's {} space takes {spaces_len}",
+            action.len(),
+            kind.name()
+        )));
+    }
+    match kind {
+        ActionKind::Discrete => {
+            let mut indices = Vec::with_capacity(action.len());
+            for ((branch, levels), &value) in space.branches.iter().zip(action) {
+                if value.fract() != 0.0 || !(0.0..levels.count as f64).contains(&value) {
+                    return Err(EnvError::Action(format!(
+                        "the action is outside the space: {} = {value} is not a level index from 0 to {}",
+                        branch.name(),
+                        levels.count - 1
+                    )));
+                }
+                indices.push(value as usize);
+            }
+            Ok(space.actuation(&indices))
+        }
+        ActionKind::Continuous => continuous_actuation(roles, action),
+    }
+}
+
+/// One value per actuator of `roles`, each within its bounds.
+fn continuous_actuation(roles: &octopus_building::RoleMap, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
+    let actuators = &roles.actuators;
+    if action.len() != actuators.len() {
+        return Err(EnvError::Action(format!(
+            "{} values given; the model has {} actuators ({})",
+            action.len(),
+            actuators.len(),
+            actuators.iter().map(|a| a.role.name()).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let mut actuation = Actuation::default();
+    for (wire, &value) in actuators.iter().zip(action) {
+        if !(wire.min..=wire.max).contains(&value) {
+            return Err(EnvError::Action(format!(
+                "the action is outside the space: {} = {value} is outside [{}, {}]",
+                wire.role.name(),
+                wire.min,
+                wire.max
+            )));
+        }
+        actuation.set(wire.role, value);
+    }
+    // EnergyPlus ends a run whose heating setpoint is above its cooling
+    // setpoint (a fatal error of its dual-setpoint thermostat), and
+    // half of a continuous space's setpoint pairs are such: the two
+    // move to their midpoint, MIN_DEADBAND_K apart, so that every
+    // action of the space is one the building can take.
+    if let (Some(heating), Some(cooling)) = (actuation.heating_setpoint, actuation.cooling_setpoint) {
+        if heating > cooling - MIN_DEADBAND_K {
+            let middle = (heating + cooling) / 2.0;
+            actuation.heating_setpoint = Some(middle - MIN_DEADBAND_K / 2.0);
+            actuation.cooling_setpoint = Some(middle + MIN_DEADBAND_K / 2.0);
+        }
+    }
+    Ok(actuation)
 }
 
 /// How long a side of the handoff keeps looking for the other's answer
@@ -772,4 +786,67 @@ fn check_weather(weather: &str) -> Result<()> {
         bail!("unknown weather {weather:?}: neither a bundled name ({}) nor an EPW file", known.join(", "));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use octopus_building::{ActionConfig, ActuatorWire, Input, RoleMap};
+
+    fn office_roles() -> RoleMap {
+        let wire = |role, min, max| ActuatorWire { role, input: Input::Schedule("S".into()), min, max, initial: min };
+        RoleMap {
+            actuators: vec![
+                wire(octopus_building::Actuator::HeatingSetpoint, 10.0, 32.0),
+                wire(octopus_building::Actuator::CoolingSetpoint, 12.0, 35.0),
+                wire(octopus_building::Actuator::Dimming, 0.0, 1.0),
+                wire(octopus_building::Actuator::SlatAngle, 1.0, 180.0),
+                wire(octopus_building::Actuator::WindowOpening, 0.0, 1.0),
+            ],
+            sensors: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn actions_outside_the_space_are_refused_with_what_is_wrong() {
+        let roles = office_roles();
+        let space = ActionSpace::new(ActionConfig::default(), &roles);
+        let cases: [(ActionKind, &[f64], &str); 8] = [
+            (ActionKind::Discrete, &[0.0, 0.0, 0.0], "3 values; this environment's discrete space takes 4"),
+            (ActionKind::Discrete, &[66.0, 0.0, 0.0, 0.0], "hvac = 66 is not a level index from 0 to 65"),
+            (ActionKind::Discrete, &[-1.0, 0.0, 0.0, 0.0], "hvac = -1 is not a level index"),
+            (ActionKind::Discrete, &[0.0, 0.5, 0.0, 0.0], "lighting = 0.5 is not a level index"),
+            (ActionKind::Discrete, &[0.0, 0.0, f64::NAN, 0.0], "blind = NaN is not a level index"),
+            (ActionKind::Continuous, &[21.0, 24.0, 1.0], "3 values; this environment's continuous space takes 5"),
+            (ActionKind::Continuous, &[21.0, 24.0, 1.5, 90.0, 0.0], "dimming = 1.5 is outside [0, 1]"),
+            (ActionKind::Continuous, &[21.0, 24.0, 1.0, f64::INFINITY, 0.0], "slat_angle = inf is outside [1, 180]"),
+        ];
+        for (kind, action, expected) in cases {
+            match actuation(kind, &space, &roles, action) {
+                Err(EnvError::Action(text)) => assert!(text.contains(expected), "{action:?}: {text}"),
+                other => panic!("{action:?}: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn actions_in_the_space_set_the_actuators_and_setpoints_stay_apart() {
+        let roles = office_roles();
+        let space = ActionSpace::new(ActionConfig::default(), &roles);
+        let cases: [(ActionKind, &[f64], [f64; 5]); 4] = [
+            // Level 24 of 66 from 15 °C is 21 °C, the pair 2 K apart.
+            (ActionKind::Discrete, &[24.0, 32.0, 0.0, 0.0], [20.0, 22.0, 1.0, 1.0, 0.0]),
+            (ActionKind::Continuous, &[21.0, 24.0, 0.5, 90.0, 0.25], [21.0, 24.0, 0.5, 90.0, 0.25]),
+            // Heating above cooling, which EnergyPlus refuses: both to the midpoint, 0.1 K apart.
+            (ActionKind::Continuous, &[30.0, 20.0, 1.0, 180.0, 0.0], [24.95, 25.05, 1.0, 180.0, 0.0]),
+            (ActionKind::Continuous, &[22.0, 22.05, 1.0, 180.0, 0.0], [21.975, 22.075, 1.0, 180.0, 0.0]),
+        ];
+        for (kind, action, expected) in cases {
+            let set = actuation(kind, &space, &roles, action).unwrap();
+            let got: Vec<f64> = octopus_building::Actuator::ALL.iter().map(|&role| set.get(role).unwrap()).collect();
+            for (got, expected) in got.iter().zip(expected) {
+                assert!((got - expected).abs() < 1e-9, "{action:?}: {got:?} against {expected:?}");
+            }
+        }
+    }
 }

@@ -330,7 +330,7 @@ pub struct Outcome<P> {
 impl<P> Outcome<P> {
     /// The run period as reports name it (`January 2017`).
     pub fn period_label(&self) -> String {
-        format!("{} {CALENDAR_YEAR}", self.period.name)
+        self.period.label()
     }
 }
 
@@ -347,6 +347,18 @@ pub struct Timing {
     pub session_s: f64,
     /// From the end of the simulation to EnergyPlus's exit.
     pub after_session_s: f64,
+}
+
+impl Timing {
+    /// A run's timing: `prepare_s` of ours before EnergyPlus, then the runner's report.
+    pub fn of(prepare_s: f64, report: &octopus_cosim::RunReport) -> Timing {
+        Timing {
+            prepare_s,
+            until_connected_s: report.until_connected.as_secs_f64(),
+            session_s: report.summary.wall.as_secs_f64(),
+            after_session_s: report.after_session.as_secs_f64(),
+        }
+    }
 }
 
 /// A simulation made ready: EnergyPlus found, the controllable copy written
@@ -476,12 +488,7 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
     let mut controller = BuildingController::new(prepared.setup()?, policy);
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
-    let timing = Timing {
-        prepare_s,
-        until_connected_s: report.until_connected.as_secs_f64(),
-        session_s: report.summary.wall.as_secs_f64(),
-        after_session_s: report.after_session.as_secs_f64(),
-    };
+    let timing = Timing::of(prepare_s, &report);
     tracing::info!(?timing, "run timing");
     Ok(Outcome {
         controller,
