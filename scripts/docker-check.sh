@@ -36,7 +36,7 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# episodes FILE: the episode numbers in a training run's episodes.csv.
+# episodes FILE: the episode numbers in a training run's episodes.csv (from 0).
 episodes() { [ -f "$1" ] && tail -n +2 "$1" | cut -d, -f1 | tr '\n' ' ' | sed 's/ $//'; }
 
 # --- engine -------------------------------------------------------------
@@ -106,7 +106,8 @@ in_runs() { docker run --rm -v "$scratch/runs:/octopus/runs" octopus "$@"; }
 if in_runs train --agent ddqn-hvac --episodes 1 --out runs/train --quiet > "$scratch/agents.log" 2>&1 \
   && eval_json=$(in_runs eval --checkpoint runs/train/checkpoint --period 1/9-1/10 --json 2>> "$scratch/agents.log" | tail -1) \
   && compare_json=$(in_runs compare --ddqn runs/train/checkpoint --period 1/9-1/10 --json --out runs/compare 2>> "$scratch/agents.log" | tail -1); then
-  verdict agents "train: episodes [$(episodes "$scratch/runs/train/episodes.csv")]; eval: $(jq -r '"\(.energy_kwh | . * 10 | round / 10) kWh"' <<< "$eval_json"); compare: DDQN-HVAC saves $(jq -r '.saved_vs_rule_based // .["ddqn-hvac"].saved_vs_rule_based // "?"' <<< "$compare_json") against rule-based"
+  kwh() { jq -r "$1 | . * 10 | round / 10"; }
+  verdict agents "train: episodes [$(episodes "$scratch/runs/train/episodes.csv")]; eval: $(kwh .energy_kwh <<< "$eval_json") kWh; compare: DDQN-HVAC $(kwh '.["ddqn-hvac"].energy_kwh' <<< "$compare_json") kWh, rule-based $(kwh '.["rule-based"].energy_kwh' <<< "$compare_json") kWh"
 else
   tail -5 "$scratch/agents.log" >&2
   fail agents "train, eval or compare failed in the container"
@@ -123,13 +124,13 @@ one=$(episodes "$run_csv")
 EPISODES=3 compose up --no-build --no-color -d "$service" >> "$scratch/compose.log" 2>&1
 # Stopped while its third episode runs: the checkpoint is the first
 # episode's (checkpoint_every = 4), so the second is dropped and run again.
-for _ in $(seq 600); do [ "$(episodes "$run_csv")" = "1 2" ] && break; sleep 0.5; done
+for _ in $(seq 600); do [ "$(episodes "$run_csv")" = "0 1" ] && break; sleep 0.5; done
 sleep 3
 compose stop "$service" >> "$scratch/compose.log" 2>&1
 stopped=$(episodes "$run_csv")
 EPISODES=3 compose up --no-build --no-color "$service" >> "$scratch/compose.log" 2>&1
 final=$(episodes "$run_csv")
-if [ "$one" = 1 ] && [ "$stopped" = "1 2" ] && [ "$final" = "1 2 3" ] && grep -q "resuming" "$scratch/compose.log"; then
+if [ "$one" = 0 ] && [ "$stopped" = "0 1" ] && [ "$final" = "0 1 2" ] && grep -q "resuming" "$scratch/compose.log"; then
   verdict compose "EPISODES=1: episodes [$one]; EPISODES=3 stopped in the third: [$stopped]; started again, resumed: [$final]"
 else
   tail -10 "$scratch/compose.log" >&2
@@ -151,7 +152,7 @@ docker stack deploy -c "$scratch/stack.yml" octopus-check > "$scratch/swarm.log"
 volume_dir=$(for _ in $(seq 60); do docker volume inspect -f '{{.Mountpoint}}' octopus-check_runs 2> /dev/null && break; sleep 1; done)
 swarm_csv="$volume_dir/sweep/${service#ours-}/episodes.csv"
 [ "$service" = ours-chicago-ddqn-hvac ] && swarm_csv="$volume_dir/sweep/chicago-ddqn-hvac/episodes.csv"
-for _ in $(seq 900); do [ "$(episodes "$swarm_csv")" = 1 ] && break; sleep 0.5; done
+for _ in $(seq 900); do [ "$(episodes "$swarm_csv")" = 0 ] && break; sleep 0.5; done
 sleep 3
 victim=$(docker ps -q --filter "label=com.docker.swarm.service.name=octopus-check_$service" | head -1)
 before=$(episodes "$swarm_csv")
@@ -166,7 +167,7 @@ after=$(episodes "$swarm_csv")
 other=$(episodes "$volume_dir/sweep/${second#ours-}/episodes.csv")
 [ "$second" = ours-merced-ddqn-hvac ] && other=$(episodes "$volume_dir/sweep/merced-ddqn-hvac/episodes.csv")
 resumed=$(docker service logs "octopus-check_$service" 2>&1 | grep -c resuming)
-if [ -n "$victim" ] && [ "$after" = "1 2" ] && [ "$other" = "1 2" ] && [ "$resumed" -ge 1 ]; then
+if [ -n "$victim" ] && [ "$after" = "0 1" ] && [ "$other" = "0 1" ] && [ "$resumed" -ge 1 ]; then
   verdict swarm "two services to completion ($second: [$other]); $service killed after episodes [$before], restarted by Swarm and resumed: [$after] (tasks: $states)"
 else
   fail swarm "killed: ${victim:-none}; $service: [$before] then [$after], resumed $resumed times; $second: [$other]; tasks: $states"

@@ -90,3 +90,13 @@ def test_the_last_step_truncates_with_the_episodes_summary_in_run_json_keys(octo
         assert info["episode"]["steps"] == 96
     finally:
         env.close()
+
+
+def test_the_native_module_links_no_libtorch_and_no_libpython():
+    import subprocess
+
+    from octopus_gym import _core
+
+    linked = subprocess.run(["ldd", _core.__file__], check=True, capture_output=True, text=True).stdout
+    assert "torch" not in linked and "c10" not in linked, linked
+    assert "libpython" not in linked, "an extension module takes Python's symbols from the interpreter"
