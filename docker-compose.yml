@@ -24,6 +24,9 @@ x-octopus: &octopus
       BUILDER: ${OCTOPUS_BUILDER:-rust:1-bookworm}
       RUNTIME: ${OCTOPUS_RUNTIME:-debian:bookworm-slim}
   image: octopus
+  # A signal-forwarding init as PID 1, so that `docker-compose stop` ends a
+  # training run at once instead of after the stop timeout.
+  init: true
   user: ${OCTOPUS_USER:-1000:1000}
   volumes:
     - ./runs:/octopus/runs

@@ -124,8 +124,7 @@ one=$(episodes "$run_csv")
 EPISODES=3 compose up --no-build --no-color -d "$service" >> "$scratch/compose.log" 2>&1
 # Stopped while its third episode runs: the checkpoint is the first
 # episode's (checkpoint_every = 4), so the second is dropped and run again.
-for _ in $(seq 600); do [ "$(episodes "$run_csv")" = "0 1" ] && break; sleep 0.5; done
-sleep 3
+for _ in $(seq 1200); do [ "$(episodes "$run_csv")" = "0 1" ] && break; sleep 0.25; done
 compose stop "$service" >> "$scratch/compose.log" 2>&1
 stopped=$(episodes "$run_csv")
 EPISODES=3 compose up --no-build --no-color "$service" >> "$scratch/compose.log" 2>&1
@@ -139,7 +138,7 @@ fi
 
 # --- swarm --------------------------------------------------------------
 docker swarm init --advertise-addr 127.0.0.1 > /dev/null 2>&1 || docker info -f '{{.Swarm.LocalNodeState}}' | grep -q active
-EPISODES=2 docker-compose -f docker-compose.yml -f docker-stack.yml config 2> /dev/null | /usr/bin/python3 -c '
+EPISODES=6 docker-compose -f docker-compose.yml -f docker-stack.yml config 2> /dev/null | /usr/bin/python3 -c '
 import sys, yaml
 stack = yaml.safe_load(sys.stdin)
 keep = set(sys.argv[1:])
@@ -147,13 +146,18 @@ stack["services"] = {name: s for name, s in stack["services"].items() if name in
 for s in stack["services"].values():
     s.pop("build", None)
 print(yaml.safe_dump(stack))' "$service" "$second" > "$scratch/stack.yml"
-volume_dir=$(docker volume inspect -f '{{.Mountpoint}}' octopus-check_runs 2> /dev/null)
 docker stack deploy -c "$scratch/stack.yml" octopus-check > "$scratch/swarm.log" 2>&1
-volume_dir=$(for _ in $(seq 60); do docker volume inspect -f '{{.Mountpoint}}' octopus-check_runs 2> /dev/null && break; sleep 1; done)
+# The stack's volume appears with its first task.
+volume_dir=""
+for _ in $(seq 60); do
+  volume_dir=$(docker volume inspect -f '{{.Mountpoint}}' octopus-check_runs 2> /dev/null) && break
+  sleep 1
+done
 swarm_csv="$volume_dir/sweep/${service#ours-}/episodes.csv"
 [ "$service" = ours-chicago-ddqn-hvac ] && swarm_csv="$volume_dir/sweep/chicago-ddqn-hvac/episodes.csv"
-for _ in $(seq 900); do [ "$(episodes "$swarm_csv")" = 0 ] && break; sleep 0.5; done
-sleep 3
+# Killed in its fifth episode, after the checkpoint of its fourth
+# (checkpoint_every = 4): Swarm restarts it, and it resumes there.
+for _ in $(seq 2400); do [ "$(episodes "$swarm_csv")" = "0 1 2 3" ] && break; sleep 0.25; done
 victim=$(docker ps -q --filter "label=com.docker.swarm.service.name=octopus-check_$service" | head -1)
 before=$(episodes "$swarm_csv")
 [ -n "$victim" ] && docker kill "$victim" > /dev/null
@@ -167,7 +171,8 @@ after=$(episodes "$swarm_csv")
 other=$(episodes "$volume_dir/sweep/${second#ours-}/episodes.csv")
 [ "$second" = ours-merced-ddqn-hvac ] && other=$(episodes "$volume_dir/sweep/merced-ddqn-hvac/episodes.csv")
 resumed=$(docker service logs "octopus-check_$service" 2>&1 | grep -c resuming)
-if [ -n "$victim" ] && [ "$after" = "0 1" ] && [ "$other" = "0 1" ] && [ "$resumed" -ge 1 ]; then
+if [ -n "$victim" ] && [ "$before" = "0 1 2 3" ] && [ "$after" = "0 1 2 3 4 5" ] && [ "$other" = "0 1 2 3 4 5" ] \
+  && [ "$resumed" -ge 1 ]; then
   verdict swarm "two services to completion ($second: [$other]); $service killed after episodes [$before], restarted by Swarm and resumed: [$after] (tasks: $states)"
 else
   fail swarm "killed: ${victim:-none}; $service: [$before] then [$after], resumed $resumed times; $second: [$other]; tasks: $states"

@@ -62,6 +62,20 @@ def test_close_twice_is_harmless_and_ends_energyplus_and_the_folders():
     assert not os.path.exists(workdir), "the run folders are removed unless keep_output"
 
 
+def test_an_env_dropped_mid_episode_leaves_no_energyplus_and_no_folders():
+    import gc
+
+    env = OctopusEnv(period=ONE_DAY)
+    env.reset()
+    env.step(env.action_space.sample())
+    workdir = env.workdir
+    assert energyplus_processes(workdir)
+    del env
+    gc.collect()
+    assert wait_until_gone(workdir) == []
+    assert not os.path.exists(workdir)
+
+
 def test_keep_output_keeps_the_episodes_folder_with_the_run_reports(tmp_path):
     env = OctopusEnv(period=ONE_DAY, workdir=tmp_path, keep_output=True)
     try:

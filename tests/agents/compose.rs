@@ -132,6 +132,7 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         let volumes: Vec<&str> =
             field(service, "volumes").as_vec().map(|v| v.iter().filter_map(Yaml::as_str).collect()).unwrap_or_default();
         assert_eq!(volumes, ["./runs:/octopus/runs"], "{name}: runs land on the host");
+        assert_eq!(field(service, "init").as_bool(), Some(true), "{name}: stop ends the run at once");
         let build = field(service, "build");
         assert_eq!(build["context"].as_str(), Some("."), "{name} builds the Dockerfile");
         let arg = |key: &str| build["args"][key].as_str().map(expand);
