@@ -74,7 +74,12 @@ elif [ ! -f "$stamp" ] || ! "$venv/bin/python3" -c "import octopus_gym" 2>/dev/n
   || [ -n "$(find "$root/crates" "$root/python/octopus_gym" "$root/python/pyproject.toml" "$root/Cargo.lock" \
         -newer "$stamp" \( -name '*.rs' -o -name '*.py' -o -name '*.toml' -o -name Cargo.lock \) -print -quit)" ]; then
   echo "setup: building octopus_gym into $venv" >&2
-  (cd "$root/python" && VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --release --locked \
-    --quiet >&2)
+  log="$venv/.octopus_gym-build.log"
+  if ! (cd "$root/python" && VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" "$venv/bin/maturin" develop --release \
+    --locked --quiet) > "$log" 2>&1; then
+    tail -30 "$log" >&2
+    echo "setup: building octopus_gym failed (the whole log: $log)" >&2
+    exit 1
+  fi
   touch "$stamp"
 fi
