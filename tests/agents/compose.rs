@@ -154,9 +154,15 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         let config = train.config.expect("each service names its configuration");
         let loaded = octopus::config::load_config(&root().join(&config)).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         let model = loaded.model.clone().expect("the configuration names the model");
-        octopus::config::load_model(&model).unwrap_or_else(|e| panic!("{name}: {e:#}"));
-        octopus::config::state_items(&loaded.training.state).unwrap();
-        octopus_agents::hyperparameters(&loaded).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let model = octopus::config::load_model(&model).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        // The DDQN-HVAC baseline's files are ddqn-*.toml; every other one is BDQ's.
+        let file = config.file_name().unwrap().to_str().unwrap();
+        let kind = if file.starts_with("ddqn-") { "ddqn-hvac" } else { "bdq" };
+        assert_eq!(train.agent, kind, "{name}: {file} configures the {kind} agent");
+        // Every check `octopus train` makes before it writes anything.
+        let kind = octopus_agents::Kind::parse(&train.agent).unwrap();
+        octopus_agents::train::check_configuration(kind, &loaded, &model, train.episodes)
+            .unwrap_or_else(|e| panic!("{name}: {e:#}"));
         configs.insert(config);
     }
     // The paper's sweeps (five reward rows, four ablation steps), the main

@@ -79,9 +79,21 @@ pub struct Trained {
 
 const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
 
-pub async fn train(request: TrainRequest) -> Result<Trained> {
-    let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
-    let training = config.training.clone();
+/// What a configuration is checked for before a run writes anything (a bad
+/// `[agent]`, rule, state layout, action space or weather variation leaves
+/// no run folder), and what the checks give the run.
+pub struct Checked {
+    pub hp: octopus_bdq::Hyperparameters,
+    pub branches: Vec<String>,
+    pub encoder: octopus_building::StateEncoder,
+    pub space: octopus_building::ActionSpace,
+    pub state_names: Vec<String>,
+    pub variation: Option<octopus_weather::Variation>,
+}
+
+/// `train`'s checks of `config` for a `kind` agent on `model` over `episodes`.
+pub fn check_configuration(kind: Kind, config: &ConfigFile, model: &Model, episodes: u64) -> Result<Checked> {
+    let training = &config.training;
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(&config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
@@ -115,9 +127,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
         training.daylight_floor_lux
     );
-    let checkpoint_dir = out.join("checkpoint");
-    let csv_path = out.join("episodes.csv");
-    let branches = kind.branches(&training);
+    let branches = kind.branches(training);
     let items = state_items(&training.state)?;
     let (encoder, space) = shapes(
         &model.roles,
@@ -132,11 +142,21 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         variation.is_none() || episodes <= HELD_OUT_SEEDS_FROM,
         "{episodes} episodes would reach the held-out weather seeds (from {HELD_OUT_SEEDS_FROM})"
     );
-    let mut warm_started_from = None;
     ensure!(
         !training.warm_start_frozen || training.warm_start.is_some(),
         "[training] warm_start_frozen needs warm_start: the agent to start from"
     );
+    Ok(Checked { hp, branches, encoder, space, state_names, variation })
+}
+
+pub async fn train(request: TrainRequest) -> Result<Trained> {
+    let TrainRequest { kind, config, model, episodes, out, resume, progress } = request;
+    let training = config.training.clone();
+    let Checked { hp, branches, encoder, space, state_names, variation } =
+        check_configuration(kind, &config, &model, episodes)?;
+    let checkpoint_dir = out.join("checkpoint");
+    let csv_path = out.join("episodes.csv");
+    let mut warm_started_from = None;
     let (agent, mut done) = if resume {
         let (agent, state) = checkpoint::load(&checkpoint_dir)
             .with_context(|| format!("--resume: no checkpoint to continue in {}", checkpoint_dir.display()))?;
