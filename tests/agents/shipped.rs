@@ -59,6 +59,57 @@ fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
     }
 }
 
+/// The shipped agents are the ones the report's main table measured: each
+/// controller's energy within 0.1 kWh and its violation rates within 0.1
+/// points of the committed comparison (`results/data/comparisons/main-*`),
+/// over each city's January and July. A change that moves a shipped
+/// agent's decisions, or the building under them, fails here.
+#[test]
+fn the_shipped_agents_give_the_committed_main_table() {
+    let scratch = tempfile::tempdir().unwrap();
+    let committed = repo().join("energyplus_models/octopus_office/results/data/comparisons");
+    for city in ["chicago", "merced"] {
+        for period in ["january", "july"] {
+            let out = scratch.path().join(format!("{city}-{period}"));
+            let output = Command::new(octopus())
+                .current_dir(repo())
+                .args(["compare", "--bdq"])
+                .arg(agents(city).join("bdq"))
+                .arg("--ddqn")
+                .arg(agents(city).join("ddqn-hvac"))
+                .args(["--weather", city, "--period", period, "--json", "--out"])
+                .arg(&out)
+                .output()
+                .expect("octopus runs");
+            let stdout = String::from_utf8_lossy(&output.stdout);
+            assert!(output.status.success(), "{city} {period}: {}", String::from_utf8_lossy(&output.stderr));
+            let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+            for controller in ["rule-based", "setback", "ddqn-hvac", "bdq"] {
+                let file = committed.join(format!("main-{city}-{period}/{controller}.json"));
+                let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();
+                let (now, then) = (&json[controller], &table);
+                let case = format!("{city} {period} {controller}");
+                let energy = |run: &serde_json::Value| run["energy_kwh"].as_f64().unwrap();
+                assert!(
+                    (energy(now) - energy(then)).abs() <= 0.1,
+                    "{case}: {} kWh against {}",
+                    energy(now),
+                    energy(then)
+                );
+                for measure in ["pmv", "illuminance", "co2"] {
+                    let rate = |run: &serde_json::Value| 100.0 * run[measure]["violation_rate"].as_f64().unwrap();
+                    assert!(
+                        (rate(now) - rate(then)).abs() <= 0.1,
+                        "{case}: {measure} {} % against {} %",
+                        rate(now),
+                        rate(then)
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn compare_without_an_agent_runs_the_baselines_on_the_varied_weather_it_is_given() {
     // What `scripts/experiments.sh select` needs: rule-based's comfort and

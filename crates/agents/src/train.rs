@@ -95,7 +95,7 @@ pub struct Checked {
 pub fn check_configuration(kind: Kind, config: &ConfigFile, model: &Model, episodes: u64) -> Result<Checked> {
     let training = &config.training;
     // Before anything is written: a bad [agent] leaves no run folder.
-    let hp = hyperparameters(&config)?;
+    let hp = hyperparameters(config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
     // The window's rules: each a finite value when given, and the margin,
     // the contact and the heating season only beside the lockout whose
