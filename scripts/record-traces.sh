@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# Re-records the traces under tests/traces from real EnergyPlus runs of the
-# test zone. The replay tests play them back with the same controllers
-# (the setback controller's office default), so re-record after a change
-# to the model, the controller or the wire format.
+# Re-records the traces under tests/traces from real EnergyPlus runs: the
+# test zone's (the replay tests play them back with the same controllers,
+# the setback controller's office default), and a January of the office
+# under the rule-based baseline and under each shipped agent (the agents'
+# tests replay them with `octopus replay`, so that a change that moves a
+# shipped agent's decisions fails without EnergyPlus). Re-record after a
+# change to a model, a controller, a shipped agent or the wire format.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus
+cargo build --release --quiet -p octopus -p octopus-agents
 octopus=target/release/octopus
 traces=tests/traces
 scratch="$(mktemp -d)"
@@ -31,4 +34,16 @@ sed -i 's/(Ptolemy|EnergyPlus)/(EnergyPlus)/' "$scratch/invalid/bcvtb/lib/xml/va
 ( cd "$scratch/invalid" && . ./energyplus-env.sh && "$energyplus" -w "$root/$weather" -d out in.idf ) > /dev/null 2>&1 || true
 wait "$serve" || true   # the session fails, as it should
 grep -q -- '-10' "$traces/test_zone_invalid_variables_cfg.trace"
+
+# 3. The office's January: rule-based in Chicago, and each shipped agent in
+#    its city.
+"$octopus" run --period january --out "$scratch/office-rule-based" \
+  --record "$traces/office_chicago_january_rule-based.trace" > /dev/null
+for city in chicago merced; do
+  for agent in bdq ddqn-hvac; do
+    "$octopus" run --controller "$agent" --checkpoint "energyplus_models/octopus_office/agents/$city/$agent" \
+      --weather "$city" --period january --out "$scratch/office-$city-$agent" \
+      --record "$traces/office_${city}_january_$agent.trace" > /dev/null
+  done
+done
 echo "recorded: $(ls "$traces")"

@@ -9,9 +9,8 @@ use octopus_bcvtb::config::{Input, OutputVariable};
 use octopus_control::Controller;
 use octopus_cosim::connection::Connection;
 use octopus_cosim::session::run_session;
-use octopus_cosim::trace::{read_trace, Direction, Recorder, TraceLine};
+use octopus_cosim::trace::{read_trace, Recorder, TraceLine};
 use octopus_cosim::{EnergyPlus, InputSpec, SessionError, SessionOptions, SessionSpec, SessionSummary};
-use tokio::io::{AsyncBufReadExt, AsyncWriteExt, BufReader};
 use tokio::net::{TcpListener, TcpStream};
 use tokio::task::JoinHandle;
 
@@ -64,59 +63,14 @@ pub async fn serve_once<C: Controller + 'static>(
     (address, session)
 }
 
-/// How a replay diverged from its trace.
-#[derive(Debug, PartialEq)]
-pub enum Divergence {
-    /// The server sent `got` where the trace has `expected` (trace line `index`).
-    Reply { index: usize, expected: String, got: String },
-    /// The server closed the connection where the trace has a reply.
-    Closed { index: usize, expected: String },
-}
-
-/// What a replay did.
-#[derive(Debug, PartialEq)]
-pub struct Replayed {
-    pub sent: usize,
-    pub replies: usize,
-}
+pub use octopus_cosim::replay::{Divergence, Replayed};
 
 /// The fake EnergyPlus: connects to `address` and plays EnergyPlus's side of
 /// `trace`, checking every server line against the recorded one.
 pub async fn play(trace: &[TraceLine], address: SocketAddr) -> Result<Replayed, Divergence> {
     let stream = TcpStream::connect(address).await.expect("connect to the server");
     stream.set_nodelay(true).unwrap();
-    let (read, mut write) = stream.into_split();
-    let mut read = BufReader::new(read);
-    let mut replayed = Replayed { sent: 0, replies: 0 };
-    let mut line = Vec::new();
-    for (index, traced) in trace.iter().enumerate() {
-        match traced.direction {
-            Direction::FromEnergyPlus => {
-                let mut bytes = traced.bytes.clone();
-                bytes.push(b'\n');
-                if write.write_all(&bytes).await.is_err() {
-                    // The server hung up, as it does after an error; the
-                    // next expected reply reports it.
-                    continue;
-                }
-                replayed.sent += 1;
-            }
-            Direction::FromServer => {
-                line.clear();
-                let expected = String::from_utf8_lossy(&traced.bytes).into_owned();
-                match read.read_until(b'\n', &mut line).await {
-                    Ok(0) | Err(_) => return Err(Divergence::Closed { index, expected }),
-                    Ok(_) => {}
-                }
-                let got = line.strip_suffix(b"\n").unwrap_or(&line);
-                if got != traced.bytes.as_slice() {
-                    return Err(Divergence::Reply { index, expected, got: String::from_utf8_lossy(got).into_owned() });
-                }
-                replayed.replies += 1;
-            }
-        }
-    }
-    Ok(replayed)
+    octopus_cosim::replay::play(trace, stream).await
 }
 
 /// The real EnergyPlus. Panics, failing the test, when it cannot be found:

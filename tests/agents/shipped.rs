@@ -110,6 +110,49 @@ fn the_shipped_agents_give_the_committed_main_table() {
     }
 }
 
+fn replay(trace: &str, controller: &[&str]) -> std::process::Output {
+    Command::new(octopus())
+        .current_dir(repo())
+        .arg("replay")
+        .arg(repo().join("tests/traces").join(trace))
+        .args(controller)
+        .args(["--period", "january"])
+        .output()
+        .expect("octopus runs")
+}
+
+/// The recorded Januarys of the office (scripts/record-traces.sh) replay
+/// without EnergyPlus to the same answers: a change that moves a shipped
+/// agent's decisions, or the rule-based baseline's, fails here in seconds.
+#[test]
+fn the_shipped_agents_and_the_rule_book_answer_their_recorded_januarys_as_recorded() {
+    let mut cases = vec![("office_chicago_january_rule-based.trace".to_owned(), Vec::<String>::new())];
+    for city in ["chicago", "merced"] {
+        for agent in ["bdq", "ddqn-hvac"] {
+            let checkpoint = agents(city).join(agent).display().to_string();
+            let args = ["--controller", agent, "--checkpoint", &checkpoint, "--weather", city];
+            cases.push((format!("office_{city}_january_{agent}.trace"), args.iter().map(|a| a.to_string()).collect()));
+        }
+    }
+    for (trace, args) in &cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let output = replay(trace, &args);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(output.status.success(), "{trace}: {}", String::from_utf8_lossy(&output.stderr));
+        assert!(stdout.contains("all 2978 answers equal the recording"), "{trace}: {stdout}");
+    }
+}
+
+#[test]
+fn a_replay_by_another_agent_names_the_first_answer_that_differs() {
+    let checkpoint = agents("merced").join("bdq").display().to_string();
+    let output = replay("office_chicago_january_bdq.trace", &["--controller", "bdq", "--checkpoint", &checkpoint]);
+    assert!(!output.status.success(), "Merced's agent does not answer as Chicago's did");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.contains("differs from the recording at exchange"), "{stderr}");
+    assert!(stderr.contains("the controller answered") && stderr.contains("where the recording has"), "{stderr}");
+}
+
 #[test]
 fn compare_without_an_agent_runs_the_baselines_on_the_varied_weather_it_is_given() {
     // What `scripts/experiments.sh select` needs: rule-based's comfort and

@@ -6,6 +6,7 @@
 //! - [`session`] is the lock-step loop over one connection.
 //! - [`energyplus`] finds EnergyPlus, prepares a run directory and runs it.
 //! - [`trace`] records and reads the lines a session exchanged.
+//! - [`replay`] plays a trace back to a server, without EnergyPlus.
 //!
 //! Sessions share nothing: each has its own listener, port, directory and
 //! controller, so many can run at once on one runtime.
@@ -13,6 +14,7 @@
 pub mod bcvtb_home;
 pub mod connection;
 pub mod energyplus;
+pub mod replay;
 pub mod session;
 pub mod trace;
 

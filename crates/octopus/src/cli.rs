@@ -18,6 +18,9 @@ pub enum Command {
     Run(RunArgs),
     /// Prepare DIR and wait for an EnergyPlus that you start in it yourself.
     Serve(ServeArgs),
+    /// Play a recorded session's EnergyPlus lines to a controller, without
+    /// EnergyPlus: exit 0 when every answer equals the recorded one.
+    Replay(ReplayArgs),
     /// Train an agent (bdq or ddqn-hvac) against EnergyPlus, episode after episode.
     Train(TrainArgs),
     /// Run a trained agent greedily and print the same table as `run`.
@@ -239,6 +242,19 @@ pub struct RunArgs {
     /// The run's output folder (new or empty); default runs/<model>-<time>.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// A trace recorded by `run --record` (or `serve --record`).
+    pub trace: PathBuf,
+    /// The controller and the building as the recording ran them: the same
+    /// arguments as `run`'s.
+    #[command(flatten)]
+    pub common: Common,
+    /// The weather the recording ran on (for the one-hour-ahead state item).
+    #[arg(long)]
+    pub weather: Option<String>,
 }
 
 #[derive(Debug, Args)]

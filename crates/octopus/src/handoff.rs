@@ -21,6 +21,7 @@ pub fn needs_agents(command: &Command) -> bool {
     match command {
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => true,
         Command::Run(args) => controller_is_an_agent(&args.common),
+        Command::Replay(args) => controller_is_an_agent(&args.common),
         Command::Serve(args) => controller_is_an_agent(&args.common),
         Command::Calibrate(_) | Command::Report(_) => false,
     }

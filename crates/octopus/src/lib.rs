@@ -14,6 +14,7 @@ pub mod cli;
 pub mod config;
 pub mod env;
 pub mod handoff;
+pub mod replay;
 pub mod report;
 pub mod results;
 pub mod run;
@@ -59,6 +60,7 @@ pub async fn run_command(command: Command) -> Result<()> {
     match command {
         Command::Run(args) => run::command(args).await,
         Command::Serve(args) => serve::command(args).await,
+        Command::Replay(args) => replay::command(args).await,
         Command::Calibrate(args) => calibrate::command(args).await,
         Command::Report(args) => results::command(args),
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {

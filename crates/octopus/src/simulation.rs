@@ -36,7 +36,7 @@ pub(crate) fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus
 
 /// The run period: the one asked for, else the IDF's first `RunPeriod`,
 /// placed in [`CALENDAR_YEAR`].
-fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
+pub(crate) fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
     if let Some(asked) = asked {
         return parse_period(asked);
     }
@@ -126,7 +126,7 @@ fn read_once<T>(cache: &'static ReadOnce<T>, path: &Path, read: impl FnOnce(&Pat
 }
 
 /// A weather file (1.6 MB of EPW).
-fn weather_file(path: &Path) -> Result<Arc<octopus_weather::Epw>> {
+pub(crate) fn weather_file(path: &Path) -> Result<Arc<octopus_weather::Epw>> {
     static READ: ReadOnce<octopus_weather::Epw> = std::sync::OnceLock::new();
     read_once(&READ, path, |path| {
         octopus_weather::Epw::read(path).context("cannot read the weather file (choose one with --weather)")
@@ -169,7 +169,7 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
 /// A fixed controller's values (and held ones) are also the warm-up values: EnergyPlus
 /// settles the building before the first exchange, and a what-if run should
 /// settle at the values it asks about.
-fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
+pub(crate) fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
     if let ControllerEntry::WindowLockout { controller, .. } | ControllerEntry::DaylightDimming { controller, .. } =
         controller
     {

@@ -1,0 +1,107 @@
+//! `octopus replay TRACE`: a recorded session's EnergyPlus lines played to a
+//! controller, with no EnergyPlus. The controller is the one `run` would
+//! build from the same arguments (model, configuration, controller and the
+//! rules beside it, period, weather), and it talks to the same session loop
+//! over an in-memory pipe; every answer must equal the recorded one.
+
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use octopus_building::{BuildingController, HourlyTemperature};
+use octopus_control::Controller;
+use octopus_cosim::connection::Connection;
+use octopus_cosim::session::run_session;
+use octopus_cosim::trace::{read_trace, Direction};
+
+use crate::cli::ReplayArgs;
+use crate::config::{self, session_options};
+use crate::run::{resolve, Resolved};
+use crate::simulation::{building_setup, policy, run_period, warm_up_at_fixed_values, weather_file};
+
+pub async fn command(args: ReplayArgs) -> Result<()> {
+    let trace = read_trace(&args.trace)?;
+    let Resolved { config, mut model, controller } = resolve(&args.common)?;
+    // As `run` does it: a fixed controller's values are also the warm-up's,
+    // so the first step is measured with them in effect.
+    warm_up_at_fixed_values(&mut model, &controller)?;
+    let idf =
+        std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
+    let period = run_period(&model, &idf, args.common.period.as_deref().or(config.period.as_deref()))?;
+    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let (weather, _) = config::weather(&weather, &config::project_root());
+    let forecast = HourlyTemperature(weather_file(&weather)?.dry_bulb());
+    let (policy, label) = policy(&controller, &model, Some(&forecast))?;
+    let mut controller = BuildingController::new(building_setup(&model, &config, &period)?, policy);
+    let spec = model.session_spec();
+    controller.start(&spec.layout()).context("the controller does not fit the model")?;
+    let options = session_options(config.timeouts.first_message_s, config.timeouts.read_s)?;
+
+    let started = Instant::now();
+    let (server_end, client_end) = tokio::io::duplex(1 << 16);
+    let session = async {
+        let mut connection = Connection::new(server_end, options.max_line);
+        let outcome = run_session(&mut connection, &spec, &mut controller, &options, None).await;
+        // The pipe closes with the server's end, so the player sees the end.
+        drop(connection);
+        outcome
+    };
+    let (outcome, played) = tokio::join!(session, octopus_cosim::replay::play(&trace, client_end));
+    let took = started.elapsed();
+    let exchanges = trace.iter().filter(|line| line.direction == Direction::FromEnergyPlus).count();
+    match played {
+        Ok(replayed) => {
+            let summary = controller.summary();
+            println!(
+                "octopus replay: {} | {} | {label}: all {} answers equal the recording ({} lines from EnergyPlus), \
+                 {:.1} kWh; replayed in {:.3} s",
+                args.trace.display(),
+                period.label(),
+                replayed.replies,
+                replayed.sent,
+                summary.energy_kwh,
+                took.as_secs_f64()
+            );
+            if let Err(error) = outcome {
+                bail!("the session failed after every recorded answer: {error}");
+            }
+            Ok(())
+        }
+        Err(divergence) => {
+            use octopus_cosim::replay::Divergence;
+            let step = step_of(&trace, &divergence);
+            let answer = match &divergence {
+                Divergence::Reply { expected, got, .. } => {
+                    format!("the controller answered\n  {got}\nwhere the recording has\n  {expected}")
+                }
+                Divergence::Closed { expected, .. } => {
+                    format!("the session ended where the recording has\n  {expected}")
+                }
+            };
+            bail!(
+                "{} ({label}) differs from the recording {step}: {answer}\n(replayed {exchanges} recorded lines from \
+                 EnergyPlus in {:.3} s)",
+                args.trace.display(),
+                took.as_secs_f64()
+            )
+        }
+    }
+}
+
+/// "at exchange N (t = T s)" for the recorded EnergyPlus line the diverging
+/// reply answers.
+fn step_of(trace: &[octopus_cosim::trace::TraceLine], divergence: &octopus_cosim::replay::Divergence) -> String {
+    use octopus_cosim::replay::Divergence;
+    let index = match divergence {
+        Divergence::Reply { index, .. } | Divergence::Closed { index, .. } => *index,
+    };
+    let asked = trace[..index].iter().filter(|line| line.direction == Direction::FromEnergyPlus);
+    let exchange = asked.clone().count().saturating_sub(1);
+    let time = asked
+        .last()
+        .and_then(|line| String::from_utf8_lossy(&line.bytes).split_whitespace().nth(5).map(str::to_owned))
+        .and_then(|field| field.parse::<f64>().ok());
+    match time {
+        Some(time) => format!("at exchange {exchange} (t = {time} s, trace line {index})"),
+        None => format!("at exchange {exchange} (trace line {index})"),
+    }
+}
