@@ -94,10 +94,10 @@ fn step_of(trace: &[octopus_cosim::trace::TraceLine], divergence: &octopus_cosim
     let index = match divergence {
         Divergence::Reply { index, .. } | Divergence::Closed { index, .. } => *index,
     };
-    let asked = trace[..index].iter().filter(|line| line.direction == Direction::FromEnergyPlus);
+    let mut asked = trace[..index].iter().filter(|line| line.direction == Direction::FromEnergyPlus);
     let exchange = asked.clone().count().saturating_sub(1);
     let time = asked
-        .last()
+        .next_back()
         .and_then(|line| String::from_utf8_lossy(&line.bytes).split_whitespace().nth(5).map(str::to_owned))
         .and_then(|field| field.parse::<f64>().ok());
     match time {
