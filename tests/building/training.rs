@@ -244,48 +244,72 @@ async fn the_learner_beside_energyplus_takes_the_same_updates_and_repeats_itself
     assert_eq!(again_agent.q_values(&probe), beside_agent.q_values(&probe), "the same weights");
 }
 
+/// `octopus-agents` beside this test's binary: the workspace's `cargo test`
+/// builds it (scripts/test.sh).
+fn octopus_agents() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let binary = exe.parent().and_then(Path::parent).unwrap().join("octopus-agents");
+    assert!(binary.is_file(), "{} is missing: run the workspace's tests (scripts/test.sh)", binary.display());
+    binary
+}
+
+/// A trainer process killed (SIGKILL) after it wrote an episode's row past
+/// its last checkpoint: the resumed run drops that row, runs the episode
+/// again, and leaves one row per episode, the saved ones as they were.
 #[tokio::test]
 async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
-    let state_file = out.join("checkpoint").join("state.json");
-    // Episode folders are kept, so that a re-run episode would show.
-    let keeping = |resume| {
-        let mut request = request(Kind::Bdq, 4, &out, resume);
-        request.config.training.keep_episode_output = true;
-        request
+    let mut file = toml::Table::new();
+    let model = repo_root().join("energyplus_models/octopus_office/octopus_office.toml");
+    file.insert("model".into(), model.display().to_string().into());
+    file.insert("agent".into(), tiny().agent.unwrap().into());
+    // Checkpoints after the second and fourth episodes; episode folders
+    // are kept, so that a re-run episode would show.
+    let training: toml::Table =
+        toml::from_str("periods = [\"1/9-1/9\"]\ncheckpoint_every = 2\nkeep_episode_output = true\n").unwrap();
+    file.insert("training".into(), training.into());
+    let config = scratch.path().join("config.toml");
+    std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
+    let train = |resume: bool| {
+        let mut command = std::process::Command::new(octopus_agents());
+        command.args(["train", "--agent", "bdq", "--episodes", "4", "--quiet", "--config"]).arg(&config);
+        command.arg(if resume { "--resume" } else { "--out" }).arg(&out);
+        command
     };
-    let run = tokio::spawn(train::train(keeping(false)));
-    // Kill it (drop the task, EnergyPlus with it) once one episode is saved.
+    let mut trainer = train(false).stderr(std::process::Stdio::null()).spawn().expect("octopus-agents starts");
+    let csv = out.join("episodes.csv");
     let mut waited = Duration::ZERO;
-    while !state_file.exists() {
-        assert!(waited < Duration::from_secs(120), "no checkpoint appeared");
-        tokio::time::sleep(Duration::from_millis(20)).await;
-        waited += Duration::from_millis(20);
+    while !std::fs::read_to_string(&csv).is_ok_and(|text| text.lines().count() >= 4) {
+        assert!(waited < Duration::from_secs(120), "no third episode's row appeared");
+        assert!(trainer.try_wait().unwrap().is_none(), "the trainer ended before it was killed");
+        tokio::time::sleep(Duration::from_millis(10)).await;
+        waited += Duration::from_millis(10);
     }
-    run.abort();
-    let _ = run.await;
+    trainer.kill().unwrap();
+    trainer.wait().unwrap();
     let (_, saved) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert!(saved.episodes >= 1 && saved.episodes < 4, "killed after {} episodes", saved.episodes);
-    let kept = saved.episodes as usize;
-    let csv_before = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    let rows_before: Vec<&str> = csv_before.lines().take(1 + kept).collect();
+    assert_eq!(saved.episodes, 2, "killed between the checkpoints of the second and fourth episodes");
+    assert_eq!(csv_episodes(&out), ["0", "1", "2"], "the third episode's row, past the checkpoint, was written");
+    let csv_before = std::fs::read_to_string(&csv).unwrap();
+    let rows_before: Vec<&str> = csv_before.lines().take(3).collect();
     let finished = |episode: usize| {
         std::fs::metadata(out.join("episodes").join(format!("{episode:04}")).join("eplusout.err"))
             .unwrap()
             .modified()
             .unwrap()
     };
-    let finished_before: Vec<_> = (0..kept).map(finished).collect();
+    let finished_before: Vec<_> = (0..2).map(finished).collect();
 
-    let resumed = train::train(keeping(true)).await.expect("the run resumes");
-    assert_eq!(resumed.episodes, 4);
-    assert_eq!(resumed.env_steps, 4 * 96, "the step counter went on from the checkpoint");
+    let resumed = train(true).output().expect("octopus-agents runs");
+    assert!(resumed.status.success(), "the run resumes: {}", String::from_utf8_lossy(&resumed.stderr));
     assert_eq!(csv_episodes(&out), ["0", "1", "2", "3"], "one row per episode, none lost or doubled");
-    let csv_after = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    let rows_after: Vec<&str> = csv_after.lines().take(1 + kept).collect();
+    let (_, done) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!((done.episodes, done.env_steps), (4, 4 * 96), "the step counter went on from the checkpoint");
+    let csv_after = std::fs::read_to_string(&csv).unwrap();
+    let rows_after: Vec<&str> = csv_after.lines().take(3).collect();
     assert_eq!(rows_after, rows_before, "the saved episodes' rows are byte for byte as they were");
-    let finished_after: Vec<_> = (0..kept).map(finished).collect();
+    let finished_after: Vec<_> = (0..2).map(finished).collect();
     assert_eq!(finished_after, finished_before, "the saved episodes did not run again");
 
     let again = train::train(request(Kind::Bdq, 4, &out, false)).await;
