@@ -463,7 +463,15 @@ mod tests {
         let path = dir.path().join("checkpoint");
         save(&path, &mut agent, &state(5), true).unwrap();
         let probe = [0.2, 0.4, 0.6];
-        let greedy = agent.greedy(&probe);
+        let saved = agent.advantages(&probe);
+        // New weights before the failing saves, so that a save that put any
+        // of them in place would show.
+        tch::no_grad(|| {
+            for (_, mut variable) in agent.stores_mut().0.variables() {
+                variable.f_add_scalar_(0.25).expect("an in-place add");
+            }
+        });
+        assert_ne!(agent.advantages(&probe), saved, "the weights changed");
         // The next save's disk fills up half-way, on each of its JSON files.
         for full in [STATE, REPLAY] {
             let disk_full = |file: &Path, bytes: &[u8]| {
@@ -477,7 +485,7 @@ mod tests {
             assert!(error.starts_with("cannot write") && error.contains(full), "{error}");
             let (loaded, loaded_state) = load(&path).unwrap();
             assert_eq!(loaded_state.episodes, 5, "the previous checkpoint is the one in place");
-            assert_eq!(loaded.greedy(&probe), greedy);
+            assert_eq!(loaded.advantages(&probe), saved, "the previous checkpoint's weights");
             assert!(!path.with_extension("partial").exists(), "nothing half-written is left");
         }
         // A save stopped between its renames left the previous one aside.
