@@ -23,25 +23,31 @@ pub fn agents(city: &str) -> PathBuf {
     repo().join("energyplus_models/octopus_office/agents").join(city)
 }
 
+/// `compare --json` of a city's shipped agents beside the baselines over
+/// `period`: its JSON summary, and the line it was read from.
+fn compare_shipped(city: &str, period: &str, out: &Path) -> (serde_json::Value, String) {
+    let output = Command::new(octopus())
+        .current_dir(repo())
+        .args(["compare", "--bdq"])
+        .arg(agents(city).join("bdq"))
+        .arg("--ddqn")
+        .arg(agents(city).join("ddqn-hvac"))
+        .args(["--weather", city, "--period", period, "--json", "--out"])
+        .arg(out)
+        .output()
+        .expect("octopus runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{city} {period}: {}\n{stdout}", String::from_utf8_lossy(&output.stderr));
+    let last = stdout.lines().last().expect("a JSON line").to_owned();
+    let json = serde_json::from_str(&last).expect("the last line is one JSON object");
+    (json, last)
+}
+
 #[test]
 fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
     let scratch = tempfile::tempdir().unwrap();
     for city in ["chicago", "merced"] {
-        let out = scratch.path().join(city);
-        let output = Command::new(octopus())
-            .current_dir(repo())
-            .args(["compare", "--bdq"])
-            .arg(agents(city).join("bdq"))
-            .arg("--ddqn")
-            .arg(agents(city).join("ddqn-hvac"))
-            .args(["--weather", city, "--period", "1/9-1/10", "--json", "--out"])
-            .arg(&out)
-            .output()
-            .expect("octopus runs");
-        let stdout = String::from_utf8_lossy(&output.stdout);
-        assert!(output.status.success(), "{city}: {}\n{stdout}", String::from_utf8_lossy(&output.stderr));
-        let last = stdout.lines().last().expect("a JSON line");
-        let json: serde_json::Value = serde_json::from_str(last).expect("the last line is one JSON object");
+        let (json, last) = compare_shipped(city, "1/9-1/10", &scratch.path().join(city));
         for controller in ["rule-based", "setback", "ddqn-hvac", "bdq"] {
             let run = &json[controller];
             for key in ["energy_kwh", "hvac_kwh", "lights_kwh", "pmv", "illuminance", "co2", "steps", "controller"] {
@@ -70,20 +76,7 @@ fn the_shipped_agents_give_the_committed_main_table() {
     let committed = repo().join("energyplus_models/octopus_office/results/data/comparisons");
     for city in ["chicago", "merced"] {
         for period in ["january", "july"] {
-            let out = scratch.path().join(format!("{city}-{period}"));
-            let output = Command::new(octopus())
-                .current_dir(repo())
-                .args(["compare", "--bdq"])
-                .arg(agents(city).join("bdq"))
-                .arg("--ddqn")
-                .arg(agents(city).join("ddqn-hvac"))
-                .args(["--weather", city, "--period", period, "--json", "--out"])
-                .arg(&out)
-                .output()
-                .expect("octopus runs");
-            let stdout = String::from_utf8_lossy(&output.stdout);
-            assert!(output.status.success(), "{city} {period}: {}", String::from_utf8_lossy(&output.stderr));
-            let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+            let (json, _) = compare_shipped(city, period, &scratch.path().join(format!("{city}-{period}")));
             for controller in ["rule-based", "setback", "ddqn-hvac", "bdq"] {
                 let file = committed.join(format!("main-{city}-{period}/{controller}.json"));
                 let table: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&file).unwrap()).unwrap();

@@ -468,7 +468,7 @@ mod tests {
         // of them in place would show.
         tch::no_grad(|| {
             for (_, mut variable) in agent.stores_mut().0.variables() {
-                variable.f_add_scalar_(0.25).expect("an in-place add");
+                let _ = variable.f_add_scalar_(0.25).expect("an in-place add");
             }
         });
         assert_ne!(agent.advantages(&probe), saved, "the weights changed");
