@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{HeatingSetback, HourlyTemperature, Policy};
+use octopus_building::{HourlyTemperature, Policy};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -118,7 +118,7 @@ impl Kind {
     }
 }
 
-pub use octopus::config::{action_config, daylight_floor, window_lockout};
+pub use octopus::config::action_config;
 
 /// An ensemble's file in its folder: `members = ["DIR", ...]`, checkpoint
 /// folders relative to it.
@@ -222,15 +222,16 @@ fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, check
         space.sizes()
     );
     let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
-    policy.set_lights_scheduled_shutoff(state.lights_scheduled_shutoff);
-    policy.set_window_lockout(window_lockout(
-        state.window_lockout_c,
-        state.window_lockout_heating_margin_k,
-        state.window_contact_heating_c,
-        state.window_lockout_prevailing_c,
-    ));
-    policy.set_heating_setback(state.heating_setback_c.map(HeatingSetback::with_cap));
-    policy.set_daylight_floor(daylight_floor(state.daylight_floor_lux, model.design_illuminance_lux));
+    let rules = octopus::config::RulesEntry {
+        lights_scheduled_shutoff: state.lights_scheduled_shutoff,
+        window_lockout_c: state.window_lockout_c,
+        window_lockout_heating_margin_k: state.window_lockout_heating_margin_k,
+        window_contact_heating_c: state.window_contact_heating_c,
+        window_lockout_prevailing_c: state.window_lockout_prevailing_c,
+        heating_setback_c: state.heating_setback_c,
+        daylight_floor_lux: state.daylight_floor_lux,
+    };
+    policy.set_rules(rules.agent_rules(model.design_illuminance_lux));
     Ok((policy, state))
 }
 

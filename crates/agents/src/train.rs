@@ -18,7 +18,7 @@ use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
 use octopus::simulation::{execute, prepare, Simulation};
 
-use crate::{action_config, daylight_floor, hyperparameters, window_lockout, Kind};
+use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
@@ -279,15 +279,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
 
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
-    policy.set_lights_scheduled_shutoff(training.lights_scheduled_shutoff);
-    policy.set_window_lockout(window_lockout(
-        training.window_lockout_c,
-        training.window_lockout_heating_margin_k,
-        training.window_contact_heating_c,
-        training.window_lockout_prevailing_c,
-    ));
-    policy.set_heating_setback(training.heating_setback_c.map(HeatingSetback::with_cap));
-    policy.set_daylight_floor(daylight_floor(training.daylight_floor_lux, model.design_illuminance_lux));
+    policy.set_rules(training.rules().agent_rules(model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
         // libtorch's default of one thread per core has its second thread

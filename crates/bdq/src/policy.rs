@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, AgentRules, Context, DaylightDimming, HeatingSetback, HourlyTemperature,
-    Policy, RoleMap, StateEncoder, StateError, StateItem, WindowGuard, WindowLockout,
+    ActionConfig, ActionSpace, Actuation, AgentRules, Context, HourlyTemperature, Policy, RoleMap, StateEncoder,
+    StateError, StateItem,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
@@ -143,30 +143,12 @@ impl AgentPolicy {
         self.on_step = Some(Box::new(callback));
     }
 
-    /// Turns the lights off outside office hours whatever the agent
-    /// chooses; the agent's lighting branch then acts within them.
-    pub fn set_lights_scheduled_shutoff(&mut self, on: bool) {
-        self.rules.lights_scheduled_shutoff = on;
-    }
-
-    /// Keeps the window closed whatever the agent chooses while `lockout`
-    /// forbids opening it; the window branch then acts when it allows.
-    pub fn set_window_lockout(&mut self, lockout: Option<WindowLockout>) {
-        self.rules.window_lockout = lockout.map(WindowGuard::new);
-    }
-
-    /// Caps the heating setpoint outside the HVAC hours whatever the agent
-    /// chooses; the setpoint branch then acts freely within them and below
-    /// the cap.
-    pub fn set_heating_setback(&mut self, setback: Option<HeatingSetback>) {
-        self.rules.heating_setback = setback;
-    }
-
-    /// Keeps the lights within office hours at least at `floor`'s level for
-    /// the daylight last measured, whatever the agent chooses; the lighting
-    /// branch then chooses how far above it.
-    pub fn set_daylight_floor(&mut self, floor: Option<DaylightDimming>) {
-        self.rules.daylight_floor = floor;
+    /// The rules that stand whatever the agent chooses (the lights'
+    /// scheduled shutoff, the heating setback, the window lockout, the
+    /// daylight floor): its branches then act where the rules allow, and the
+    /// transitions keep each branch's own choice.
+    pub fn set_rules(&mut self, rules: AgentRules) {
+        self.rules = rules;
     }
 
     /// Greedy actions then maximise the mean Q-value of the agent and

@@ -10,8 +10,8 @@ use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::StateItem;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, ComfortRanges, DaylightDimming, Input, RewardConfig, RoleMap,
-    Sensor, SensorWire, WindowLockout,
+    ActionConfig, Actuation, Actuator, ActuatorWire, AgentRules, ComfortRanges, DaylightDimming, Input, RewardConfig,
+    RoleMap, Sensor, SensorWire, WindowGuard, WindowLockout,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -720,25 +720,55 @@ pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64
     Ok(config)
 }
 
-/// The window lockout a training or checkpoint names.
-pub fn window_lockout(
-    min_outdoor_c: Option<f64>,
-    heating_margin_k: Option<f64>,
-    contact_heating_c: Option<f64>,
-    prevailing_min_c: Option<f64>,
-) -> Option<WindowLockout> {
-    min_outdoor_c.map(|min_outdoor_c| WindowLockout {
-        min_outdoor_c,
-        heating_margin_k,
-        contact_heating_c,
-        prevailing_min_c,
-    })
+/// The rules an agent acts under whatever its branches choose, named as
+/// in `[training]` and a checkpoint's state (the Python environment's
+/// `rules` too); `agent_rules` makes them `octopus_building::AgentRules`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(default, deny_unknown_fields)]
+pub struct RulesEntry {
+    pub lights_scheduled_shutoff: bool,
+    pub window_lockout_c: Option<f64>,
+    pub window_lockout_heating_margin_k: Option<f64>,
+    pub window_contact_heating_c: Option<f64>,
+    pub window_lockout_prevailing_c: Option<f64>,
+    pub heating_setback_c: Option<f64>,
+    pub daylight_floor_lux: Option<f64>,
 }
 
-/// The lights' daylight-responsive floor a training or checkpoint names,
-/// for a model whose lights add `design_lux` at the desk.
-pub fn daylight_floor(target_lux: Option<f64>, design_lux: f64) -> Option<DaylightDimming> {
-    target_lux.map(|target_lux| DaylightDimming { target_lux, design_lux })
+impl RulesEntry {
+    /// The rules, for a model whose lights add `design_lux` at the desk.
+    pub fn agent_rules(&self, design_lux: f64) -> AgentRules {
+        AgentRules {
+            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
+            heating_setback: self.heating_setback_c.map(octopus_building::HeatingSetback::with_cap),
+            window_lockout: self
+                .window_lockout_c
+                .map(|min_outdoor_c| WindowLockout {
+                    min_outdoor_c,
+                    heating_margin_k: self.window_lockout_heating_margin_k,
+                    contact_heating_c: self.window_contact_heating_c,
+                    prevailing_min_c: self.window_lockout_prevailing_c,
+                })
+                .map(WindowGuard::new),
+            daylight_floor: self.daylight_floor_lux.map(|target_lux| DaylightDimming { target_lux, design_lux }),
+            ..AgentRules::default()
+        }
+    }
+}
+
+impl TrainingEntry {
+    /// The rules this training's agent acts under.
+    pub fn rules(&self) -> RulesEntry {
+        RulesEntry {
+            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
+            window_lockout_c: self.window_lockout_c,
+            window_lockout_heating_margin_k: self.window_lockout_heating_margin_k,
+            window_contact_heating_c: self.window_contact_heating_c,
+            window_lockout_prevailing_c: self.window_lockout_prevailing_c,
+            heating_setback_c: self.heating_setback_c,
+            daylight_floor_lux: self.daylight_floor_lux,
+        }
+    }
 }
 
 #[cfg(test)]

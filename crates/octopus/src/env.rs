@@ -17,17 +17,15 @@ use std::time::Duration;
 use anyhow::{bail, ensure, Context as _, Result};
 use chrono::NaiveDateTime;
 use octopus_building::{
-    ActionSpace, Actuation, AgentRules, BuildingController, Context, HeatingSetback, Policy, RewardTerms, StateEncoder,
-    StateItem, StepMeasures, WindowGuard,
+    ActionSpace, Actuation, AgentRules, BuildingController, Context, Policy, RewardTerms, StateEncoder, StateItem,
+    StepMeasures,
 };
 use octopus_control::ControlError;
 use octopus_cosim::EnergyPlus;
 use serde::Deserialize;
 
-use crate::config::{
-    self, action_config, daylight_floor, load_model, parse_period, window_lockout, ConfigFile, Model, RewardEntry,
-    VariationEntry,
-};
+pub use crate::config::RulesEntry;
+use crate::config::{self, action_config, load_model, parse_period, ConfigFile, Model, RewardEntry, VariationEntry};
 use crate::report::{self, RunInfo};
 use crate::simulation::{execute, prepare, Simulation, Timing};
 
@@ -96,46 +94,20 @@ impl ActionKind {
     }
 }
 
-/// The rules that stand whatever the action (`octopus_building::AgentRules`),
-/// named as in `[training]`.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct RulesEntry {
-    pub lights_scheduled_shutoff: bool,
-    pub window_lockout_c: Option<f64>,
-    pub window_lockout_heating_margin_k: Option<f64>,
-    pub window_contact_heating_c: Option<f64>,
-    pub window_lockout_prevailing_c: Option<f64>,
-    pub heating_setback_c: Option<f64>,
-    pub daylight_floor_lux: Option<f64>,
-}
-
-impl RulesEntry {
-    fn build(&self, model: &Model) -> Result<AgentRules> {
-        for (value, name) in [
-            (self.window_lockout_c, "window_lockout_c"),
-            (self.window_lockout_heating_margin_k, "window_lockout_heating_margin_k"),
-            (self.window_contact_heating_c, "window_contact_heating_c"),
-            (self.window_lockout_prevailing_c, "window_lockout_prevailing_c"),
-            (self.heating_setback_c, "heating_setback_c"),
-            (self.daylight_floor_lux, "daylight_floor_lux"),
-        ] {
-            ensure!(value.is_none_or(f64::is_finite), "rules: {name} must be a finite number, not {value:?}");
-        }
-        Ok(AgentRules {
-            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
-            heating_setback: self.heating_setback_c.map(HeatingSetback::with_cap),
-            window_lockout: window_lockout(
-                self.window_lockout_c,
-                self.window_lockout_heating_margin_k,
-                self.window_contact_heating_c,
-                self.window_lockout_prevailing_c,
-            )
-            .map(WindowGuard::new),
-            daylight_floor: daylight_floor(self.daylight_floor_lux, model.design_illuminance_lux),
-            ..AgentRules::default()
-        })
+/// The rules' values, checked as the environment's input: each a finite
+/// number where given.
+fn check_rules(rules: &RulesEntry) -> Result<()> {
+    for (value, name) in [
+        (rules.window_lockout_c, "window_lockout_c"),
+        (rules.window_lockout_heating_margin_k, "window_lockout_heating_margin_k"),
+        (rules.window_contact_heating_c, "window_contact_heating_c"),
+        (rules.window_lockout_prevailing_c, "window_lockout_prevailing_c"),
+        (rules.heating_setback_c, "heating_setback_c"),
+        (rules.daylight_floor_lux, "daylight_floor_lux"),
+    ] {
+        ensure!(value.is_none_or(f64::is_finite), "rules: {name} must be a finite number, not {value:?}");
     }
+    Ok(())
 }
 
 /// What one reset may change for its episode.
@@ -331,7 +303,7 @@ impl Env {
         let levels = env.levels.unwrap_or(training.levels);
         let actions = action_config(&training.branches, levels, env.window_range.unwrap_or(training.window_range))?;
         let space = ActionSpace::new(actions, &model.roles);
-        env.rules.build(&model)?;
+        check_rules(&env.rules)?;
         let variation = match &env.weather_variation {
             Some(entry) => entry.variation()?,
             None => None,
@@ -467,7 +439,7 @@ impl Env {
             read_timeout_s: None,
         };
         let encoder = StateEncoder::new(&self.model.roles, &self.items, self.history).expect("checked in new");
-        let rules = self.rules.build(&self.model)?;
+        let rules = self.rules.agent_rules(self.model.design_illuminance_lux);
         let physical = (!self.normalized).then(|| {
             let items = encoder.items();
             (0..=self.history).flat_map(|_| items.iter().map(|item| item.bounds())).collect()
