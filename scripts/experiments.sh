@@ -26,16 +26,21 @@
 # fewest episodes a selected snapshot has; ENSEMBLES (unset) makes select
 # choose among ensembles of the seeds' snapshots at the same episode instead
 # of among single snapshots; AGENTS (default "bdq ddqn-hvac")
-# the agents and CITIES (default "chicago merced") the cities select
-# chooses for; VARIANT (unset) trains, chooses and measures both agents with
+# the agents and CITIES (default "chicago merced") the cities that
+# train-main trains and select chooses for; VARIANT (unset) trains, chooses and measures both agents with
 # ours-VARIANT-CITY.toml and ddqn-VARIANT-CITY.toml instead; JOBS (default 2) trainings run at
 # once, each on one libtorch thread.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus -p octopus-agents
-octopus="$root/target/release/octopus"
+# OCTOPUS names a frozen copy of the binaries (octopus with octopus-agents
+# beside it), so that long trainings keep their code while the checkout is
+# rebuilt.
+if [ -z "${OCTOPUS:-}" ]; then
+  cargo build --release --quiet -p octopus -p octopus-agents
+fi
+octopus="${OCTOPUS:-$root/target/release/octopus}"
 runs="${RUNS:-runs/experiments}"
 experiments=energyplus_models/octopus_office/experiments
 results=energyplus_models/octopus_office/results
@@ -248,10 +253,12 @@ case "${1:-}" in
       # Seed 0's run is CITY-AGENT whatever SEEDS lists, so that SEEDS="4 5"
       # adds seeds beside the runs already there instead of resuming seed 0's.
       [ "$seed" = 0 ] || suffix="-seed$seed"
-      for city in chicago merced; do
-        queue+=("train bdq $(seeded "$(config_of "$city" bdq)" "$seed") $main_episodes $city-bdq$suffix")
-        ddqn_config=$(seeded "$(config_of "$city" ddqn-hvac)" "$seed")
-        queue+=("train ddqn-hvac $ddqn_config $ddqn_episodes $city-ddqn-hvac$suffix")
+      for city in "${cities[@]}"; do
+        for agent in "${agents[@]}"; do
+          episodes=$main_episodes
+          [ "$agent" = bdq ] || episodes=$ddqn_episodes
+          queue+=("train $agent $(seeded "$(config_of "$city" "$agent")" "$seed") $episodes $city-$agent$suffix")
+        done
       done
     done
     in_parallel
