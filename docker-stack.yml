@@ -32,6 +32,10 @@ services:
   ours-merced-bdq: *swarm
   ours-merced-ddqn-hvac: *swarm
   paper-chicago: *swarm
+  tuning-ddqn-pmv-penalty-1.5-chicago: *swarm
+  tuning-ddqn-pmv-penalty-1.5-merced: *swarm
+  tuning-ddqn-epsilon-end-0.0127-chicago: *swarm
+  tuning-ddqn-epsilon-end-0.0127-merced: *swarm
   settings-penalty-annealed-gaussian: *swarm
   settings-ours-epsilon-each-branch: *swarm
   settings-one-rate-per-step: *swarm

@@ -7,14 +7,14 @@
 #   scripts/bench-training.sh [CONFIG] [EPISODES]      AGENT=bdq|ddqn-hvac
 #
 # CONFIG defaults to the office's own settings (ours-chicago.toml); give
-# energyplus_models/octopus_office/experiments/paper-chicago.toml for the
+# energyplus_models/octopus_office/experiments/sweeps/paper-chicago.toml for the
 # paper's. OMP_NUM_THREADS is passed through (libtorch's thread count).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
 cargo build --release --quiet -p octopus -p octopus-agents
-config="${1:-energyplus_models/octopus_office/experiments/ours-chicago.toml}"
+config="${1:-energyplus_models/octopus_office/experiments/main/ours-chicago.toml}"
 episodes="${2:-4}"
 agent="${AGENT:-bdq}"
 scratch="$(mktemp -d)"

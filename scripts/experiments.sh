@@ -12,7 +12,8 @@
 #   scripts/experiments.sh ensembles    the seeds' ensembles, last and chosen (after ENSEMBLES=1 select),
 #                                      greedy on the TMY3 and held-out weather (runs/ensembles.csv)
 #   scripts/experiments.sh compare      greedy runs of every trained agent beside the baselines
-#   scripts/experiments.sh report       results/README.md and figures from all of the above
+#   scripts/experiments.sh report       all of the above exported to results/data, then results/README.md
+#                                      and its figures from that data and results/README.template.md
 #   scripts/experiments.sh ship         the main agents, without replay or Adam, under agents/CITY/
 #   scripts/experiments.sh restore      what report reads, rebuilt in RUNS from the committed results/data
 #                                      where RUNS lacks it (a fresh machine): then compare and report
@@ -25,7 +26,10 @@
 # named CITY-AGENT and the others' CITY-AGENT-seedN; SELECT_FROM (40) the
 # fewest episodes a selected snapshot has; ENSEMBLES (unset) makes select
 # choose among ensembles of the seeds' snapshots at the same episode instead
-# of among single snapshots; AGENTS (default "bdq ddqn-hvac")
+# of among single snapshots; WITH_COMMITTED (unset) makes select rank the
+# candidates of the committed data/selection tables beside the new ones
+# (their snapshots are gone; a committed candidate that wins is the shipped
+# agent); AGENTS (default "bdq ddqn-hvac")
 # the agents and CITIES (default "chicago merced") the cities that
 # train-main trains and select chooses for; VARIANT (unset) trains, chooses and measures both agents with
 # ours-VARIANT-CITY.toml and ddqn-VARIANT-CITY.toml instead; JOBS (default 2) trainings run at
@@ -103,7 +107,7 @@ seeded() {
   if [ "$seed" = 0 ]; then echo "$config"; return; fi
   local copy="$runs/configs/$(basename "$config" .toml)-seed$seed.toml"
   mkdir -p "$runs/configs"
-  sed -e "s#^model = \"\.\./#model = \"$root/energyplus_models/octopus_office/#" \
+  sed -e "s#^model = \"\.\./\.\./#model = \"$root/energyplus_models/octopus_office/#" \
     -e "s#^\[agent\]\$#[agent]\nseed = $seed#" "$config" > "$copy"
   echo "$copy"
 }
@@ -182,7 +186,7 @@ select_city() {
   for period in january july; do
     for seed in "$validation_seed" "$second_validation_seed"; do
       rm -rf "$runs/select/$city-$period-$seed"
-      rule=$("$octopus" compare --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" \
+      rule=$("$octopus" compare --config "$experiments/main/ours-$city.toml" --weather "$city" --period "$period" \
         --weather-seed "$seed" --out "$runs/select/$city-$period-$seed" --json | tail -1)
       rule=$(jq -r '"\(.["rule-based"].energy_kwh) \(.["rule-based"].pmv.violation_rate + 0.03)"' <<< "$rule")
       if [ "$seed" = "$validation_seed" ]; then limits+=("$rule"); else second_limits+=("$rule"); fi
@@ -200,7 +204,17 @@ select_city() {
     table="$home/selection.csv"
     second="$home/selection-second.csv"
     header="run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation"
+    mkdir -p "$home"
     echo "$header" > "$table"
+    # With WITH_COMMITTED set, the candidates measured before, whose
+    # snapshots went with earlier machines, compete beside the new ones from
+    # their committed rows (both weathers'), so that seeds added later are
+    # chosen among with the seeds before them.
+    committed="$results/data/selection/$(basename "$home")"
+    if [ -n "${WITH_COMMITTED:-}" ]; then
+      [ -f "$committed.csv" ] || { echo "select: WITH_COMMITTED but no $committed.csv" >&2; exit 1; }
+      tail -n +2 "$committed.csv" >> "$table"
+    fi
     for snapshot in "${candidates[@]}"; do
       [ -f "$snapshot/state.json" ] || [ -f "$snapshot/ensemble.toml" ] || continue
       episodes=$((10#${snapshot##*episode-}))
@@ -214,9 +228,14 @@ select_city() {
     # Those within the limits on the validation weather run on the second
     # one too, and only those within them there as well are chosen first.
     echo "$header" > "$second"
+    if [ -n "${WITH_COMMITTED:-}" ] && [ -f "$committed-second.csv" ]; then
+      tail -n +2 "$committed-second.csv" >> "$second"
+    fi
     tail -n +2 "$ranking" | while IFS=, read -r _ run episodes _ _ _ _ _ _ _ _ outside _; do
       [ "$outside" = 0.0000 ] || continue
       snapshot=$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")
+      # A committed candidate's second-weather rows came with its first's.
+      [ -n "${WITH_COMMITTED:-}" ] && [ ! -d "$snapshot" ] && continue
       for period in january july; do
         eval_snapshot "$snapshot" "$config" "$city" "$period" "$second_validation_seed" >> "$second"
       done
@@ -227,7 +246,17 @@ select_city() {
     [ -n "$chosen" ] || { echo "select: no snapshot from $select_from episodes on for $city-$agent" >&2; exit 1; }
     IFS=, read -r _ run episodes _ _ _ _ _ _ _ score _ <<< "$chosen"
     rm -rf "$home/selected"
-    cp -r "$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")" "$home/selected"
+    snapshot=$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")
+    if [ -d "$snapshot" ]; then
+      cp -r "$snapshot" "$home/selected"
+    else
+      # Only a committed candidate lacks its snapshot, and the committed
+      # choice is the shipped agent.
+      committed_choice=$(sed -n 2p "$committed-ranking.csv" | cut -d, -f2,3)
+      [ "$committed_choice" = "$run,$episodes" ] ||
+        { echo "select: $run at $episodes episodes was chosen but its snapshot is gone" >&2; exit 1; }
+      cp -r "$shipped/$city/$agent" "$home/selected"
+    fi
     echo "selected $(basename "$home"): $run at $episodes episodes (mean energy / rule-based's $score on validation)"
   done
   rm -rf "$runs/select/eval-$city"
@@ -236,8 +265,9 @@ select_city() {
 # config_of CITY AGENT: the configuration AGENT (bdq or ddqn-hvac) trains
 # and runs with in CITY.
 config_of() {
-  local variant=${VARIANT:+-$VARIANT}
-  if [ "$2" = ddqn-hvac ]; then echo "$experiments/ddqn$variant-$1.toml"; else echo "$experiments/ours$variant-$1.toml"; fi
+  local folder=main variant=${VARIANT:+-$VARIANT}
+  [ -z "$variant" ] || folder=tuning
+  if [ "$2" = ddqn-hvac ]; then echo "$experiments/$folder/ddqn$variant-$1.toml"; else echo "$experiments/$folder/ours$variant-$1.toml"; fi
 }
 
 # The agent of CITY-AGENT that compare and ship use: the one select chose,
@@ -287,13 +317,13 @@ case "${1:-}" in
     ;;
   train-settings)
     for name in "${settings_steps[@]}"; do
-      queue+=("train bdq $experiments/$name.toml $main_episodes $name")
+      queue+=("train bdq $experiments/tried/$name.toml $main_episodes $name")
     done
     in_parallel
     ;;
   train-sweep)
     for name in ablation-h ablation-hl ablation-hlb rho-1-1-1-1 rho-5-1-1-1 rho-10-1-1-1 rho-2-5-1-1 paper-chicago; do
-      queue+=("train bdq $experiments/$name.toml $sweep_episodes $name")
+      queue+=("train bdq $experiments/sweeps/$name.toml $sweep_episodes $name")
     done
     in_parallel
     ;;
@@ -379,7 +409,7 @@ case "${1:-}" in
       shift 3
       rm -rf "$out"
       "$octopus" compare --bdq "$(agent_of "$city-bdq")" --ddqn "$(agent_of "$city-ddqn-hvac")" \
-        --config "$experiments/ours-$city.toml" --weather "$city" --period "$period" --out "$out" "$@"
+        --config "$experiments/main/ours-$city.toml" --weather "$city" --period "$period" --out "$out" "$@"
     }
     for city in chicago merced; do
       for period in january july; do
@@ -396,7 +426,8 @@ case "${1:-}" in
       [ "$name" = paper-chicago ] && label=settings-paper
       for period in january july; do
         rm -rf "$runs/sweep/$label-$period"
-        "$octopus" compare --bdq "$runs/$name/checkpoint" --config "$experiments/$name.toml" --weather chicago \
+        for config in "$experiments"/{sweeps,tried}/"$name.toml"; do [ -f "$config" ] && break; done
+        "$octopus" compare --bdq "$runs/$name/checkpoint" --config "$config" --weather chicago \
           --period "$period" --out "$runs/sweep/$label-$period" > /dev/null
       done
     done
@@ -426,10 +457,10 @@ case "${1:-}" in
       done
     done
     cases=("$runs"/main-{chicago,merced}-{january,july} "$runs"/heldout-{chicago,merced}-{january,july})
-    "$octopus" report "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs/paper-chicago" "${cases[@]}" "${sweep[@]}" \
-      --notes energyplus_models/octopus_office/experiments-notes.md --out "$results"
-    # What the tables rest on, small enough to commit: every training run's
-    # episodes.csv and every comparison's summary.json.
+    # What the report reads, small enough to commit: every training run's
+    # episodes.csv, select's tables, every comparison's summaries and the
+    # main cases' daily energy. The README is then written from this data
+    # alone, so that it can be checked against what is committed.
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
     [ -f "$runs/seeds.csv" ] && cp "$runs/seeds.csv" "$results/data/seeds.csv"
@@ -437,7 +468,7 @@ case "${1:-}" in
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
         "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/before-heating-setback-* \
-        "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
+        "$runs"/tuning-* "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
       if [ -f "$run/selection.csv" ]; then
         mkdir -p "$results/data/selection"
@@ -449,12 +480,30 @@ case "${1:-}" in
       fi
     done
     for comparison in "${cases[@]}" "${sweep[@]}"; do
+      target="$results/data/comparisons/$(basename "$comparison")"
       for summary in "$comparison"/*/summary.json; do
-        target="$results/data/comparisons/$(basename "$comparison")"
         mkdir -p "$target"
         cp "$summary" "$target/$(basename "$(dirname "$summary")").json"
       done
+      # Energy per calendar day: a step is stamped with its end, so the one
+      # ending at 0:00 belongs to the day before.
+      case "$(basename "$comparison")" in
+        main-*)
+          echo "controller,day,energy_kwh" > "$target/daily.csv"
+          for steps in "$comparison"/*/steps.csv; do
+            awk -F, -v controller="$(basename "$(dirname "$steps")")" '
+              NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "datetime") d = i; if ($i == "energy_kwh") e = i }; next }
+              { day = substr($d, 1, 10); if (substr($d, 12) == "00:00:00" && last != "") day = last
+                if (day != last && last != "") { printf "%s,%s,%.6f\n", controller, last, total; total = 0 }
+                total += $e; last = day }
+              END { if (last != "") printf "%s,%s,%.6f\n", controller, last, total }' "$steps" >> "$target/daily.csv"
+          done
+          ;;
+      esac
     done
+    "$octopus" report "$results/data" --template "$results/README.template.md" --out "$results" --update README.md
+    # The report's estimators, checked against rliable's on the same seeds.
+    scripts/check-stats.sh
     ;;
   restore)
     # Run folders do not outlive a session's machine; what the report rests

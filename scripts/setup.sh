@@ -16,6 +16,12 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${OCTOPUS_VENV:-$root/.venv}"
 python="${PYTHON:-python3}"
 
+# Several commands may set up at once (experiments.sh runs started side by
+# side): one at a time, or their pip installs race on the same files.
+mkdir -p "$venv"
+exec 9> "$venv/.setup.lock"
+flock 9
+
 if [ ! -x "$venv/bin/python3" ]; then
   echo "setup: creating $venv" >&2
   "$python" -m venv "$venv"

@@ -165,19 +165,24 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
             .unwrap_or_else(|e| panic!("{name}: {e:#}"));
         configs.insert(config);
     }
-    // The paper's sweeps (five reward rows, four ablation steps), the main
-    // table's four agents, the paper's settings, four steps between them
-    // and ours, five after ours, ours before its window lockout, ours
-    // before its window/HVAC interlock and daylight floor, ours before its
-    // window contact, ours in Merced with the heating season alone, ours in
-    // Chicago with 0.75 times the PMV penalty, ours in each city before
-    // 1.5 times it (settings-window-contact-CITY), and ours in Chicago with
-    // the paper's wider network, and both agents in each city before the
-    // heating setback.
-    assert_eq!(services.len(), 36);
-    let expected: BTreeSet<PathBuf> = std::fs::read_dir(root().join("energyplus_models/octopus_office/experiments"))
+    // main/: the main table's four agents; tuning/: DDQN-HVAC's four
+    // equal-tuning candidates; sweeps/: the paper's sweeps (five reward
+    // rows, four ablation steps) and its settings; tried/: the steps
+    // between the paper's settings and ours, the variants after ours, and
+    // both agents before the heating setback.
+    assert_eq!(services.len(), 40);
+    let experiments = Path::new("energyplus_models/octopus_office/experiments");
+    let mut expected = BTreeSet::new();
+    for folder in ["main", "tuning", "sweeps", "tried"] {
+        for entry in std::fs::read_dir(root().join(experiments).join(folder)).unwrap() {
+            expected.insert(experiments.join(folder).join(entry.unwrap().file_name()));
+        }
+    }
+    let loose: Vec<_> = std::fs::read_dir(root().join(experiments))
         .unwrap()
-        .map(|e| Path::new("energyplus_models/octopus_office/experiments").join(e.unwrap().file_name()))
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file())
         .collect();
+    assert!(loose.is_empty(), "every configuration sits in main/, tuning/, sweeps/ or tried/: {loose:?}");
     assert_eq!(configs, expected, "one service per experiment configuration");
 }

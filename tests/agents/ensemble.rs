@@ -1,6 +1,7 @@
 //! Ensembles as a user writes them: a folder with `ensemble.toml` naming
 //! checkpoint folders runs wherever one agent's folder does, and members
-//! trained unalike are refused with what differs.
+//! trained unalike are refused with what differs (that an ensemble acts on
+//! its members' mean Q-values is tests/building/training.rs's test).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -23,24 +24,6 @@ fn eval(checkpoint: &Path, weather: &str, out: &Path) -> Output {
         .arg(out)
         .output()
         .expect("octopus runs")
-}
-
-fn summary(output: &Output) -> serde_json::Value {
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON object")
-}
-
-#[test]
-fn an_ensemble_of_one_agent_twice_acts_as_that_agent() {
-    let scratch = tempfile::tempdir().unwrap();
-    let bdq = agents("chicago").join("bdq");
-    let alone = summary(&eval(&bdq, "chicago", &scratch.path().join("alone")));
-    let twice = ensemble(&scratch.path().join("twice"), &[bdq.clone(), bdq]);
-    let pair = summary(&eval(&twice, "chicago", &scratch.path().join("pair")));
-    assert_eq!(pair["energy_kwh"], alone["energy_kwh"], "{pair}");
-    assert_eq!(pair["pmv"], alone["pmv"], "{pair}");
-    assert!(pair["controller"].as_str().unwrap().contains("ensemble of 2"), "{pair}");
 }
 
 #[test]

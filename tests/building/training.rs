@@ -67,6 +67,31 @@ async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus::Outcome<Box<dyn o
     .expect("greedy evaluation runs")
 }
 
+/// The greedy day of `checkpoint` with its agent rules taken out of its
+/// state (`rules`: the state's fields, set to `null` or `false`): the
+/// control run that shows what a rule test's assertion would see without
+/// the rule.
+async fn greedy_day_without(
+    checkpoint: &Path,
+    rules: &[&str],
+    dir: &Path,
+) -> octopus::Outcome<Box<dyn octopus_building::Policy>> {
+    let copy = dir.join("checkpoint-without-rules");
+    std::fs::create_dir_all(&copy).unwrap();
+    for entry in std::fs::read_dir(checkpoint).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), copy.join(entry.file_name())).unwrap();
+    }
+    let path = copy.join("state.json");
+    let mut state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    for rule in rules {
+        let field = state.get_mut(*rule).unwrap_or_else(|| panic!("state.json has no {rule}"));
+        *field = if field.is_boolean() { false.into() } else { serde_json::Value::Null };
+    }
+    std::fs::write(&path, state.to_string()).unwrap();
+    greedy_day(&copy, &dir.join("eval")).await
+}
+
 fn csv_episodes(out: &Path) -> Vec<String> {
     let text = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     text.lines().skip(1).map(|l| l.split(',').next().unwrap().to_owned()).collect()
@@ -115,6 +140,69 @@ async fn two_short_episodes_of_each_agent_train_and_evaluate() {
         }
         assert_eq!(compared, 94);
     }
+}
+
+/// The lighting branch's slice of an agent's advantages (branch 1, after
+/// the HVAC branch's).
+fn lighting_advantages(agent: &octopus_bdq::Agent, state: &[f32]) -> Vec<f32> {
+    let (hvac, lighting) = (agent.branch_sizes[0] as usize, agent.branch_sizes[1] as usize);
+    agent.advantages(state)[hvac..hvac + lighting].to_vec()
+}
+
+/// An ensemble of two agents trained alike but with other seeds acts, at
+/// every step of a day, on the argmax of its members' mean Q-values per
+/// branch, computed here from each member's own values; and somewhere its
+/// choice is not its first member's alone.
+#[tokio::test]
+async fn an_ensemble_of_two_different_agents_acts_on_their_mean_q_values() {
+    let scratch = tempfile::tempdir().unwrap();
+    let mut members = Vec::new();
+    for seed in [1, 2] {
+        let out = scratch.path().join(format!("seed{seed}"));
+        let mut request = request(Kind::Bdq, 1, &out, false);
+        request.config.agent.as_mut().unwrap().insert("seed".into(), seed.into());
+        train::train(request).await.expect("training runs");
+        members.push(out.join("checkpoint"));
+    }
+    let ensemble = scratch.path().join("ensemble");
+    std::fs::create_dir_all(&ensemble).unwrap();
+    let names: Vec<String> = members.iter().map(|m| format!("{:?}", m.display().to_string())).collect();
+    std::fs::write(ensemble.join("ensemble.toml"), format!("members = [{}]\n", names.join(", "))).unwrap();
+    let loaded: Vec<octopus_bdq::Agent> = members.iter().map(|m| checkpoint::load(m).unwrap().0).collect();
+
+    let model = load_model(&repo_root().join("energyplus_models/octopus_office/octopus_office.toml")).unwrap();
+    let (mut policy, name) = agent::greedy_policy(&ensemble, &model).unwrap();
+    assert_eq!(name, "bdq ensemble of 2");
+    let outcome = greedy_day(&members[0], &scratch.path().join("day")).await;
+    let roles = &outcome.controller.setup().roles;
+    let (mut steps, mut unlike_first) = (0, 0);
+    for record in outcome.controller.records() {
+        let context = octopus_building::Context {
+            time: record.time,
+            clock: record.clock,
+            observation: octopus_building::Observation::new(roles, &record.outputs),
+            reward: Some(record.terms),
+            measures: Some(record.measures),
+        };
+        octopus_building::Policy::act(&mut policy, &context).unwrap();
+        let (state, chosen) = policy.last_decision().expect("a decision");
+        let q: Vec<Vec<Vec<f32>>> = loaded.iter().map(|agent| agent.q_values(state)).collect();
+        let expected: Vec<usize> = (0..q[0].len())
+            .map(|branch| {
+                let mean: Vec<f32> =
+                    (0..q[0][branch].len()).map(|a| q.iter().map(|m| m[branch][a]).sum::<f32>() / 2.0).collect();
+                // The first of the largest, as the agents' own argmax.
+                (0..mean.len()).fold(0, |best, a| if mean[a] > mean[best] { a } else { best })
+            })
+            .collect();
+        assert_eq!(chosen, expected.as_slice(), "at {}", record.clock);
+        if chosen != loaded[0].greedy(state).as_slice() {
+            unlike_first += 1;
+        }
+        steps += 1;
+    }
+    assert_eq!(steps, 96);
+    assert!(unlike_first > 0, "the second member changes some choice of the first");
 }
 
 #[tokio::test]
@@ -167,7 +255,13 @@ async fn a_bdq_agent_warm_started_from_ddqn_hvac_begins_with_its_setpoint_values
         let shift = ours[0] - theirs[0];
         assert!(ours.iter().zip(theirs).all(|(a, b)| (a - b - shift).abs() < 1e-4), "the HVAC advantages did not move");
         assert_eq!(frozen_agent.greedy(&probe)[0], ddqn_agent.greedy(&probe)[0]);
-        assert_ne!(frozen_agent.q_values(&probe)[1], bdq_agent.q_values(&probe)[1], "the lighting branch learnt");
+        // The lighting branch's own advantages, not its Q-values: those
+        // carry the value head, which learns whatever the branch does.
+        assert_ne!(
+            lighting_advantages(&frozen_agent, &probe),
+            lighting_advantages(&bdq_agent, &probe),
+            "the lighting branch learnt"
+        );
     }
 
     // Another network shape cannot start from it, and says why.
@@ -222,7 +316,9 @@ async fn the_learner_beside_energyplus_takes_the_same_updates_and_repeats_itself
         let (agent, _) = checkpoint::load(&out.join("checkpoint")).unwrap();
         trained.push((out, counters, agent));
     }
-    let [(_, in_turn, _), (beside_out, beside, beside_agent), (again_out, _, again_agent)] = &trained[..] else {
+    let [(in_turn_out, in_turn, in_turn_agent), (beside_out, beside, beside_agent), (again_out, _, again_agent)] =
+        &trained[..]
+    else {
         unreachable!()
     };
     assert_eq!(beside, in_turn, "the same transitions and updates, beside EnergyPlus or in turn");
@@ -242,6 +338,11 @@ async fn the_learner_beside_energyplus_takes_the_same_updates_and_repeats_itself
     assert_eq!(untimed(again_out), untimed(beside_out));
     let probe = vec![0.3; beside_agent.state_size as usize];
     assert_eq!(again_agent.q_values(&probe), beside_agent.q_values(&probe), "the same weights");
+    // Beside EnergyPlus the actor acts on weights one sync behind, so once
+    // learning starts its episodes and weights are not the in-turn run's: a
+    // run that ignored learner_sync_steps would repeat the in-turn run.
+    assert_ne!(untimed(beside_out), untimed(in_turn_out), "the actor beside the learner acts a sync behind");
+    assert_ne!(beside_agent.q_values(&probe), in_turn_agent.q_values(&probe));
 }
 
 /// `octopus-agents` beside this test's binary: the workspace's `cargo test`
@@ -433,6 +534,18 @@ async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hou
         .collect();
     assert_eq!(outside.len(), 96 - 40);
     assert!(outside.iter().all(|&d| d == 0.0), "{outside:?}");
+
+    // The same agent without the rule leaves some light on out of hours.
+    let control =
+        greedy_day_without(&out.join("checkpoint"), &["lights_scheduled_shutoff"], &scratch.path().join("control"))
+            .await;
+    let lit = control
+        .controller
+        .records()
+        .iter()
+        .filter(|r| !office_hours.contains(r.clock - chrono::Duration::minutes(15)) && r.applied[dimming] > 0.0)
+        .count();
+    assert!(lit > 0, "without the shutoff the agent's lights are on out of hours somewhere");
 }
 
 #[tokio::test]
@@ -451,6 +564,10 @@ async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_
     let openings: Vec<f64> = outcome.controller.records().iter().map(|r| r.applied[window]).collect();
     assert_eq!(openings.len(), 96);
     assert!(openings.iter().all(|&w| w == 0.0), "{openings:?}");
+    let control =
+        greedy_day_without(&out.join("checkpoint"), &["window_lockout_c"], &scratch.path().join("control")).await;
+    let opened = control.controller.records().iter().filter(|r| r.applied[window] > 0.0).count();
+    assert!(opened > 0, "without the lockout the agent opens the window somewhere");
 
     let mut resumed = request(Kind::Bdq, 2, &out, true);
     resumed.config.training.window_lockout_c = None;
@@ -481,6 +598,17 @@ async fn with_the_heating_setback_the_agents_heating_setpoint_is_capped_outside_
         .partition(|(within, _)| *within);
     assert_eq!((within.len(), outside.len()), (52, 44));
     assert!(outside.iter().all(|&(_, setpoint)| setpoint <= 16.67), "{outside:?}");
+    // Within the HVAC hours the agent's own setpoints stand, above the cap.
+    assert!(within.iter().any(|&(_, setpoint)| setpoint > 16.67), "{within:?}");
+    let control =
+        greedy_day_without(&out.join("checkpoint"), &["heating_setback_c"], &scratch.path().join("control")).await;
+    let above = control
+        .controller
+        .records()
+        .iter()
+        .filter(|r| !hvac_hours.contains(r.clock - chrono::Duration::minutes(15)) && r.applied[heating] > 16.67)
+        .count();
+    assert!(above > 0, "without the setback the agent heats above the cap out of hours somewhere");
 
     let mut resumed = request(Kind::DdqnHvac, 2, &out, true);
     resumed.config.training.heating_setback_c = None;
@@ -531,6 +659,18 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
         }
     }
     assert_eq!(office_steps, 40, "10 January 2017 was a Tuesday: 8:00-18:00");
+    let control =
+        greedy_day_without(&out.join("checkpoint"), &["daylight_floor_lux"], &scratch.path().join("control")).await;
+    let below = control
+        .controller
+        .records()
+        .windows(2)
+        .filter(|pair| {
+            octopus_building::OfficeHours::default().contains(pair[0].clock)
+                && pair[1].applied[dimming] < floor.level(Some(pair[0].outputs[daylight])) - 1e-9
+        })
+        .count();
+    assert!(below > 0, "without the floor the agent dims below it somewhere");
 
     // A resume that leaves out the floor, the contact or the heating season is refused.
     for (contact, season, floor, says) in [

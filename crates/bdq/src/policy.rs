@@ -287,6 +287,13 @@ impl AgentPolicy {
         self.encoder.set_forecast(forecast);
     }
 
+    /// The encoded state and each branch's choice of the last decision,
+    /// before the rules made anything of them (tests that check a choice
+    /// against the agents' own values).
+    pub fn last_decision(&self) -> Option<(&[f32], &[usize])> {
+        self.previous.as_ref().map(|(state, indices)| (state.as_slice(), indices.as_slice()))
+    }
+
     pub fn encoder(&self) -> &StateEncoder {
         &self.encoder
     }

@@ -38,17 +38,21 @@ pub enum Command {
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
-    /// Training run folders (`train --out`) and comparison folders
-    /// (`compare --out`; named ablation-LABEL or rho-LABEL for those tables).
-    #[arg(required = true)]
-    pub runs: Vec<PathBuf>,
+    /// The data folder (`results/data`: training/, selection/,
+    /// comparisons/, seeds.csv), which `scripts/experiments.sh report`
+    /// exports from the run folders.
+    pub data: PathBuf,
+    /// The README's template: Markdown with `{{block}}` placeholders for
+    /// the generated tables (`seeds-table`, `main-table`, `selection`, …).
+    #[arg(long)]
+    pub template: PathBuf,
     /// Where README.md and the PNG figures go.
     #[arg(long)]
     pub out: PathBuf,
-    /// A Markdown file of the experimenter's own notes, put after the
-    /// README's introduction.
+    /// Another document whose `<!-- report: BLOCK -->` … `<!-- /report -->`
+    /// regions get the same blocks (repeatable).
     #[arg(long)]
-    pub notes: Option<PathBuf>,
+    pub update: Vec<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -20,6 +20,7 @@ pub mod results;
 pub mod run;
 pub mod serve;
 pub mod simulation;
+pub mod stats;
 
 use anyhow::{bail, Result};
 
