@@ -76,8 +76,9 @@ services:
   paper-chicago:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/sweeps/paper-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/paper-chicago", "--quiet"]
-  # DDQN-HVAC's equal tuning: BDQ's PMV penalty (1.5) and the end of ε
-  # that BDQ's search tried (0.0127), each city.
+  # DDQN-HVAC's equal tuning: BDQ's PMV penalty (1.5) in each city, and
+  # the end of ε that BDQ's search tried (0.0127) in Chicago (in Merced it
+  # won, and is the main file's; its 0.05 before is a tried one below).
   tuning-ddqn-pmv-penalty-1.5-chicago:
     <<: *octopus
     command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/tuning/ddqn-pmv-penalty-1.5-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/tuning-ddqn-pmv-penalty-1.5-chicago", "--quiet"]
@@ -87,9 +88,9 @@ services:
   tuning-ddqn-epsilon-end-0.0127-chicago:
     <<: *octopus
     command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/tuning/ddqn-epsilon-end-0.0127-chicago.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/tuning-ddqn-epsilon-end-0.0127-chicago", "--quiet"]
-  tuning-ddqn-epsilon-end-0.0127-merced:
+  before-epsilon-end-merced-ddqn-hvac:
     <<: *octopus
-    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/tuning/ddqn-epsilon-end-0.0127-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/tuning-ddqn-epsilon-end-0.0127-merced", "--quiet"]
+    command: ["train", "--agent", "ddqn-hvac", "--config", "energyplus_models/octopus_office/experiments/tried/ddqn-before-epsilon-end-merced.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/before-epsilon-end-merced-ddqn-hvac", "--quiet"]
   settings-penalty-annealed-gaussian:
     <<: *octopus
     command: ["train", "--agent", "bdq", "--config", "energyplus_models/octopus_office/experiments/tried/settings-penalty-annealed-gaussian.toml", "--episodes", "${EPISODES:-1000}", "--out", "runs/sweep/settings-penalty-annealed-gaussian", "--quiet"]

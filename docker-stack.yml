@@ -35,7 +35,7 @@ services:
   tuning-ddqn-pmv-penalty-1.5-chicago: *swarm
   tuning-ddqn-pmv-penalty-1.5-merced: *swarm
   tuning-ddqn-epsilon-end-0.0127-chicago: *swarm
-  tuning-ddqn-epsilon-end-0.0127-merced: *swarm
+  before-epsilon-end-merced-ddqn-hvac: *swarm
   settings-penalty-annealed-gaussian: *swarm
   settings-ours-epsilon-each-branch: *swarm
   settings-one-rate-per-step: *swarm

@@ -467,7 +467,7 @@ case "${1:-}" in
     [ -f "$runs/ensembles.csv" ] && cp "$runs/ensembles.csv" "$results/data/ensembles.csv"
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
     for run in "$runs"/{chicago,merced}-{bdq,ddqn-hvac} "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-seed* \
-        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/before-heating-setback-* \
+        "$runs"/{chicago,merced}-{bdq,ddqn-hvac}-ensemble "$runs"/retrained-* "$runs"/before-* \
         "$runs"/tuning-* "$runs"/ablation-* "$runs"/rho-* "$runs"/settings-* "$runs/paper-chicago"; do
       [ -f "$run/episodes.csv" ] && cp "$run/episodes.csv" "$results/data/training/$(basename "$run").csv"
       if [ -f "$run/selection.csv" ]; then
@@ -516,11 +516,12 @@ case "${1:-}" in
     data="$results/data"
     for episodes in "$data"/training/*.csv; do
       name=$(basename "$episodes" .csv)
-      [ -e "$runs/$name" ] && continue
+      # select may have made the folder already (its tables and choice).
+      [ -e "$runs/$name/episodes.csv" ] && continue
       mkdir -p "$runs/$name"
       cp "$episodes" "$runs/$name/episodes.csv"
       case "$name" in *ddqn-hvac*) echo ddqn-hvac ;; *) echo bdq ;; esac > "$runs/$name/kind"
-      if [ -f "$data/selection/$name-ranking.csv" ]; then
+      if [ -f "$data/selection/$name-ranking.csv" ] && [ ! -e "$runs/$name/selection-ranking.csv" ]; then
         cp "$data/selection/$name.csv" "$runs/$name/selection.csv"
         cp "$data/selection/$name-ranking.csv" "$runs/$name/selection-ranking.csv"
         if [ -f "$data/selection/$name-second.csv" ]; then
@@ -537,10 +538,12 @@ case "${1:-}" in
         cp "$summary" "$runs/sweep/$name/$(basename "$summary" .json)/summary.json"
       done
     done
-    # The ensembles' choices have no training run of their own.
-    for ranking in "$data"/selection/*-ensemble-ranking.csv; do
+    # Choices without a training run of their own: the ensembles', and a
+    # tuning candidate's over its snapshots (its run is a main one now).
+    for ranking in "$data"/selection/*-ranking.csv; do
       [ -f "$ranking" ] || continue
       name=$(basename "$ranking" -ranking.csv)
+      [ -f "$data/training/$name.csv" ] && continue
       [ -e "$runs/$name" ] && continue
       mkdir -p "$runs/$name"
       cp "$ranking" "$runs/$name/selection-ranking.csv"

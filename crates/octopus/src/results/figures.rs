@@ -220,7 +220,7 @@ fn seed_points(data: &Data, path: &Path) -> Result<()> {
         .label_font((FONT, 14))
         .background_style(WHITE.mix(0.8))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
+        .position(SeriesLabelPosition::LowerLeft)
         .draw()
         .map_err(plot_error(path))?;
     root.present().map_err(plot_error(path))?;
