@@ -355,8 +355,12 @@ fn column(headers: &csv::StringRecord, wanted: &str, path: &Path) -> Result<usiz
 }
 
 /// The template's placeholders and what each becomes.
-pub const BLOCKS: [(&str, &str); 12] = [
+pub const BLOCKS: [(&str, &str); 16] = [
     ("seeds-table", "the main table over seeds: the last agents' savings with 95 % intervals beside the choice"),
+    ("last-vs-rule-based", "the last agents' mean saving against rule-based with its interval"),
+    ("last-vs-setback", "the same against the setback"),
+    ("last-vs-ddqn-hvac", "the same against DDQN-HVAC's last agents"),
+    ("last-improvement", "the probability of improvement over DDQN-HVAC with its interval"),
     ("comfort-by-seed", "how many seeds of each agent keep every comfort limit, per case"),
     ("target", "whether the last agents meet the target, and by how much they miss it"),
     ("seeds-per-case", "the fewest seeds of an agent in a case"),
@@ -424,6 +428,10 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "comfort-by-seed" => tables::block(|t| seeds::comfort_table(t, cases)),
         "target" => seeds::target(cases),
         "seeds-per-case" => cases.iter().map(|c| c.bdq.len().min(c.ddqn.len())).min().unwrap_or(0).to_string(),
+        "last-vs-rule-based" => seeds::mean_saving_text(cases, seeds::Baseline::RuleBased),
+        "last-vs-setback" => seeds::mean_saving_text(cases, seeds::Baseline::Setback),
+        "last-vs-ddqn-hvac" => seeds::mean_saving_text(cases, seeds::Baseline::DdqnHvac),
+        "last-improvement" => seeds::improvement(&cases.iter().collect::<Vec<_>>()).plain(),
         "main-table" => tables::block(|t| tables::main_table(t, &data.main)),
         "main-savings" => tables::block(|t| tables::savings_table(t, &data.main)),
         "held-out-table" => tables::block(|t| tables::main_table(t, &data.held_out)),

@@ -268,6 +268,12 @@ pub fn main_table(text: &mut String, cases: &[CaseSeeds], main: &[Comparison]) {
     );
 }
 
+/// BDQ's last agents' mean saving against `baseline` over every case, as
+/// "+5.2 % [+1.1, +9.0]".
+pub fn mean_saving_text(cases: &[CaseSeeds], baseline: Baseline) -> String {
+    percent_interval(saving(&cases.iter().collect::<Vec<_>>(), baseline, |_| true))
+}
+
 fn percent_interval(interval: Option<Interval>) -> String {
     interval.map(|i| i.percent()).unwrap_or_else(|| "–".into())
 }

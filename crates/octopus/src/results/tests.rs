@@ -159,6 +159,9 @@ fn the_template_gets_every_block_and_keeps_its_prose() {
         "{text}"
     );
     assert!(text.contains("\n## seeds-per-case\n\n2\n"), "{text}");
+    assert!(text.contains("\n## last-vs-ddqn-hvac\n\n+0.0 % ["), "{text}");
+    assert!(text.contains("\n## last-vs-rule-based\n\n+20.0 % ["), "{text}");
+    assert!(text.contains("\n## last-improvement\n\n0.50 [0.00, 1.00]\n"), "{text}");
     assert!(
         text.contains("| chicago | bdq | 3 (1) | 2 | 1 | chicago-bdq at 80 episodes | 0.7100 | 2.0 % / 1.0 % |"),
         "{text}"
@@ -173,7 +176,7 @@ fn an_unknown_or_unclosed_block_is_named() {
     data_folder(scratch.path());
     let data = read_data(scratch.path()).unwrap();
     let error = format!("{:#}", readme(&data, "text {{main-tabel}} more").unwrap_err());
-    assert!(error.contains("no block {{main-tabel}}; the blocks are seeds-table, comfort-by-seed"), "{error}");
+    assert!(error.contains("no block {{main-tabel}}; the blocks are seeds-table, last-vs-rule-based"), "{error}");
     let error = format!("{:#}", readme(&data, "text {{main-table").unwrap_err());
     assert!(error.contains("an unclosed {{"), "{error}");
 }
