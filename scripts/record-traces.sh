@@ -31,6 +31,9 @@ weather=weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw
 serve=$!
 for _ in $(seq 50); do [ -f "$scratch/invalid/energyplus-env.sh" ] && break; sleep 0.1; done
 sed -i 's/(Ptolemy|EnergyPlus)/(EnergyPlus)/' "$scratch/invalid/bcvtb/lib/xml/variables.dtd"
+# The java stand-in passes a file identical to the one serve validated
+# without validating it again: without that copy, the narrowed DTD is read.
+find "$scratch/invalid" -name validated-variables.cfg -delete
 ( cd "$scratch/invalid" && . ./energyplus-env.sh && "$energyplus" -w "$root/$weather" -d out in.idf ) > /dev/null 2>&1 || true
 wait "$serve" || true   # the session fails, as it should
 grep -q -- '-10' "$traces/test_zone_invalid_variables_cfg.trace"

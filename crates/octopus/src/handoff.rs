@@ -95,7 +95,7 @@ mod tests {
             (&["run"], false),
             (&["run", "--controller", "setback"], false),
             (&["serve", "--workdir", "w"], false),
-            (&["report", "r", "--out", "o"], false),
+            (&["report", "r", "--template", "t", "--out", "o"], false),
         ];
         for (args, expected) in cases {
             let cli = Cli::try_parse_from(std::iter::once("octopus").chain(args.iter().copied()))

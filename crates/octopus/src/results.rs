@@ -106,6 +106,17 @@ impl Comparison {
         let first = &self.controllers[0].summary;
         format!("{}, {}", first.weather, first.period)
     }
+
+    /// "Chicago January" for a main or held-out case (`main-chicago-january`,
+    /// `heldout-chicago-january`), else the weather and period in full.
+    pub fn label(&self) -> String {
+        self.name
+            .strip_prefix("main-")
+            .or_else(|| self.name.strip_prefix("heldout-"))
+            .and_then(|rest| rest.split_once('-'))
+            .map(|(city, period)| format!("{} {}", seeds::capitalised(city), seeds::capitalised(period)))
+            .unwrap_or_else(|| self.case())
+    }
 }
 
 /// One episode of a training run, as `episodes.csv` has it.
@@ -433,9 +444,9 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "last-vs-ddqn-hvac" => seeds::mean_saving_text(cases, seeds::Baseline::DdqnHvac),
         "last-improvement" => seeds::improvement(&cases.iter().collect::<Vec<_>>()).plain(),
         "main-table" => tables::block(|t| tables::main_table(t, &data.main)),
-        "main-savings" => tables::block(|t| tables::savings_table(t, &data.main)),
+        "main-savings" => tables::block(|t| tables::savings_table(t, &data.main, tables::PaperRows::Beside)),
         "held-out-table" => tables::block(|t| tables::main_table(t, &data.held_out)),
-        "held-out-savings" => tables::block(|t| tables::savings_table(t, &data.held_out)),
+        "held-out-savings" => tables::block(|t| tables::savings_table(t, &data.held_out, tables::PaperRows::Without)),
         "ablation" => tables::block(|t| tables::subsystem_table(t, &data.ablation)),
         "rho" => tables::block(|t| tables::subsystem_table(t, &data.rho)),
         "selection" => tables::block(|t| tables::selection_table(t, &data.selection)),

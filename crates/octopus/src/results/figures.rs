@@ -113,7 +113,11 @@ fn band_chart(axes: &Axes, lines: &[Band], path: &Path) -> Result<()> {
             .map(|&(x, _, _, high)| (x, high))
             .chain(line.points.iter().rev().map(|&(x, _, low, _)| (x, low)))
             .collect();
-        chart.draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled()))).map_err(plot_error(path))?;
+        if line.points.iter().any(|&(_, _, low, high)| high > low) {
+            chart
+                .draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled())))
+                .map_err(plot_error(path))?;
+        }
         chart
             .draw_series(LineSeries::new(line.points.iter().map(|&(x, y, ..)| (x, y)), color.stroke_width(2)))
             .map_err(plot_error(path))?
@@ -193,7 +197,7 @@ fn seed_points(data: &Data, path: &Path) -> Result<()> {
                 }))
                 .map_err(plot_error(path))?;
         }
-        let chosen = data.main.iter().find(|c| super::seeds::case_label(c) == case.label);
+        let chosen = data.main.iter().find(|c| c.label() == case.label);
         for (offset, agent, color) in [(0.3, "ddqn-hvac", PALETTE[1]), (0.7, "bdq", PALETTE[0])] {
             if let Some(run) = chosen.and_then(|c| c.get(agent)) {
                 chart
@@ -281,42 +285,17 @@ struct Axes {
     legend: SeriesLabelPosition,
 }
 
-/// One labelled line per series, in the palette's colours.
+/// One labelled line per series, in the palette's colours: a band chart
+/// whose bands have no width.
 fn line_chart(axes: &Axes, lines: &[(String, Vec<(f64, f64)>)], path: &Path) -> Result<()> {
-    let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
-    root.fill(&WHITE).map_err(plot_error(path))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(&axes.title, (FONT, 24))
-        .margin(15)
-        .x_label_area_size(40)
-        .y_label_area_size(70)
-        .build_cartesian_2d(axes.x.1.clone(), axes.y.1.clone())
-        .map_err(plot_error(path))?;
-    chart
-        .configure_mesh()
-        .x_desc(axes.x.0)
-        .y_desc(axes.y.0)
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(plot_error(path))?;
-    for (k, (label, points)) in lines.iter().enumerate() {
-        let color = PALETTE[k % PALETTE.len()];
-        chart
-            .draw_series(LineSeries::new(points.iter().copied(), color.stroke_width(2)))
-            .map_err(plot_error(path))?
-            .label(label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-    }
-    chart
-        .configure_series_labels()
-        .label_font((FONT, 14))
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(axes.legend.clone())
-        .draw()
-        .map_err(plot_error(path))?;
-    root.present().map_err(plot_error(path))?;
-    Ok(())
+    let lines: Vec<Band> = lines
+        .iter()
+        .map(|(label, points)| Band {
+            label: label.clone(),
+            points: points.iter().map(|&(x, y)| (x, y, y, y)).collect(),
+        })
+        .collect();
+    band_chart(axes, &lines, path)
 }
 
 /// BDQ's saving against rule-based per row (ablation, ρ), as bars.

@@ -212,7 +212,7 @@ pub fn main_table(text: &mut String, cases: &[CaseSeeds], main: &[Comparison]) {
     );
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let chosen = |case: &CaseSeeds, baseline: &str| {
-        main.iter().find(|c| case_label(c) == case.label).and_then(|c| c.saved("bdq", baseline))
+        main.iter().find(|c| c.label() == case.label).and_then(|c| c.saved("bdq", baseline))
     };
     let all = |_: &SeedRow| true;
     for case in cases {
@@ -276,16 +276,6 @@ pub fn mean_saving_text(cases: &[CaseSeeds], baseline: Baseline) -> String {
 
 fn percent_interval(interval: Option<Interval>) -> String {
     interval.map(|i| i.percent()).unwrap_or_else(|| "–".into())
-}
-
-/// "Chicago January" from a main comparison's folder name.
-pub(super) fn case_label(comparison: &Comparison) -> String {
-    comparison
-        .name
-        .strip_prefix("main-")
-        .and_then(|rest| rest.split_once('-'))
-        .map(|(city, period)| format!("{} {}", capitalised(city), capitalised(period)))
-        .unwrap_or_default()
 }
 
 /// Comfort by seed: how many seeds of each agent keep every limit, their

@@ -45,7 +45,7 @@ pub fn main_table(text: &mut String, comparisons: &[Comparison]) {
     );
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
     for comparison in comparisons {
-        let case = comparison.case();
+        let case = comparison.label();
         for run in &comparison.controllers {
             let s = &run.summary;
             let _ = writeln!(
@@ -74,8 +74,16 @@ pub fn main_table(text: &mut String, comparisons: &[Comparison]) {
     }
 }
 
+/// Whether a savings table ends with the paper's rows: beside the main
+/// table's, not beside held-out weather the paper never ran.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PaperRows {
+    Beside,
+    Without,
+}
+
 /// BDQ's savings per case and on average, with the target's verdict.
-pub fn savings_table(text: &mut String, comparisons: &[Comparison]) {
+pub fn savings_table(text: &mut String, comparisons: &[Comparison], paper_rows: PaperRows) {
     let with_bdq: Vec<&Comparison> = comparisons.iter().filter(|c| c.get("bdq").is_some()).collect();
     let _ = writeln!(text, "| case | vs rule-based | vs DDQN-HVAC | vs setback | PMV viol. − rule-based | lux viol. | CO2 viol. | target |");
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|");
@@ -101,7 +109,7 @@ pub fn savings_table(text: &mut String, comparisons: &[Comparison]) {
         let _ = writeln!(
             text,
             "| {} | {} | {} | {} | {} | {} | {} | comfort {} |",
-            comparison.case(),
+            comparison.label(),
             signed_percent(savings[0]),
             signed_percent(savings[1]),
             signed_percent(savings[2]),
@@ -122,6 +130,9 @@ pub fn savings_table(text: &mut String, comparisons: &[Comparison]) {
         signed_percent(mean(2)),
         if met { "met" } else { "**missed**" }
     );
+    if paper_rows == PaperRows::Without {
+        return;
+    }
     for (label, vs_rule, vs_ddqn) in paper::SAVINGS {
         let _ = writeln!(
             text,
@@ -132,25 +143,52 @@ pub fn savings_table(text: &mut String, comparisons: &[Comparison]) {
     }
 }
 
-/// BDQ's greedy run beside rule-based's of the same case, one row per
-/// sweep setting.
+/// BDQ's greedy runs beside rule-based's, one row per sweep setting with
+/// its months side by side (comparisons named `SETTING-MONTH`).
 pub fn subsystem_table(text: &mut String, comparisons: &[Comparison]) {
-    let _ = writeln!(text, "| row | case | energy kWh | saved vs rule-based | PMV viol. | lux viol. | CO2 viol. |");
-    let _ = writeln!(text, "|---|---|---|---|---|---|---|");
+    let mut settings: Vec<&str> = Vec::new();
+    let mut months: Vec<&str> = Vec::new();
     for comparison in comparisons {
-        let Some(bdq) = comparison.get("bdq") else { continue };
-        let s = &bdq.summary;
-        let _ = writeln!(
-            text,
-            "| {} | {} | {:.0} | {} | {} | {} | {} |",
-            comparison.name,
-            comparison.case(),
-            s.energy_kwh,
-            signed_percent(comparison.saved("bdq", "rule-based")),
-            percent(s.pmv.violation_rate),
-            percent(s.illuminance.violation_rate),
-            percent(s.co2.violation_rate)
-        );
+        let Some((setting, month)) = comparison.name.rsplit_once('-') else { continue };
+        if !settings.contains(&setting) {
+            settings.push(setting);
+        }
+        if !months.contains(&month) {
+            months.push(month);
+        }
+    }
+    let _ = write!(text, "| row |");
+    for month in &months {
+        let month = super::seeds::capitalised(month);
+        let _ = write!(text, " {month} kWh | saved vs rule-based | PMV / lux / CO2 viol. |");
+    }
+    let _ = writeln!(text, "\n|---|{}", "---|---|---|".repeat(months.len()));
+    for setting in settings {
+        let _ = write!(text, "| {setting} |");
+        for month in &months {
+            let bdq = comparisons
+                .iter()
+                .find(|c| c.name == format!("{setting}-{month}"))
+                .and_then(|c| Some((c, c.get("bdq")?)));
+            match bdq {
+                Some((comparison, bdq)) => {
+                    let s = &bdq.summary;
+                    let _ = write!(
+                        text,
+                        " {:.0} | {} | {:.1} / {:.1} / {:.1} % |",
+                        s.energy_kwh,
+                        signed_percent(comparison.saved("bdq", "rule-based")),
+                        100.0 * s.pmv.violation_rate,
+                        100.0 * s.illuminance.violation_rate,
+                        100.0 * s.co2.violation_rate
+                    );
+                }
+                None => {
+                    let _ = write!(text, " – | – | – |");
+                }
+            }
+        }
+        let _ = writeln!(text);
     }
 }
 

@@ -134,13 +134,14 @@ fn the_template_gets_every_block_and_keeps_its_prose() {
     assert!(text.starts_with("# Results\n\nProse stays.\n"));
     assert!(!text.contains("{{"), "{text}");
     // The chosen agents' table and the paper's rows.
-    assert!(
-        text.contains("| Chicago O'Hare TMY3, January 2017 | +19.0 % | +10.0 % | +10.0 % | +2.0 points |"),
-        "{text}"
-    );
+    assert!(text.contains("| Chicago January | +19.0 % | +10.0 % | +10.0 % | +2.0 points |"), "{text}");
     assert!(text.contains("*paper's rule-based* | -0.28 | 3.1 % | 583 |"), "{text}");
     assert!(text.contains("| *paper, average* | +14.3 % | +8.1 % |"), "{text}");
-    assert!(text.contains("| h-january | Chicago O'Hare TMY3, January 2017 | 1900 | +5.0 % |"), "{text}");
+    // The paper never ran the held-out weather: its rows are beside the main table's only.
+    assert_eq!(text.matches("| *paper, average* |").count(), 1, "{text}");
+    // A sweep setting's months side by side.
+    assert!(text.contains("| row | January kWh | saved vs rule-based | PMV / lux / CO2 viol. |"), "{text}");
+    assert!(text.contains("| h | 1900 | +5.0 % | 5.0 / "), "{text}");
     // Over seeds: BDQ's mean 1600 against rule-based's 2000, the setback's
     // 1800 and DDQN-HVAC's 1600; the choice's savings beside them.
     let row = text.lines().find(|l| l.starts_with("| Chicago January | 2, 2 |")).expect("a seeds row");
@@ -235,7 +236,7 @@ fn the_committed_data_reads() {
         }
     }
     let cases = seeds::cases(&data.seeds, &data.main).unwrap();
-    assert!(cases.iter().all(|c| c.bdq.len() >= 4 && c.ddqn.len() >= 4), "four seeds or more per agent and case");
+    assert!(cases.iter().all(|c| c.bdq.len() >= 8 && c.ddqn.len() >= 8), "eight seeds or more per agent and case");
     for runs in data.training.values() {
         assert!(runs.iter().all(|r| r.episodes.len() >= 80), "80 episodes or more per main run");
     }
