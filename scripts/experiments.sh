@@ -29,7 +29,8 @@
 # of among single snapshots; WITH_COMMITTED (unset) makes select rank the
 # candidates of the committed data/selection tables beside the new ones
 # (their snapshots are gone; a committed candidate that wins is the shipped
-# agent); AGENTS (default "bdq ddqn-hvac")
+# agent; with VARIANT, the rows are tuning-VARIANT-CITY-AGENT's and a choice
+# is only scored, nothing ships); AGENTS (default "bdq ddqn-hvac")
 # the agents and CITIES (default "chicago merced") the cities that
 # train-main trains and select chooses for; VARIANT (unset) trains, chooses and measures both agents with
 # ours-VARIANT-CITY.toml and ddqn-VARIANT-CITY.toml instead; JOBS (default 2) trainings run at
@@ -210,7 +211,8 @@ select_city() {
     # snapshots went with earlier machines, compete beside the new ones from
     # their committed rows (both weathers'), so that seeds added later are
     # chosen among with the seeds before them.
-    committed="$results/data/selection/$(basename "$home")"
+    # A variant's committed rows are its tuning run's (tuning-VARIANT-CITY-AGENT).
+    committed="$results/data/selection/${VARIANT:+tuning-$VARIANT-}$(basename "$home")"
     if [ -n "${WITH_COMMITTED:-}" ]; then
       [ -f "$committed.csv" ] || { echo "select: WITH_COMMITTED but no $committed.csv" >&2; exit 1; }
       tail -n +2 "$committed.csv" >> "$table"
@@ -249,6 +251,10 @@ select_city() {
     snapshot=$(printf '%s/%s/snapshots/episode-%04d' "$runs" "$run" "$episodes")
     if [ -d "$snapshot" ]; then
       cp -r "$snapshot" "$home/selected"
+    elif [ -n "${VARIANT:-}" ]; then
+      # A variant's choice is measured for its score; no agent of it ships.
+      echo "selected $(basename "$home") ($VARIANT): $run at $episodes episodes, a committed candidate (mean energy / rule-based's $score on validation)"
+      continue
     else
       # Only a committed candidate lacks its snapshot, and the committed
       # choice is the shipped agent.
