@@ -151,7 +151,7 @@ pub fn cases(seeds: &[SeedRow], main: &[Comparison]) -> Result<Vec<CaseSeeds>> {
             );
         }
         cases.push(CaseSeeds {
-            label: format!("{} {}", capitalised(city), capitalised(period)),
+            label: comparison.label(),
             rule_based: baseline("rule-based")?,
             setback: baseline("setback")?,
             bdq,
