@@ -21,7 +21,8 @@ use octopus::simulation::{execute, prepare, Simulation};
 use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
-    let (config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    let (mut config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
+    config.energyplus.choose(&args.exchange, octopus::config::TransportChoice::Auto);
     if let Some(path) = &args.config {
         // Here, so that the error names the file, as load_config's do.
         hyperparameters(&config).with_context(|| format!("invalid config {}", path.display()))?;

@@ -111,6 +111,12 @@ pub enum RunError {
     BadExit { status: ExitStatus, errors: Vec<String> },
     #[error("EnergyPlus ended the simulation but did not exit within {0:?}; it was killed")]
     DidNotExit(Duration),
+    #[error("EnergyPlus stopped with code {code}{}", quote(.errors))]
+    EnergyPlusFailed { code: i32, errors: Vec<String> },
+    #[error("EnergyPlus finished without reaching the run period's first step{}", quote(.errors))]
+    NoExchange { errors: Vec<String> },
+    #[error("the thread running EnergyPlus panicked")]
+    EnergyPlusPanicked,
 }
 
 fn quote(errors: &[String]) -> String {
@@ -602,7 +608,7 @@ fn err_file(dir: &Path) -> Option<PathBuf> {
         .map(|(_, path)| path)
 }
 
-fn count_warnings(dir: &Path) -> usize {
+pub(crate) fn count_warnings(dir: &Path) -> usize {
     err_file(dir)
         .and_then(|path| std::fs::read_to_string(path).ok())
         .map(|text| text.lines().filter(|l| l.trim_start().starts_with("** Warning **")).count())

@@ -5,12 +5,16 @@
 //! - [`connection`] owns a socket and yields framed lines.
 //! - [`session`] is the lock-step loop over one connection.
 //! - [`energyplus`] finds EnergyPlus, prepares a run directory and runs it.
+//! - [`api`] runs EnergyPlus in this process through its C API instead.
+//! - [`affinity`] pins threads to CPUs, and measures whether that pays.
 //! - [`trace`] records and reads the lines a session exchanged.
 //! - [`replay`] plays a trace back to a server, without EnergyPlus.
 //!
 //! Sessions share nothing: each has its own listener, port, directory and
 //! controller, so many can run at once on one runtime.
 
+pub mod affinity;
+pub mod api;
 pub mod bcvtb_home;
 pub mod connection;
 pub mod energyplus;

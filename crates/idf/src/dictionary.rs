@@ -1,15 +1,36 @@
 //! The output variable names EnergyPlus knows, from the
 //! `SetupOutputVariables.csv` that ships beside the binary.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 /// Output variable names: literal ones, and patterns in which `{}` stands
 /// for a part EnergyPlus fills in at run time ("{} Air Relative Humidity").
 #[derive(Debug, Clone, Default)]
 pub struct VariableDictionary {
-    literal: HashSet<String>,
-    patterns: Vec<Vec<String>>,
+    literal: HashMap<String, Vec<Reporting>>,
+    patterns: Vec<(Vec<String>, Option<Reporting>)>,
     all: Vec<String>,
+}
+
+/// How EnergyPlus's output processor keeps a variable between reports:
+/// what an ExternalInterface exchange sends for it is the value kept over
+/// the zone time step, which a reader of the live value (the API) has to
+/// rebuild from the system time steps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Reporting {
+    /// Updated every system (HVAC) time step, not once per zone time step.
+    pub system_step: bool,
+    /// Summed over the zone time step (energies), not averaged.
+    pub summed: bool,
+}
+
+/// Why a variable's [`Reporting`] is not known.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum ReportingError {
+    #[error("EnergyPlus has no output variable {0:?}")]
+    Unknown(String),
+    #[error("EnergyPlus sets up {0:?} in more than one way (system and zone time step, or summed and averaged)")]
+    Ambiguous(String),
 }
 
 impl VariableDictionary {
@@ -18,11 +39,22 @@ impl VariableDictionary {
     /// names are built in code some other way are skipped.
     pub fn from_setup_csv(text: &str) -> Result<VariableDictionary, csv::Error> {
         let mut reader = csv::Reader::from_reader(text.as_bytes());
-        let column = reader.headers()?.iter().position(|h| h == "Variable name").unwrap_or(1);
+        let headers = reader.headers()?.clone();
+        let column_of = |name: &str| headers.iter().position(|h| h == name);
+        let column = column_of("Variable name").unwrap_or(1);
+        let (step_column, store_column) = (column_of("Index type key"), column_of("Variable type key"));
         let mut names = Vec::new();
         for record in reader.records() {
             let record = record?;
             let Some(cell) = record.get(column) else { continue };
+            let step = step_column.and_then(|c| record.get(c));
+            let store = store_column.and_then(|c| record.get(c));
+            let reporting = match (step, store) {
+                (Some(step), Some(store)) if step.ends_with("::System") || step.ends_with("::Zone") => {
+                    Some(Reporting { system_step: step.ends_with("::System"), summed: store.ends_with("::Sum") })
+                }
+                _ => None,
+            };
             let name = if let Some(quoted) = cell.strip_prefix('"').and_then(|c| c.strip_suffix('"')) {
                 quoted.to_owned()
             } else if let Some(format) = cell.strip_prefix("format(\"") {
@@ -33,19 +65,28 @@ impl VariableDictionary {
             } else {
                 continue;
             };
-            names.push(name);
+            names.push((name, reporting));
         }
-        Ok(VariableDictionary::from_names(names))
+        Ok(VariableDictionary::with_reporting(names))
     }
 
     pub fn from_names<S: Into<String>>(names: impl IntoIterator<Item = S>) -> VariableDictionary {
+        VariableDictionary::with_reporting(names.into_iter().map(|name| (name, None)))
+    }
+
+    /// Names with how each is reported, where known.
+    pub fn with_reporting<S: Into<String>>(
+        names: impl IntoIterator<Item = (S, Option<Reporting>)>,
+    ) -> VariableDictionary {
         let mut dictionary = VariableDictionary::default();
-        for name in names {
+        for (name, reporting) in names {
             let name: String = name.into();
             if name.contains("{}") {
-                dictionary.patterns.push(name.to_ascii_lowercase().split("{}").map(str::to_owned).collect());
+                let parts = name.to_ascii_lowercase().split("{}").map(str::to_owned).collect();
+                dictionary.patterns.push((parts, reporting));
             } else {
-                dictionary.literal.insert(name.to_ascii_lowercase());
+                let kinds = dictionary.literal.entry(name.to_ascii_lowercase()).or_default();
+                kinds.extend(reporting.filter(|r| !kinds.contains(r)));
             }
             dictionary.all.push(name);
         }
@@ -56,7 +97,34 @@ impl VariableDictionary {
     /// as EnergyPlus matches them).
     pub fn knows(&self, name: &str) -> bool {
         let name = name.to_ascii_lowercase();
-        self.literal.contains(&name) || self.patterns.iter().any(|pattern| matches(pattern, &name))
+        self.literal.contains_key(&name) || self.patterns.iter().any(|(pattern, _)| matches(pattern, &name))
+    }
+
+    /// How EnergyPlus keeps the variable `name`: a literal name's own rows
+    /// decide, else the most specific patterns it fills (the most fixed
+    /// text: "{} Mean Air Temperature" over "{} Air Temperature"); they
+    /// must agree.
+    pub fn reporting(&self, name: &str) -> Result<Reporting, ReportingError> {
+        let lower = name.to_ascii_lowercase();
+        let kinds: HashSet<Reporting> = match self.literal.get(&lower) {
+            Some(kinds) => kinds.iter().copied().collect(),
+            None => {
+                let filled: Vec<(usize, Reporting)> = self
+                    .patterns
+                    .iter()
+                    .filter(|(pattern, _)| matches(pattern, &lower))
+                    .filter_map(|(pattern, reporting)| Some((pattern.iter().map(String::len).sum(), (*reporting)?)))
+                    .collect();
+                let most = filled.iter().map(|(fixed, _)| *fixed).max().unwrap_or(0);
+                filled.into_iter().filter(|(fixed, _)| *fixed == most).map(|(_, kind)| kind).collect()
+            }
+        };
+        let mut kinds = kinds.into_iter();
+        match (kinds.next(), kinds.next()) {
+            (Some(kind), None) => Ok(kind),
+            (None, _) => Err(ReportingError::Unknown(name.to_owned())),
+            (Some(_), Some(_)) => Err(ReportingError::Ambiguous(name.to_owned())),
+        }
     }
 
     /// Up to three known names like `name`, best first.
@@ -103,6 +171,28 @@ mod tests {
         ];
         for (name, known) in cases {
             assert_eq!(dictionary.knows(name), known, "{name}");
+        }
+    }
+
+    #[test]
+    fn knows_how_each_variable_is_kept_between_reports() {
+        let csv = "Filename,Variable name,Units,Variable reference,Index type key,Variable type key,Keyed value\n\
+            A.cc,\"\"\"Fan Electricity Energy\"\"\",J,x,OutputProcessor::TimeStepType::System,OutputProcessor::StoreType::Sum,k\n\
+            B.cc,\"format(\"\"{} Mean Air Temperature\"\", p)\",C,x,OutputProcessor::TimeStepType::Zone,OutputProcessor::StoreType::Average,k\n\
+            C.cc,\"\"\"Odd Energy\"\"\",J,x,OutputProcessor::TimeStepType::System,OutputProcessor::StoreType::Sum,k\n\
+            D.cc,\"\"\"Odd Energy\"\"\",J,x,OutputProcessor::TimeStepType::Zone,OutputProcessor::StoreType::Sum,k\n\
+            E.cc,\"format(\"\"{} Air Temperature\"\", p)\",C,x,OutputProcessor::TimeStepType::System,OutputProcessor::StoreType::Average,k\n";
+        let dictionary = VariableDictionary::from_setup_csv(csv).unwrap();
+        let kind = |system_step, summed| Ok(Reporting { system_step, summed });
+        let cases = [
+            ("Fan Electricity Energy", kind(true, true)),
+            ("Zone Mean Air Temperature", kind(false, false)),
+            ("Zone Air Temperature", kind(true, false)),
+            ("Odd Energy", Err(ReportingError::Ambiguous("Odd Energy".into()))),
+            ("Fan Energy", Err(ReportingError::Unknown("Fan Energy".into()))),
+        ];
+        for (name, expected) in cases {
+            assert_eq!(dictionary.reporting(name), expected, "{name}");
         }
     }
 

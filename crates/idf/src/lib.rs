@@ -15,13 +15,14 @@ mod parse;
 
 use std::fmt::Write as _;
 
-pub use dictionary::VariableDictionary;
+pub use dictionary::{Reporting, ReportingError, VariableDictionary};
 pub use edit::{field_index, idd_fields, with_field, FieldRef};
 pub use octopus_bcvtb::config::Input;
 pub use parse::{objects, Object, SyntaxError};
 
 const EXTERNAL_INTERFACE: &str = include_str!("../../../idf/external_interface.idf");
 const EXTERNAL_INTERFACE_SCHEDULE: &str = include_str!("../../../idf/external_interface_schedule.idf");
+const API_SCHEDULE: &str = include_str!("../../../idf/api_schedule.idf");
 const OUTPUT_VARIABLE: &str = include_str!("../../../idf/output_variable.idf");
 const RUN_PERIOD: &str = include_str!("../../../idf/run_period.idf");
 const SHADOW_CALCULATION: &str = include_str!("../../../idf/shadow_calculation.idf");
@@ -68,9 +69,25 @@ pub struct RunPeriod {
     pub year: i32,
 }
 
+/// How the controller's values reach EnergyPlus, which decides what the
+/// actuated schedules become.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Interface {
+    /// `ExternalInterface:Schedule`s, set over the BCVTB socket; the copy
+    /// has an `ExternalInterface` (PtolemyServer) object.
+    #[default]
+    Bcvtb,
+    /// `Schedule:Constant`s at the initial value, which EnergyPlus's API
+    /// actuates ("Schedule Value"); the copy has no `ExternalInterface`, so
+    /// EnergyPlus opens no socket.
+    Api,
+}
+
 /// What else a run changes in the copy.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Changes {
+    /// How the actuated schedules are set.
+    pub interface: Interface,
     pub run_period: Option<RunPeriod>,
     /// `Building`'s North Axis: the azimuth, clockwise from true north, of
     /// the model's +y axis.
@@ -128,6 +145,11 @@ pub enum IdfError {
     UnknownVariable { role: String, variable: String, suggestions: Vec<String> },
     #[error("the IDF already uses ExternalInterface {found:?}; Octopus needs PtolemyServer")]
     OtherInterface { found: String },
+    #[error(
+        "{role}: the ExternalInterface:Variable {name:?} can be set over the BCVTB socket only; \
+         run with --transport bcvtb, or map the role to a schedule"
+    )]
+    VariableNeedsBcvtb { role: String, name: String },
     #[error("the IDF has no Building object to orient")]
     NoBuilding,
     #[error("no {class} named {name:?} in the IDF{}", did_you_mean(.suggestions))]
@@ -159,15 +181,24 @@ pub fn controllable_copy(
     let mut removed: Vec<(&Object, String)> = Vec::new();
     let mut added = String::from("\n!- ===== Added by Octopus for co-simulation =====\n");
 
-    match objects.iter().find(|o| o.is("ExternalInterface")) {
-        Some(interface) if interface.name().is_some_and(|n| n.eq_ignore_ascii_case("PtolemyServer")) => {}
-        Some(interface) => return Err(IdfError::OtherInterface { found: interface.name().unwrap_or("").to_owned() }),
-        None => added.push_str(&format!("\n{EXTERNAL_INTERFACE}")),
+    match (objects.iter().find(|o| o.is("ExternalInterface")), changes.interface) {
+        (Some(interface), _) if !interface.name().is_some_and(|n| n.eq_ignore_ascii_case("PtolemyServer")) => {
+            return Err(IdfError::OtherInterface { found: interface.name().unwrap_or("").to_owned() })
+        }
+        (Some(_), Interface::Bcvtb) => {}
+        (Some(interface), Interface::Api) => {
+            removed.push((interface, "! ExternalInterface is taken out: Octopus drives this copy through the API".into()))
+        }
+        (None, Interface::Bcvtb) => added.push_str(&format!("\n{EXTERNAL_INTERFACE}")),
+        (None, Interface::Api) => {}
     }
 
     for actuator in actuators {
         let wanted = match &actuator.input {
             Input::Schedule(name) => name,
+            Input::Variable(name) if changes.interface == Interface::Api => {
+                return Err(IdfError::VariableNeedsBcvtb { role: actuator.role.clone(), name: name.clone() })
+            }
             Input::Variable(name) => {
                 let variables =
                     || objects.iter().filter(|o| o.is("ExternalInterface:Variable")).filter_map(Object::name);
@@ -196,8 +227,12 @@ pub fn controllable_copy(
         let limits = schedule.field(1).unwrap_or("").to_owned();
         removed.push((schedule, format!("! {} {wanted} is set by Octopus (see the end of this file)", schedule.class)));
         added.push('\n');
+        let fragment = match changes.interface {
+            Interface::Bcvtb => EXTERNAL_INTERFACE_SCHEDULE,
+            Interface::Api => API_SCHEDULE,
+        };
         added.push_str(&fill(
-            EXTERNAL_INTERFACE_SCHEDULE,
+            fragment,
             &[
                 ("role", &actuator.role),
                 ("name", schedule.name().unwrap_or(wanted)),
@@ -365,6 +400,7 @@ mod tests {
             north_axis_deg: Some(180.0),
             shading_every_timestep: false,
             quiet_output: false,
+            interface: Interface::Bcvtb,
         };
         let copy = controllable_copy(
             MODEL,
@@ -390,6 +426,24 @@ mod tests {
         let building = objects.iter().find(|o| o.is("Building")).unwrap();
         assert_eq!(building.fields, ["B", "180", "Suburbs"]);
         assert!(copy.starts_with("Version, 25.2;"), "untouched text stays as it was");
+    }
+
+    #[test]
+    fn the_api_copy_has_constant_schedules_and_no_external_interface() {
+        let model = format!("{MODEL}ExternalInterface, PtolemyServer;\nExternalInterface:Variable, SlatIn, 45;\n");
+        let api = Changes { interface: Interface::Api, ..Changes::default() };
+        let actuators = [actuator("heating_setpoint", "HtgSP"), actuator("cooling_setpoint", "ClgSP")];
+        let copy = controllable_copy(&model, &actuators, &[], &api, None).unwrap();
+        let objects = objects(&copy).unwrap();
+        let count = |class: &str| objects.iter().filter(|o| o.is(class)).count();
+        assert_eq!(count("ExternalInterface"), 0, "EnergyPlus would open a socket");
+        assert_eq!(count("ExternalInterface:Schedule"), 0);
+        let constant: Vec<_> = objects.iter().filter(|o| o.is("Schedule:Constant")).map(|o| &o.fields).collect();
+        assert_eq!(constant, [&["HtgSP", "Temperature", "20"], &["ClgSP", "Temperature", "20"]]);
+
+        let slat = Actuator { role: "slat_angle".into(), input: Input::Variable("SlatIn".into()), initial: 45.0 };
+        let error = controllable_copy(&model, &[slat], &[], &api, None).unwrap_err();
+        assert!(matches!(error, IdfError::VariableNeedsBcvtb { .. }), "{error}");
     }
 
     #[test]

@@ -14,8 +14,10 @@ use octopus_building::{Sensor, StepRecord, Summary};
 use octopus_calibrate::{FieldRef, Fit, Outcome, Parameter, Score, Target, HOURLY_LIMITS, MONTHLY_LIMITS};
 use serde::Deserialize;
 
-use crate::cli::CalibrateArgs;
-use crate::config::{load_model, weather_relative_to, ConfigFile, ControllerEntry, Model};
+use crate::cli::{CalibrateArgs, ExchangeArgs};
+use crate::config::{
+    load_model, weather_relative_to, ConfigFile, ControllerEntry, EnergyPlusEntry, Model, PinChoice, TransportChoice,
+};
 use crate::simulation::{simulate, Simulation};
 
 /// The calibration file.
@@ -103,6 +105,8 @@ pub struct CalibrateRequest {
     pub out: PathBuf,
     pub jobs: usize,
     pub progress: bool,
+    /// How each point's EnergyPlus runs, and whether each job keeps to a CPU of its own.
+    pub exchange: ExchangeArgs,
 }
 
 /// One criterion, checked on one case's run.
@@ -147,6 +151,7 @@ pub async fn command(args: CalibrateArgs) -> Result<()> {
         out: args.out.clone(),
         jobs,
         progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        exchange: args.exchange.clone(),
     })
     .await?;
     print!("{}", calibrated.markdown.lines().take(7).collect::<Vec<_>>().join("\n") + "\n");
@@ -162,7 +167,15 @@ pub async fn command(args: CalibrateArgs) -> Result<()> {
 }
 
 pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
-    let CalibrateRequest { file, out, jobs, progress } = request;
+    let CalibrateRequest { file, out, jobs, progress, exchange } = request;
+    let mut energyplus_entry = EnergyPlusEntry::default();
+    energyplus_entry.choose(&exchange, TransportChoice::Auto);
+    // Each job keeps to a CPU of its own (below), not to the one exchange CPU.
+    let job_cpus = match energyplus_entry.pin.unwrap_or_default() {
+        PinChoice::Off => None,
+        _ => Some(octopus_cosim::affinity::allowed_cpus()),
+    };
+    energyplus_entry.pin = Some(PinChoice::Off);
     let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
     let spec: CalibrationFile =
         toml::from_str(&text).with_context(|| format!("invalid calibration file {}", file.display()))?;
@@ -218,14 +231,34 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         measured,
         controller,
         out: out.clone(),
+        energyplus: energyplus_entry,
     });
     let limit = Arc::new(tokio::sync::Semaphore::new(jobs.max(1)));
+    let free_cpus = Arc::new(std::sync::Mutex::new(job_cpus.unwrap_or_default()));
     let mut tasks = tokio::task::JoinSet::new();
     for (index, point) in points.iter().cloned().enumerate() {
-        let (shared, limit) = (shared.clone(), limit.clone());
+        let (shared, limit, free_cpus) = (shared.clone(), limit.clone(), free_cpus.clone());
         tasks.spawn(async move {
-            let _permit = limit.acquire_owned().await.expect("the semaphore stays open");
-            let result = run_point(&shared, index, &point).await.map_err(|e| format!("{e:#}"));
+            let permit = limit.acquire_owned().await.expect("the semaphore stays open");
+            // A thread and a runtime of its own per point: an in-process
+            // EnergyPlus blocks the thread it runs from.
+            let job_point = point.clone();
+            let result = tokio::task::spawn_blocking(move || {
+                let (_permit, point) = (permit, job_point);
+                let cpu = free_cpus.lock().unwrap_or_else(|p| p.into_inner()).pop();
+                let _pinned = cpu.and_then(crate::simulation::PinnedThread::to);
+                let result = tokio::runtime::Builder::new_current_thread()
+                    .enable_all()
+                    .build()
+                    .context("cannot start a runtime for a grid point")
+                    .and_then(|runtime| runtime.block_on(run_point(&shared, index, &point)));
+                if let Some(cpu) = cpu {
+                    free_cpus.lock().unwrap_or_else(|p| p.into_inner()).push(cpu);
+                }
+                result.map_err(|e| format!("{e:#}"))
+            })
+            .await
+            .unwrap_or_else(|panic| Err(format!("the point's thread panicked: {panic}")));
             Outcome { point, result }
         });
     }
@@ -266,6 +299,7 @@ struct Shared {
     measured: Option<Measured>,
     controller: ControllerEntry,
     out: PathBuf,
+    energyplus: EnergyPlusEntry,
 }
 
 fn values(parameters: &[Parameter], point: &[usize]) -> Vec<(String, String)> {
@@ -284,7 +318,7 @@ async fn run_point(shared: &Shared, index: usize, point: &[usize]) -> Result<Sco
     for case in &shared.cases {
         let outcome = simulate(
             Simulation {
-                config: ConfigFile::default(),
+                config: ConfigFile { energyplus: shared.energyplus.clone(), ..ConfigFile::default() },
                 model: model.clone(),
                 weather: case.weather.clone(),
                 weather_variation: None,

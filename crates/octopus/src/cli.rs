@@ -68,6 +68,8 @@ pub struct CalibrateArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub exchange: ExchangeArgs,
 }
 
 #[derive(Debug, Args)]
@@ -92,6 +94,22 @@ pub struct TrainArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub exchange: ExchangeArgs,
+}
+
+/// How EnergyPlus runs and where.
+#[derive(Debug, Args, Default, Clone)]
+pub struct ExchangeArgs {
+    /// api: EnergyPlus in this process, through libenergyplusapi; bcvtb: a
+    /// spawned energyplus over the BCVTB socket; auto: the API where the
+    /// EnergyPlus found has it. Default bcvtb for run, auto elsewhere.
+    #[arg(long, value_enum)]
+    pub transport: Option<crate::config::TransportChoice>,
+    /// Keep the exchange on one CPU and a learner off it: auto (where a
+    /// quick probe finds crossing CPUs slow), on, off.
+    #[arg(long, value_enum)]
+    pub pin: Option<crate::config::PinChoice>,
 }
 
 /// The building, weather and period an evaluation runs on.
@@ -116,6 +134,8 @@ pub struct Scenario {
     /// The output folder; default under runs/.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub exchange: ExchangeArgs,
 }
 
 #[derive(Debug, Args)]
@@ -234,6 +254,8 @@ pub struct Common {
     /// reports...); without it EnergyPlus writes only eplusout.err.
     #[arg(long)]
     pub energyplus_output: bool,
+    #[command(flatten)]
+    pub exchange: ExchangeArgs,
 }
 
 #[derive(Debug, Args)]

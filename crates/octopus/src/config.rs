@@ -348,6 +348,41 @@ pub struct EnergyPlusEntry {
     /// Keep EnergyPlus's own output files (eso, eio, rdd, tabular...);
     /// default off: only eplusout.err, since the values come over the socket.
     pub keep_output: Option<bool>,
+    /// How EnergyPlus runs: `bcvtb` (a spawned `energyplus` over the
+    /// socket), `api` (in this process, through `libenergyplusapi`), or
+    /// `auto` (the API where the EnergyPlus found has it). Default: `bcvtb`
+    /// for `run` and `serve`, `auto` for the rest.
+    pub transport: Option<TransportChoice>,
+    /// Keep the exchange (the session and its EnergyPlus) on one CPU, and a
+    /// learner off it: `auto` (default: where a probe finds it pays), `on`, `off`.
+    pub pin: Option<PinChoice>,
+}
+
+/// `[energyplus] transport`, `--transport`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum TransportChoice {
+    Auto,
+    Api,
+    Bcvtb,
+}
+
+/// `[energyplus] pin`, `--pin`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum PinChoice {
+    #[default]
+    Auto,
+    On,
+    Off,
+}
+
+impl EnergyPlusEntry {
+    /// The command line's choices over the file's, and `default` where neither chose.
+    pub fn choose(&mut self, exchange: &crate::cli::ExchangeArgs, default: TransportChoice) {
+        self.transport = exchange.transport.or(self.transport).or(Some(default));
+        self.pin = exchange.pin.or(self.pin);
+    }
 }
 
 pub fn load_config(path: &Path) -> Result<ConfigFile> {

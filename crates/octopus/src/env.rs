@@ -622,7 +622,7 @@ async fn episode(
     let mut controller = BuildingController::new(prepared.setup()?, handoff);
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
-    let timing = Timing::of(prepare_s, &report);
+    let timing = Timing::of(prepare_s, &report, &prepared);
     let period = prepared.period.label();
     let info = RunInfo {
         model: model_name,

@@ -73,6 +73,9 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
             "until_connected_s": t.until_connected_s,
             "session_s": t.session_s,
             "after_session_s": t.after_session_s,
+            "transport": t.transport,
+            "pinned_cpu": t.pinned_cpu,
+            "pin": t.pin_reason,
         })),
     })
 }

@@ -40,6 +40,10 @@ fn serve_command(dir: &Path, weather: &Path) -> String {
 }
 
 pub async fn command(args: ServeArgs) -> Result<()> {
+    ensure!(
+        args.common.exchange.transport.is_none_or(|t| t == crate::config::TransportChoice::Bcvtb),
+        "serve speaks BCVTB to an EnergyPlus you start (which may be one without the API): --transport does not apply"
+    );
     let resolved = resolve(&args.common)?;
     let Resolved { config, model, .. } = &resolved;
     // The version decides the schedule-name suffix; without a findable
@@ -58,6 +62,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
         period_choice.as_deref(),
         energyplus.as_ref(),
         config.energyplus.keep_output.unwrap_or(false),
+        octopus_idf::Interface::Bcvtb,
     )?;
     let (policy, label) = policy(&resolved.controller, model, None)?;
     let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);

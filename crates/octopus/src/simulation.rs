@@ -18,7 +18,7 @@ use octopus_cosim::{EnergyPlus, ModelInput, RunPlan, Wiring};
 
 use crate::config::{
     self, fixed_actuation, parse_period, seconds, session_options, ConfigFile, ControllerEntry, Model, Period,
-    CALENDAR_YEAR,
+    PinChoice, TransportChoice, CALENDAR_YEAR,
 };
 
 /// Default patience for EnergyPlus to connect: sizing and the first warm-up
@@ -60,18 +60,14 @@ pub(crate) fn controllable_model(
     period: Option<&str>,
     energyplus: Option<&EnergyPlus>,
     keep_output: bool,
+    interface: octopus_idf::Interface,
 ) -> Result<(String, Period)> {
     let text =
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
     let period = run_period(model, &text, period)?;
     let dictionary = match energyplus {
         Some(energyplus) if model.check_variable_names => {
-            let csv = energyplus
-                .binary
-                .canonicalize()
-                .ok()
-                .and_then(|b| b.parent().map(|d| d.join("SetupOutputVariables.csv")));
-            match csv.filter(|path| path.is_file()) {
+            match setup_csv(energyplus) {
                 Some(path) => Some(variable_dictionary(&path)?),
                 None => {
                     tracing::warn!(
@@ -105,10 +101,85 @@ pub(crate) fn controllable_model(
         north_axis_deg: model.north_axis_deg,
         shading_every_timestep: slat_needs_timestep_shading(model, &text)?,
         quiet_output: !keep_output,
+        interface,
     };
     let copy = octopus_idf::controllable_copy(&text, &actuators, &observed, &changes, dictionary.as_deref())
         .with_context(|| format!("cannot make {} controllable", model.idf.display()))?;
     Ok((copy, period))
+}
+
+/// The `SetupOutputVariables.csv` beside EnergyPlus: every output variable
+/// it can report, and how it keeps each.
+fn setup_csv(energyplus: &EnergyPlus) -> Option<PathBuf> {
+    let csv = energyplus.binary.canonicalize().ok()?.parent()?.join("SetupOutputVariables.csv");
+    csv.is_file().then_some(csv)
+}
+
+/// How a simulation's EnergyPlus runs.
+#[derive(Clone)]
+pub enum Transport {
+    /// A spawned `energyplus`, over the BCVTB socket.
+    Bcvtb,
+    /// In this process, through `libenergyplusapi`; with how EnergyPlus
+    /// keeps each sensor's variable (see `octopus_cosim::api`).
+    Api { library: Arc<octopus_cosim::api::Library>, reporting: Vec<octopus_idf::Reporting> },
+}
+
+impl Transport {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Transport::Bcvtb => "bcvtb",
+            Transport::Api { .. } => "api",
+        }
+    }
+
+    fn interface(&self) -> octopus_idf::Interface {
+        match self {
+            Transport::Bcvtb => octopus_idf::Interface::Bcvtb,
+            Transport::Api { .. } => octopus_idf::Interface::Api,
+        }
+    }
+}
+
+/// The transport `choice` makes of `energyplus` for `model`: `auto` takes
+/// the API where it can be had, and says why not where it cannot.
+pub(crate) fn transport(
+    choice: TransportChoice,
+    energyplus: &EnergyPlus,
+    model: &Model,
+    recording: bool,
+) -> Result<Transport> {
+    if choice == TransportChoice::Bcvtb {
+        return Ok(Transport::Bcvtb);
+    }
+    let api = || -> Result<Transport> {
+        ensure!(!recording, "a trace records BCVTB lines: recording needs --transport bcvtb");
+        let path = octopus_cosim::api::library_beside(&energyplus.binary).with_context(|| {
+            format!(
+                "this EnergyPlus ({}) has no {} beside it",
+                energyplus.binary.display(),
+                octopus_cosim::api::LIBRARY_NAME
+            )
+        })?;
+        let library = octopus_cosim::api::Library::load(&path)?;
+        let csv = setup_csv(energyplus).context("no SetupOutputVariables.csv beside EnergyPlus")?;
+        let dictionary = variable_dictionary(&csv)?;
+        let reporting = model
+            .roles
+            .sensors
+            .iter()
+            .map(|sensor| dictionary.reporting(&sensor.variable).with_context(|| sensor.role.name()))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(Transport::Api { library, reporting })
+    };
+    match (choice, api()) {
+        (_, Ok(api)) => Ok(api),
+        (TransportChoice::Api, Err(error)) => Err(error.context("--transport api cannot run (try --transport bcvtb)")),
+        (_, Err(error)) => {
+            tracing::info!("EnergyPlus runs over BCVTB: {error:#}");
+            Ok(Transport::Bcvtb)
+        }
+    }
 }
 
 /// Files read once a process, by path: a training run prepares a thousand
@@ -347,17 +418,69 @@ pub struct Timing {
     pub session_s: f64,
     /// From the end of the simulation to EnergyPlus's exit.
     pub after_session_s: f64,
+    /// `bcvtb` or `api`.
+    pub transport: &'static str,
+    /// The CPU the exchange was kept on, if it was pinned.
+    pub pinned_cpu: Option<usize>,
+    /// Why it was pinned or not.
+    pub pin_reason: &'static str,
 }
 
 impl Timing {
     /// A run's timing: `prepare_s` of ours before EnergyPlus, then the runner's report.
-    pub fn of(prepare_s: f64, report: &octopus_cosim::RunReport) -> Timing {
+    pub fn of(prepare_s: f64, report: &octopus_cosim::RunReport, prepared: &Prepared) -> Timing {
+        let pinning = pinning(prepared.config.energyplus.pin.unwrap_or_default());
         Timing {
             prepare_s,
             until_connected_s: report.until_connected.as_secs_f64(),
             session_s: report.summary.wall.as_secs_f64(),
             after_session_s: report.after_session.as_secs_f64(),
+            transport: prepared.transport.name(),
+            pinned_cpu: pinning.cpu,
+            pin_reason: pinning.reason,
         }
+    }
+}
+
+/// Where the exchange runs: on one CPU (`cpu`), with a learner kept on the
+/// `others`, or wherever the kernel puts it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pinning {
+    pub cpu: Option<usize>,
+    pub others: Vec<usize>,
+    pub reason: &'static str,
+}
+
+/// The pinning `choice` makes on this machine, decided once a process: on
+/// `auto`, a round trip between two threads on one CPU and across two
+/// decides (see `octopus_cosim::affinity::probe`).
+pub fn pinning(choice: PinChoice) -> Pinning {
+    use octopus_cosim::affinity;
+    static AUTO: OnceLock<Pinning> = OnceLock::new();
+    let cpus = affinity::allowed_cpus();
+    let (Some(&first), Some(&cpu)) = (cpus.first(), cpus.last()) else {
+        return Pinning { cpu: None, others: cpus, reason: "no CPU set to read" };
+    };
+    let others: Vec<usize> = cpus.iter().copied().filter(|&c| c != cpu).collect();
+    let pinned = |reason| Pinning { cpu: Some(cpu), others: others.clone(), reason };
+    match choice {
+        PinChoice::Off => Pinning { cpu: None, others: cpus.clone(), reason: "off" },
+        PinChoice::On => pinned("on"),
+        PinChoice::Auto => AUTO
+            .get_or_init(|| {
+                if cpus.len() < 2 {
+                    return Pinning { cpu: None, others: cpus.clone(), reason: "one CPU" };
+                }
+                // On a thread of its own: the probe pins the thread it runs on.
+                let probe = std::thread::spawn(move || affinity::probe(cpu, first)).join().ok().flatten();
+                tracing::info!(?probe, "the exchange's round trip, on one CPU and across two");
+                match probe {
+                    Some(probe) if probe.pinning_helps() => pinned("auto: crossing CPUs is slow here"),
+                    Some(_) => Pinning { cpu: None, others: cpus.clone(), reason: "auto: crossing CPUs costs little here" },
+                    None => Pinning { cpu: None, others: cpus.clone(), reason: "auto: threads cannot be pinned here" },
+                }
+            })
+            .clone(),
     }
 }
 
@@ -365,6 +488,7 @@ impl Timing {
 /// in memory, the run period fixed.
 pub struct Prepared {
     pub energyplus: EnergyPlus,
+    pub transport: Transport,
     python: PathBuf,
     copy: String,
     pub period: Period,
@@ -434,14 +558,18 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     let energyplus = EnergyPlus::locate(explicit).await?;
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, found_by = energyplus.found_by, "found EnergyPlus");
     let python = locate_validator_python()?;
+    let choice = config.energyplus.transport.unwrap_or(TransportChoice::Bcvtb);
+    let transport = transport(choice, &energyplus, &model, record.is_some())?;
     let (copy, period) = controllable_model(
         &model,
         period.as_deref(),
         Some(&energyplus),
         config.energyplus.keep_output.unwrap_or(false),
+        transport.interface(),
     )?;
     Ok(Prepared {
         energyplus,
+        transport,
         python,
         copy,
         period,
@@ -464,6 +592,24 @@ pub async fn execute<P: Policy>(
     controller: &mut BuildingController<P>,
 ) -> Result<octopus_cosim::RunReport> {
     let config = &prepared.config;
+    let pinning = pinning(config.energyplus.pin.unwrap_or_default());
+    if let Transport::Api { library, reporting } = &prepared.transport {
+        let plan = octopus_cosim::api::ApiPlan {
+            idf: prepared.copy.clone(),
+            weather: prepared.weather.clone(),
+            dir: prepared.dir.clone(),
+            spec: prepared.model.session_spec(),
+            reporting: reporting.clone(),
+            cpu: pinning.cpu,
+            fault: injected_fault()?,
+        };
+        // EnergyPlus blocks its thread for the run: this one waits for it.
+        return octopus_cosim::api::run_in_process(library, &plan, controller)
+            .with_context(|| format!("run of {} in {} (in process)", prepared.model.name, plan.dir.display()));
+    }
+    // The session runs on this thread (a current-thread runtime), and the
+    // EnergyPlus spawned from it inherits its CPU.
+    let _pinned = pinning.cpu.and_then(PinnedThread::to);
     let connect = prepared.connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
     let plan = RunPlan {
         idf: ModelInput::Copy(prepared.copy.clone()),
@@ -479,6 +625,38 @@ pub async fn execute<P: Policy>(
         .with_context(|| format!("run of {} in {}", prepared.model.name, plan.dir.display()))
 }
 
+/// This thread on one CPU until dropped, then back where it was allowed.
+pub(crate) struct PinnedThread(Vec<usize>);
+
+impl PinnedThread {
+    pub(crate) fn to(cpu: usize) -> Option<PinnedThread> {
+        let before = octopus_cosim::affinity::allowed_cpus();
+        match octopus_cosim::affinity::pin_current_thread(cpu) {
+            Ok(()) => Some(PinnedThread(before)),
+            Err(error) => {
+                tracing::warn!(cpu, %error, "cannot pin the exchange");
+                None
+            }
+        }
+    }
+}
+
+impl Drop for PinnedThread {
+    fn drop(&mut self) {
+        let _ = octopus_cosim::affinity::pin_current_thread_to(&self.0);
+    }
+}
+
+/// `OCTOPUS_INJECT_FAULT=abort@N`: abort inside EnergyPlus at exchange N of
+/// an in-process run. For the tests of what a crash leaves behind.
+fn injected_fault() -> Result<Option<octopus_cosim::api::Fault>> {
+    let Some(value) = std::env::var_os("OCTOPUS_INJECT_FAULT") else { return Ok(None) };
+    let value = value.to_string_lossy();
+    let at = value.strip_prefix("abort@").and_then(|n| n.parse().ok());
+    let at_exchange = at.with_context(|| format!("OCTOPUS_INJECT_FAULT={value:?}: expected abort@EXCHANGE"))?;
+    Ok(Some(octopus_cosim::api::Fault::Abort { at_exchange }))
+}
+
 /// Makes the model's controllable copy, spawns EnergyPlus on it and runs the
 /// controller to the end of the run period.
 pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Result<Outcome<Box<dyn Policy>>> {
@@ -488,7 +666,7 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
     let mut controller = BuildingController::new(prepared.setup()?, policy);
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
-    let timing = Timing::of(prepare_s, &report);
+    let timing = Timing::of(prepare_s, &report, &prepared);
     tracing::info!(?timing, "run timing");
     Ok(Outcome {
         controller,
