@@ -4,10 +4,14 @@
 # schedules become constant schedules at their initial values. Standalone
 # EnergyPlus writes all its output files, as it does by default; co-simulated
 # runs write only eplusout.err (the default) or everything
-# (--energyplus-output). Prints each run, the medians, where one quiet
-# co-simulated run's time went, and EnergyPlus's own CPU time co-simulated
-# and standalone on the same controllable copy; RUNS=n sets the repetitions,
-# MODEL=office benchmarks the OCTOPUS office instead of the test zone.
+# (--energyplus-output). Each repetition runs, in turn: standalone; BCVTB as
+# `run` chooses (--pin auto); BCVTB pinned (--pin on) and not (--pin off);
+# EnergyPlus in process (--transport api); BCVTB with output files. Prints
+# each run, the medians and their ratios to standalone, the in-process
+# steps per second, where one quiet co-simulated run's time went, and
+# EnergyPlus's own CPU time co-simulated and standalone on the same
+# controllable copy; RUNS=n sets the repetitions, MODEL=office benchmarks
+# the OCTOPUS office instead of the test zone.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -45,20 +49,42 @@ standalone_copy "$root/$model.idf" "$scratch/standalone.idf"
 
 now() { date +%s.%N; }
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
-: > "$scratch/standalone.times"; : > "$scratch/cosim.times"; : > "$scratch/cosim-output.times"
+variants="cosim pinned unpinned api cosim-output"
+: > "$scratch/standalone.times"
+for variant in $variants; do : > "$scratch/$variant.times"; done
+flags() {
+  case "$1" in
+    cosim) ;;
+    pinned) echo --pin on ;;
+    unpinned) echo --pin off ;;
+    api) echo --transport api ;;
+    cosim-output) echo --energyplus-output ;;
+  esac
+}
 for i in $(seq "$runs"); do
   start=$(now)
   (cd "$scratch" && "$energyplus" -w "$weather" -d "standalone-$i" standalone.idf > /dev/null)
   echo "$(now) - $start" | bc -l >> "$scratch/standalone.times"
-  start=$(now)
-  target/release/octopus run --model "$model.toml" --controller "$controller" --period january --out "$scratch/cosim-$i" > /dev/null
-  echo "$(now) - $start" | bc -l >> "$scratch/cosim.times"
-  start=$(now)
-  target/release/octopus run --model "$model.toml" --controller "$controller" --period january --energyplus-output --out "$scratch/cosim-output-$i" > /dev/null
-  echo "$(now) - $start" | bc -l >> "$scratch/cosim-output.times"
+  for variant in $variants; do
+    start=$(now)
+    # shellcheck disable=SC2046
+    target/release/octopus run --model "$model.toml" --controller "$controller" --period january $(flags "$variant") \
+      --out "$scratch/$variant-$i" > /dev/null
+    echo "$(now) - $start" | bc -l >> "$scratch/$variant.times"
+  done
 done
-target/release/octopus run --model "$model.toml" --controller "$controller" --period january --json --out "$scratch/timed" | tail -1 |
-  .venv/bin/python3 -c 'import json, sys; t = json.load(sys.stdin)["timing"]; print("one quiet run: " + ", ".join(f"{k} {v:.3f}" for k, v in t.items()))'
+for variant in cosim api; do
+  # shellcheck disable=SC2046
+  target/release/octopus run --model "$model.toml" --controller "$controller" --period january --json $(flags "$variant") \
+    --out "$scratch/timed-$variant" | tail -1 | .venv/bin/python3 -c 'import json, sys
+j = json.load(sys.stdin); t = j["timing"]
+print(f"one quiet {t[\"transport\"]} run: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in t.items()))
+if t["transport"] == "api":
+    simulated = t["until_connected_s"] + t["session_s"]
+    print(f"in process: {j[\"exchanges\"]} exchanges in {t[\"session_s\"]:.3f} s of session "
+          f"({j[\"exchanges\"] / t[\"session_s\"]:.0f} steps/s), {simulated:.3f} s with warm-up "
+          f"({j[\"exchanges\"] / simulated:.0f} steps/s)")'
+done
 # Where the co-simulated time goes: the time stamps of one recorded session
 # split each exchange into the server's turn (EnergyPlus's line in, reply
 # out) and EnergyPlus's turn (reply out, next line in).
@@ -101,11 +127,20 @@ printf "EnergyPlus's own CPU (median): co-simulated %.3f s user + %.3f s system;
   "$(cpu_median "$scratch/cosim.cpu" 1)" "$(cpu_median "$scratch/cosim.cpu" 2)" \
   "$(cpu_median "$scratch/copy.cpu" 1)" "$(cpu_median "$scratch/copy.cpu" 2)"
 standalone=$(median < "$scratch/standalone.times")
-cosim=$(median < "$scratch/cosim.times")
-cosim_output=$(median < "$scratch/cosim-output.times")
 echo "standalone runs (s): $(tr '\n' ' ' < "$scratch/standalone.times")"
-echo "co-simulated runs (s): $(tr '\n' ' ' < "$scratch/cosim.times")"
-echo "co-simulated runs with EnergyPlus's output files (s): $(tr '\n' ' ' < "$scratch/cosim-output.times")"
-printf 'median standalone %.3f s, co-simulated %.3f s (ratio %.2f, goal < 1.3), with output files %.3f s (ratio %.2f)\n' \
-  "$standalone" "$cosim" "$(echo "$cosim / $standalone" | bc -l)" "$cosim_output" "$(echo "$cosim_output / $standalone" | bc -l)"
+printf 'median standalone %.3f s\n' "$standalone"
+label() {
+  case "$1" in
+    cosim) echo "BCVTB, --pin auto" ;;
+    pinned) echo "BCVTB, --pin on" ;;
+    unpinned) echo "BCVTB, --pin off" ;;
+    api) echo "in process (--transport api)" ;;
+    cosim-output) echo "BCVTB with EnergyPlus's output files" ;;
+  esac
+}
+for variant in $variants; do
+  median=$(median < "$scratch/$variant.times")
+  printf '%-40s median %.3f s, ratio to standalone %.2f; runs: %s\n' "$(label "$variant")" "$median" \
+    "$(echo "$median / $standalone" | bc -l)" "$(tr '\n' ' ' < "$scratch/$variant.times")"
+done
 

@@ -5,3 +5,4 @@
 mod compose;
 mod ensemble;
 mod shipped;
+mod transports;

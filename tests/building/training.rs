@@ -2,10 +2,11 @@
 //! greedy evaluation from the checkpoint, and a killed run resumed with its
 //! counters intact. These fail, never skip, when EnergyPlus is missing.
 
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use octopus::config::TrainingEntry;
+use octopus::config::{TrainingEntry, TransportChoice};
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
 use octopus::{simulate, Simulation};
 use octopus_agents::train::{self, TrainRequest};
@@ -489,27 +490,73 @@ async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on()
     assert!(!out.join("episodes").join("0000").exists(), "episode output is not kept by default");
 }
 
+/// Over both transports: a spawned EnergyPlus that exits, and one in this
+/// process whose `energyplus()` returns its failure.
 #[tokio::test]
 async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line() {
     let scratch = tempfile::tempdir().unwrap();
-    let out = scratch.path().join("fatal");
     // A weather file EnergyPlus refuses: the first record's month is 13.
     let text =
         std::fs::read_to_string(repo_root().join("weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw")).unwrap();
     let broken = scratch.path().join("broken.epw");
     std::fs::write(&broken, text.replacen("\n1986,1,1,1,", "\n1986,13,1,1,", 1)).unwrap();
-    let mut request = request(Kind::DdqnHvac, 2, &out, false);
-    request.config.training.weathers = vec!["chicago".into(), broken.to_string_lossy().into_owned()];
-    request.config.training.weather_variation.sigma = 0.0;
-    let error = format!("{:#}", train::train(request).await.expect_err("episode 1 cannot run"));
-    assert!(error.contains("episode 1 failed twice"), "{error}");
-    assert!(
-        error.contains("**  Fatal  ** Program terminates") && error.contains("Invalid Date, Year=1986, Month=13"),
-        "{error}"
-    );
-    assert_eq!(csv_episodes(&out), ["0"], "the finished episode's row stays");
-    let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert_eq!(state.episodes, 1, "the last checkpoint stays");
+    for transport in [TransportChoice::Bcvtb, TransportChoice::Api] {
+        let out = scratch.path().join(format!("fatal-{transport:?}"));
+        let mut request = request(Kind::DdqnHvac, 2, &out, false);
+        request.config.training.weathers = vec!["chicago".into(), broken.to_string_lossy().into_owned()];
+        request.config.training.weather_variation.sigma = 0.0;
+        request.config.energyplus.transport = Some(transport);
+        let error = format!("{:#}", train::train(request).await.expect_err("episode 1 cannot run"));
+        assert!(error.contains("episode 1 failed twice"), "{transport:?}: {error}");
+        assert!(
+            error.contains("**  Fatal  ** Program terminates") && error.contains("Invalid Date, Year=1986, Month=13"),
+            "{transport:?}: {error}"
+        );
+        assert_eq!(csv_episodes(&out), ["0"], "{transport:?}: the finished episode's row stays");
+        let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
+        assert_eq!(state.episodes, 1, "{transport:?}: the last checkpoint stays");
+    }
+}
+
+/// EnergyPlus in process shares the trainer's fate: a crash inside it (an
+/// abort, injected at the 50th exchange of the second episode) ends the
+/// process. The checkpoint of the episode before stays whole, and
+/// `--resume` goes on from it.
+#[test]
+fn an_abort_inside_the_in_process_energyplus_leaves_a_checkpoint_that_resumes() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("bdq");
+    let mut file = toml::Table::new();
+    let model = repo_root().join("energyplus_models/octopus_office/octopus_office.toml");
+    file.insert("model".into(), model.display().to_string().into());
+    file.insert("agent".into(), tiny().agent.unwrap().into());
+    let training: toml::Table = toml::from_str("periods = [\"1/9-1/9\"]\ncheckpoint_every = 1\n").unwrap();
+    file.insert("training".into(), training.into());
+    let config = scratch.path().join("config.toml");
+    std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
+    let train = |episodes: &str, resume: bool, fault: Option<&str>| {
+        let mut command = std::process::Command::new(octopus_agents());
+        command.args(["train", "--agent", "bdq", "--transport", "api", "--quiet", "--episodes", episodes]);
+        command.arg("--config").arg(&config).arg(if resume { "--resume" } else { "--out" }).arg(&out);
+        if let Some(fault) = fault {
+            command.env("OCTOPUS_INJECT_FAULT", fault);
+        }
+        command.output().expect("octopus-agents runs")
+    };
+    let first = train("1", false, None);
+    assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
+
+    let crashed = train("3", true, Some("abort@50"));
+    assert_eq!(crashed.status.signal(), Some(6), "SIGABRT ends the process: {}", String::from_utf8_lossy(&crashed.stderr));
+    let (_, saved) = checkpoint::load(&out.join("checkpoint")).expect("the checkpoint is whole");
+    assert_eq!(saved.episodes, 1);
+    assert_eq!(csv_episodes(&out), ["0"]);
+
+    let resumed = train("3", true, None);
+    assert!(resumed.status.success(), "the run resumes: {}", String::from_utf8_lossy(&resumed.stderr));
+    assert_eq!(csv_episodes(&out), ["0", "1", "2"], "one row per episode, none lost or doubled");
+    let (_, done) = checkpoint::load(&out.join("checkpoint")).unwrap();
+    assert_eq!((done.episodes, done.env_steps), (3, 3 * 96));
 }
 
 #[tokio::test]

@@ -22,7 +22,7 @@ use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (mut config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
-    config.energyplus.choose(&args.exchange, octopus::config::TransportChoice::Auto);
+    config.choose(&args.exchange, octopus::config::TransportChoice::Auto);
     if let Some(path) = &args.config {
         // Here, so that the error names the file, as load_config's do.
         hyperparameters(&config).with_context(|| format!("invalid config {}", path.display()))?;
@@ -329,7 +329,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             policy.set_training(true, seed ^ done.wrapping_mul(0x9E37_79B9));
             policy.set_forecast(Some(prepared.forecast.clone()));
             let started = Instant::now();
-            let mut controller = BuildingController::new(prepared.setup()?, policy);
+            let mut controller = prepared.config.with_fallback(BuildingController::new(prepared.setup()?, policy));
             let result = execute(&prepared, &mut controller).await;
             let summary = controller.summary();
             policy = controller.into_policy();

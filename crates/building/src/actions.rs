@@ -15,6 +15,11 @@ pub struct Actuation {
 }
 
 impl Actuation {
+    /// Whether every value set is a number.
+    pub fn is_finite(&self) -> bool {
+        Actuator::ALL.iter().filter_map(|&role| self.get(role)).all(f64::is_finite)
+    }
+
     pub fn get(&self, role: Actuator) -> Option<f64> {
         match role {
             Actuator::HeatingSetpoint => self.heating_setpoint,

@@ -5,8 +5,10 @@
 use chrono::{Duration, NaiveDateTime};
 use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
 use crate::observation::Observation;
-use crate::policy::{Context, Policy};
+use crate::policy::{Context, Policy, RuleBased};
 use crate::reward::{kwh, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 use crate::roles::{Actuator, RoleMap, Sensor};
 
@@ -44,17 +46,36 @@ pub struct BuildingController<P> {
     applied: Vec<f64>,
     metrics: Metrics,
     records: Vec<StepRecord>,
+    /// Answers a step the policy fails (None: a failure ends the run).
+    fallback: Option<RuleBased>,
+    fallback_steps: u64,
 }
 
 impl<P: Policy> BuildingController<P> {
+    /// A controller whose failing steps the rule-based policy answers.
     pub fn new(setup: BuildingSetup, policy: P) -> BuildingController<P> {
         let applied = setup.roles.actuators.iter().map(|a| a.initial).collect();
         let metrics = Metrics::new(setup.reward.ranges);
-        BuildingController { setup, policy, applied, metrics, records: Vec::new() }
+        BuildingController {
+            setup,
+            policy,
+            applied,
+            metrics,
+            records: Vec::new(),
+            fallback: Some(RuleBased::default()),
+            fallback_steps: 0,
+        }
+    }
+
+    /// Makes a failure of the policy end the run (`--fallback none`)
+    /// instead of being answered by the rule-based policy.
+    pub fn without_fallback(mut self) -> BuildingController<P> {
+        self.fallback = None;
+        self
     }
 
     pub fn summary(&self) -> Summary {
-        self.metrics.summary()
+        Summary { fallback_steps: self.fallback_steps, ..self.metrics.summary() }
     }
 
     pub fn records(&self) -> &[StepRecord] {
@@ -69,6 +90,10 @@ impl<P: Policy> BuildingController<P> {
     pub fn into_policy(self) -> P {
         self.policy
     }
+}
+
+fn panic_message(panic: &(dyn std::any::Any + Send)) -> &str {
+    panic.downcast_ref::<&str>().copied().or_else(|| panic.downcast_ref::<String>().map(String::as_str)).unwrap_or("no message")
 }
 
 /// What the step that ended in `observation` measured, with the inputs that
@@ -134,7 +159,28 @@ impl<P: Policy> Controller for BuildingController<P> {
         } else {
             (None, None)
         };
-        let actuation = self.policy.act(&Context { time: step.time, clock, observation, reward, measures })?;
+        let context = Context { time: step.time, clock, observation, reward, measures };
+        let actuation = match catch_unwind(AssertUnwindSafe(|| self.policy.act(&context))) {
+            Ok(Ok(actuation)) if actuation.is_finite() => actuation,
+            failed => {
+                let cause = match failed {
+                    Ok(Ok(actuation)) => format!("it returned a non-finite action ({actuation:?})"),
+                    Ok(Err(error)) => format!("{error}"),
+                    Err(panic) => format!("it panicked: {}", panic_message(&*panic)),
+                };
+                let Some(fallback) = &mut self.fallback else {
+                    return Err(ControlError::new(format!("the policy failed at t = {} s: {cause}", step.time)));
+                };
+                if self.fallback_steps == 0 {
+                    tracing::error!(
+                        time = step.time,
+                        "the policy failed: {cause}; the rule-based policy answers this step and every other it fails"
+                    );
+                }
+                self.fallback_steps += 1;
+                fallback.act(&context)?
+            }
+        };
         for ((input, wire), previous) in inputs.iter_mut().zip(&self.setup.roles.actuators).zip(&self.applied) {
             *input = actuation.get(wire.role).unwrap_or(*previous).clamp(wire.min, wire.max);
         }
@@ -221,6 +267,51 @@ mod tests {
         let summary = controller.summary();
         assert_eq!(summary.steps, 1);
         assert_eq!(summary.illuminance.violation_rate, 1.0, "450 lux is below 500");
+    }
+
+    /// A policy that fails in the way it is told to, from its second step on.
+    struct Failing(&'static str, u32);
+
+    impl Policy for Failing {
+        fn act(&mut self, _context: &Context<'_>) -> Result<Actuation, ControlError> {
+            self.1 += 1;
+            if self.1 == 1 {
+                return Ok(Actuation { dimming: Some(0.25), ..Actuation::default() });
+            }
+            match self.0 {
+                "error" => Err(ControlError::new("libtorch: out of memory")),
+                "nan" => Ok(Actuation { dimming: Some(f64::NAN), ..Actuation::default() }),
+                _ => panic!("a bug in the policy"),
+            }
+        }
+    }
+
+    #[test]
+    fn a_failing_policy_is_answered_by_the_rule_based_one_and_counted() {
+        let setup = setup();
+        // 10:00 on a Monday: the rule-based lights are on, at full output.
+        let outputs = [5.0, 200.0, 0.1, 600.0, 0.0, 0.0];
+        let at = |hours: f64| 36000.0 + hours * 900.0;
+        for failure in ["error", "nan", "panic"] {
+            let mut controller = BuildingController::new(setup.clone(), Failing(failure, 0));
+            controller.start(&layout(&setup)).unwrap();
+            let mut inputs = [0.0; 2];
+            controller.decide(&Step { time: at(0.0), index: 0, outputs: &outputs }, &mut inputs).unwrap();
+            assert_eq!(inputs[0], 0.25, "{failure}: the policy's own answer");
+            for step in 1..4 {
+                controller.decide(&Step { time: at(step as f64), index: step, outputs: &outputs }, &mut inputs).unwrap();
+                assert_eq!(inputs[0], 1.0, "{failure}: the rule-based lights at step {step}");
+                assert!(inputs.iter().all(|v| v.is_finite()));
+            }
+            assert_eq!(controller.summary().fallback_steps, 3, "{failure}");
+            assert_eq!(controller.summary().steps, 4, "the run went on");
+
+            let mut fatal = BuildingController::new(setup.clone(), Failing(failure, 0)).without_fallback();
+            fatal.start(&layout(&setup)).unwrap();
+            fatal.decide(&Step { time: at(0.0), index: 0, outputs: &outputs }, &mut inputs).unwrap();
+            let error = fatal.decide(&Step { time: at(1.0), index: 1, outputs: &outputs }, &mut inputs).unwrap_err();
+            assert!(error.to_string().starts_with("the policy failed at t = 36900 s"), "{failure}: {error}");
+        }
     }
 
     #[test]

@@ -199,6 +199,9 @@ pub struct Summary {
     pub illuminance: ComfortStats,
     pub co2: ComfortStats,
     pub total_reward: f64,
+    /// Steps the rule-based policy answered because the run's own failed
+    /// (an error, a non-finite action, a panic).
+    pub fallback_steps: u64,
 }
 
 impl Metrics {
@@ -239,6 +242,7 @@ impl Metrics {
             illuminance: self.illuminance.stats(),
             co2: self.co2.stats(),
             total_reward: self.reward,
+            fallback_steps: 0,
         }
     }
 }

@@ -63,7 +63,7 @@ impl Probe {
     /// Whether keeping an exchange's two ends on one CPU pays: a round trip
     /// across CPUs at least 1.5 times one on the same CPU.
     pub fn pinning_helps(&self) -> bool {
-        self.across_cpus.as_secs_f64() >= 1.5 * self.same_cpu.as_secs_f64()
+        2 * self.across_cpus.as_nanos() >= 3 * self.same_cpu.as_nanos()
     }
 }
 

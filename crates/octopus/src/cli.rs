@@ -98,7 +98,7 @@ pub struct TrainArgs {
     pub exchange: ExchangeArgs,
 }
 
-/// How EnergyPlus runs and where.
+/// How EnergyPlus runs and where, and what answers when the controller fails.
 #[derive(Debug, Args, Default, Clone)]
 pub struct ExchangeArgs {
     /// api: EnergyPlus in this process, through libenergyplusapi; bcvtb: a
@@ -110,6 +110,11 @@ pub struct ExchangeArgs {
     /// quick probe finds crossing CPUs slow), on, off.
     #[arg(long, value_enum)]
     pub pin: Option<crate::config::PinChoice>,
+    /// What answers a step the controller fails (an error, a non-finite
+    /// action, a panic): rule-based (default; logged once and counted as
+    /// fallback_steps) or none (the failure ends the run).
+    #[arg(long, value_enum)]
+    pub fallback: Option<crate::config::FallbackChoice>,
 }
 
 /// The building, weather and period an evaluation runs on.

@@ -184,6 +184,38 @@ pub struct ConfigFile {
     pub agent: Option<toml::Table>,
     #[serde(default)]
     pub training: TrainingEntry,
+    /// What answers a step the controller fails: `rule-based` (default) or
+    /// `none` (the failure ends the run).
+    pub fallback: Option<FallbackChoice>,
+}
+
+/// `fallback`, `--fallback`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum FallbackChoice {
+    #[default]
+    RuleBased,
+    None,
+}
+
+impl ConfigFile {
+    /// The command line's choices of transport, pinning and fallback over
+    /// the file's, with `transport` where neither chose one.
+    pub fn choose(&mut self, exchange: &crate::cli::ExchangeArgs, transport: TransportChoice) {
+        self.energyplus.choose(exchange, transport);
+        self.fallback = exchange.fallback.or(self.fallback);
+    }
+
+    /// `controller`, with the fallback this configuration asks for.
+    pub fn with_fallback<P: octopus_building::Policy>(
+        &self,
+        controller: octopus_building::BuildingController<P>,
+    ) -> octopus_building::BuildingController<P> {
+        match self.fallback.unwrap_or_default() {
+            FallbackChoice::RuleBased => controller,
+            FallbackChoice::None => controller.without_fallback(),
+        }
+    }
 }
 
 /// `[controller]`: which policy drives the building.

@@ -295,6 +295,8 @@ impl Env {
         let mut config = ConfigFile { reward: env.reward.clone(), ..ConfigFile::default() };
         config.reward.build()?;
         config.energyplus.keep_output = Some(env.keep_output);
+        // In process where this EnergyPlus has the API, as `train` runs.
+        config.energyplus.transport = Some(config::TransportChoice::Auto);
         let training = config::TrainingEntry::default();
         let names =
             env.state.clone().unwrap_or_else(|| StateItem::paper().iter().map(|i| i.name().to_owned()).collect());

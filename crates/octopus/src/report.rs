@@ -65,6 +65,7 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
         "illuminance": comfort_json(&summary.illuminance),
         "co2": comfort_json(&summary.co2),
         "total_reward": summary.total_reward,
+        "fallback_steps": summary.fallback_steps,
         "exchanges": session.exchanges,
         "clamped": session.clamped,
         "session_wall_s": session.wall.as_secs_f64(),
@@ -233,6 +234,7 @@ mod tests {
             illuminance: stats(512.0, 3.0, 0.0),
             co2: stats(640.0, 20.0, 0.0),
             total_reward: -2.5,
+            fallback_steps: 0,
         }
     }
 

@@ -663,7 +663,7 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
     let started = std::time::Instant::now();
     let prepared = prepare(simulation, Some(&controller)).await?;
     let (policy, controller_label) = policy(&controller, &prepared.model, Some(&prepared.forecast))?;
-    let mut controller = BuildingController::new(prepared.setup()?, policy);
+    let mut controller = prepared.config.with_fallback(BuildingController::new(prepared.setup()?, policy));
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
     let timing = Timing::of(prepare_s, &report, &prepared);
