@@ -282,6 +282,17 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
     policy.set_rules(training.rules().agent_rules(model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
+    // The exchange keeps to one CPU where that pays; the learner, spawned
+    // from it, would inherit that CPU and compete with EnergyPlus there.
+    let pinning = octopus::simulation::pinning(config.energyplus.pin.unwrap_or_default());
+    if pinning.cpu.is_some() && !pinning.others.is_empty() {
+        let others = pinning.others.clone();
+        policy.set_learner_placement(std::sync::Arc::new(move || {
+            if let Err(error) = octopus_cosim::affinity::pin_current_thread_to(&others) {
+                tracing::warn!(%error, "cannot keep the learner off the exchange's CPU");
+            }
+        }));
+    }
     if training.learner_sync_steps > 0 && std::env::var_os("OMP_NUM_THREADS").is_none() {
         // libtorch's default of one thread per core has its second thread
         // fight EnergyPlus and the actor for the other core: measured on

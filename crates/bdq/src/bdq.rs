@@ -39,6 +39,8 @@ use tch::{Device, Kind, Tensor};
 
 use octopus_replay::{BetaSchedule, PrioritizedReplay};
 
+use crate::transitions::TransitionSlots;
+
 /// Every hyperparameter of the agent, with the paper's values as defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -462,7 +464,7 @@ pub struct Agent {
     online: Network,
     target: Network,
     optimizer: Adam,
-    pub replay: PrioritizedReplay<Transition>,
+    pub replay: PrioritizedReplay<Transition, TransitionSlots>,
     /// Transitions observed and learning steps taken, over all episodes.
     pub env_steps: u64,
     pub learn_steps: u64,
@@ -521,7 +523,8 @@ impl Agent {
         target_store.copy(&online_store)?;
         target_store.freeze();
         let optimizer = Adam::new(&online_store, device);
-        let replay = PrioritizedReplay::new(hp.buffer_capacity, hp.priority_alpha);
+        let slots = TransitionSlots::new(state_size as usize, branch_sizes.len());
+        let replay = PrioritizedReplay::with_slots(slots, hp.buffer_capacity, hp.priority_alpha);
         Ok(Agent {
             hp,
             exploration,
@@ -694,19 +697,24 @@ impl Agent {
         let beta = BetaSchedule { start: self.hp.priority_beta_start, end: 1.0, steps: self.hp.priority_beta_steps }
             .value(self.learn_steps);
         let mut rng = rand::rngs::StdRng::seed_from_u64_mix(self.hp.seed, self.learn_steps);
-        let batch = self.replay.sample(self.hp.batch_size, beta, &mut rng).expect("enough transitions were stored");
-        let size = batch.items.len() as i64;
-        let states = self.states(&batch.items.iter().map(|t| t.state.as_slice()).collect::<Vec<_>>());
-        let next_states = self.states(&batch.items.iter().map(|t| t.next_state.as_slice()).collect::<Vec<_>>());
-        let actions: Vec<i64> = batch.items.iter().flat_map(|t| t.actions.iter().copied()).collect();
+        let batch =
+            self.replay.sample_positions(self.hp.batch_size, beta, &mut rng).expect("enough transitions were stored");
+        let size = batch.indices.len() as i64;
+        let slots = self.replay.slots();
+        let rows = |row: fn(&TransitionSlots, usize) -> &[f32]| {
+            self.states(&batch.indices.iter().map(|&i| row(slots, i)).collect::<Vec<_>>())
+        };
+        let (states, next_states) = (rows(TransitionSlots::state), rows(TransitionSlots::next_state));
+        let column = |value: &dyn Fn(usize) -> f32| {
+            Tensor::from_slice(&batch.indices.iter().map(|&i| value(i)).collect::<Vec<_>>()).to(self.device)
+        };
+        let actions: Vec<i64> =
+            batch.indices.iter().flat_map(|&i| slots.actions(i).iter().map(|&a| i64::from(a))).collect();
         let actions = Tensor::from_slice(&actions).view([size, self.branch_sizes.len() as i64]).to(self.device);
-        let rewards = Tensor::from_slice(&batch.items.iter().map(|t| t.reward).collect::<Vec<_>>()).to(self.device);
-        let terminated =
-            Tensor::from_slice(&batch.items.iter().map(|t| f32::from(u8::from(t.terminated))).collect::<Vec<_>>())
-                .to(self.device);
+        let rewards = column(&|i| slots.reward(i));
+        let terminated = column(&|i| f32::from(u8::from(slots.terminated(i))));
         let weights = Tensor::from_slice(&batch.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to(self.device);
-        let horizons =
-            Tensor::from_slice(&batch.items.iter().map(|t| t.horizon as f32).collect::<Vec<_>>()).to(self.device);
+        let horizons = column(&|i| slots.horizon(i) as f32);
 
         // One pass of the online network over s and s' together: the s'
         // half only picks the double-Q argmax, so it is detached.

@@ -179,8 +179,8 @@ fn stage(
     if with_replay {
         let path = staging.join(REPLAY);
         let mut text = String::new();
-        for transition in agent.replay.items() {
-            text.push_str(&serde_json::to_string(transition).expect("a transition serialises"));
+        for transition in agent.replay.slots().iter() {
+            text.push_str(&serde_json::to_string(&transition).expect("a transition serialises"));
             text.push('\n');
         }
         write(&path, text.as_bytes()).map_err(io("cannot write", &path))?;

@@ -54,7 +54,13 @@ struct Beside {
     collected: Vec<Transition>,
     /// The agent's updates running on the learner thread, if any.
     learning: Option<JoinHandle<(Agent, Learnt)>>,
+    /// Run first on each learner thread: where the caller wants it (off
+    /// the CPU that EnergyPlus and the actor are kept on).
+    placement: Option<Placement>,
 }
+
+/// What a learner thread runs before it learns.
+pub type Placement = std::sync::Arc<dyn Fn() + Send + Sync>;
 
 /// What one batch of owed updates did, on the learner's thread.
 struct Learnt {
@@ -179,8 +185,17 @@ impl AgentPolicy {
                 actor: Actor::of(self.agent()),
                 collected: Vec::with_capacity(sync_steps),
                 learning: None,
+                placement: None,
             })),
         };
+    }
+
+    /// Has every learner thread beside EnergyPlus run `placement` first
+    /// (pinning it to some CPUs, say). No effect on a learner in turn.
+    pub fn set_learner_placement(&mut self, placement: Placement) {
+        if let Learner::Beside(beside) = &mut self.learner {
+            beside.placement = Some(placement);
+        }
     }
 
     /// The agent. Between episodes (after `end_of_episode`) it is always
@@ -255,10 +270,16 @@ impl AgentPolicy {
         }
         let here = if in_background {
             beside.actor.catch_up(&agent);
+            let placement = beside.placement.clone();
             beside.learning = Some(
                 std::thread::Builder::new()
                     .name("octopus-learner".into())
-                    .spawn(move || learn_owed(agent))
+                    .spawn(move || {
+                        if let Some(place) = placement {
+                            place();
+                        }
+                        learn_owed(agent)
+                    })
                     .expect("a learner thread starts"),
             );
             None

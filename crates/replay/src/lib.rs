@@ -119,10 +119,48 @@ pub enum ReplayError {
     NonFinite(f64),
 }
 
-/// A fixed-size ring of transitions sampled in proportion to priority^α.
+/// Where a buffer keeps what it holds: slots `0..len()`, written in order
+/// and then overwritten ring-wise. A `Vec` is one; an agent may keep its
+/// transitions in flat arrays instead, with no heap allocation per item.
+pub trait Slots {
+    type Item;
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Writes `item` at `index`: `len()` (the ring is filling) or below it.
+    fn put(&mut self, index: usize, item: Self::Item);
+}
+
+impl<T> Slots for Vec<T> {
+    type Item = T;
+
+    fn len(&self) -> usize {
+        Vec::len(self)
+    }
+
+    fn put(&mut self, index: usize, item: T) {
+        if index == Vec::len(self) {
+            self.push(item);
+        } else {
+            self[index] = item;
+        }
+    }
+}
+
+/// Sampled positions and their importance sampling weights (the largest is 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub indices: Vec<usize>,
+    pub weights: Vec<f64>,
+}
+
+/// A fixed-size ring of transitions sampled in proportion to priority^α,
+/// kept in `S` (a `Vec` of them unless told otherwise).
 #[derive(Debug, Clone)]
-pub struct PrioritizedReplay<T> {
-    items: Vec<T>,
+pub struct PrioritizedReplay<T, S = Vec<T>> {
+    items: S,
+    _item: std::marker::PhantomData<fn() -> T>,
     tree: SumTree,
     next: usize,
     alpha: f64,
@@ -134,14 +172,41 @@ pub struct PrioritizedReplay<T> {
 impl<T> PrioritizedReplay<T> {
     /// `alpha` = 0 is uniform replay; the paper uses 0.6.
     pub fn new(capacity: usize, alpha: f64) -> PrioritizedReplay<T> {
+        PrioritizedReplay::with_slots(Vec::with_capacity(capacity.min(1 << 16)), capacity, alpha)
+    }
+
+    /// Draws `size` transitions, one from each of `size` equal slices of the
+    /// total priority (the paper's stratified sampling), with their weights.
+    pub fn sample<R: Rng + ?Sized>(&self, size: usize, beta: f64, rng: &mut R) -> Result<Batch<'_, T>, ReplayError> {
+        let Sample { indices, weights } = self.sample_positions(size, beta, rng)?;
+        let items = indices.iter().map(|&i| &self.items[i]).collect();
+        Ok(Batch { indices, items, weights })
+    }
+
+    /// The stored transitions in buffer order (for checkpoints).
+    pub fn items(&self) -> &[T] {
+        &self.items
+    }
+}
+
+impl<T, S: Slots<Item = T>> PrioritizedReplay<T, S> {
+    /// A buffer of `capacity` transitions kept in `slots` (empty).
+    pub fn with_slots(slots: S, capacity: usize, alpha: f64) -> PrioritizedReplay<T, S> {
+        assert!(slots.is_empty(), "a new buffer starts empty");
         PrioritizedReplay {
-            items: Vec::with_capacity(capacity.min(1 << 16)),
+            items: slots,
+            _item: std::marker::PhantomData,
             tree: SumTree::new(capacity),
             next: 0,
             alpha,
             epsilon: 1e-6,
             max_priority: 1.0,
         }
+    }
+
+    /// Where the transitions are kept.
+    pub fn slots(&self) -> &S {
+        &self.items
     }
 
     pub fn len(&self) -> usize {
@@ -160,18 +225,14 @@ impl<T> PrioritizedReplay<T> {
     /// the oldest once the buffer is full.
     pub fn push(&mut self, item: T) {
         let index = self.next;
-        if self.items.len() < self.capacity() {
-            self.items.push(item);
-        } else {
-            self.items[index] = item;
-        }
+        self.items.put(index, item);
         self.tree.set(index, self.max_priority.powf(self.alpha));
         self.next = (index + 1) % self.capacity();
     }
 
-    /// Draws `size` transitions, one from each of `size` equal slices of the
-    /// total priority (the paper's stratified sampling), with their weights.
-    pub fn sample<R: Rng + ?Sized>(&self, size: usize, beta: f64, rng: &mut R) -> Result<Batch<'_, T>, ReplayError> {
+    /// The positions [`PrioritizedReplay::sample`] draws, with their
+    /// weights, for a buffer whose slots are read by position.
+    pub fn sample_positions<R: Rng + ?Sized>(&self, size: usize, beta: f64, rng: &mut R) -> Result<Sample, ReplayError> {
         if size == 0 || size > self.len() {
             return Err(ReplayError::TooFew { wanted: size, held: self.len() });
         }
@@ -193,8 +254,7 @@ impl<T> PrioritizedReplay<T> {
         for weight in &mut weights {
             *weight /= largest;
         }
-        let items = indices.iter().map(|&i| &self.items[i]).collect();
-        Ok(Batch { indices, items, weights })
+        Ok(Sample { indices, weights })
     }
 
     /// Sets the priorities of sampled positions from their new TD errors
@@ -212,11 +272,6 @@ impl<T> PrioritizedReplay<T> {
             self.tree.set(index, priority.powf(self.alpha));
         }
         Ok(())
-    }
-
-    /// The stored transitions in buffer order (for checkpoints).
-    pub fn items(&self) -> &[T] {
-        &self.items
     }
 }
 
