@@ -716,12 +716,13 @@ impl Agent {
         let weights = Tensor::from_slice(&batch.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to(self.device);
         let horizons = column(&|i| slots.horizon(i) as f32);
 
-        // One pass of the online network over s and s' together: the s'
-        // half only picks the double-Q argmax, so it is detached.
-        let both = self.online.forward(&Tensor::cat(&[&states, &next_states], 0));
-        let (q, online_next): (Vec<Tensor>, Vec<Tensor>) =
-            both.iter().map(|branch| (branch.narrow(0, 0, size), branch.narrow(0, size, size).detach())).unzip();
+        // The online network's pass over s' only picks the double-Q argmax:
+        // without gradients, apart from the pass over s. (One pass over
+        // both, with s' detached, saves a dozen operations but has the
+        // backward pass run over twice the rows.)
+        let q = self.online.forward(&states);
         let targets: Vec<Tensor> = tch::no_grad(|| {
+            let online_next = self.online.forward(&next_states);
             let target_next = self.target.forward(&next_states);
             if self.hp.independent_targets {
                 independent_double_q_targets(
