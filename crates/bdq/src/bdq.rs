@@ -163,44 +163,114 @@ pub fn dueling(value: &Tensor, advantages: &Tensor) -> Tensor {
     value + advantages - advantages.mean_dim(1, true, Kind::Float)
 }
 
+/// The branches side by side: every branch's columns in one `[batch, Σ n_d]`
+/// tensor, and the constants that compute per branch on it in one
+/// operation each. A learning step's cost is mostly libtorch's per
+/// operation, so a loop over the branches of small operations costs more
+/// than their arithmetic; these give the same numbers (up to the order of
+/// summation) in a few operations whatever the number of branches.
+#[derive(Debug)]
+pub struct Branches {
+    sizes: Vec<i64>,
+    /// `[Σn, Σn]`, 1 where two columns are of one branch: `A · same` has
+    /// each branch's sum of advantages in every one of its columns.
+    same: Tensor,
+    /// `[Σn]`: each column's branch size.
+    counts: Tensor,
+    /// `[D]`: each branch's first column.
+    offsets: Tensor,
+    /// `[D · n_max]`: each branch's columns, padded to the widest branch
+    /// with the index of a column of −∞ appended after the last.
+    padded: Tensor,
+    widest: i64,
+}
+
+impl Branches {
+    pub fn new(sizes: &[i64]) -> Branches {
+        let total: i64 = sizes.iter().sum();
+        let widest = sizes.iter().copied().max().unwrap_or(0);
+        let (mut same, mut counts) = (vec![0f32; (total * total) as usize], Vec::new());
+        let (mut offsets, mut padded) = (Vec::new(), Vec::new());
+        let mut start = 0;
+        for &n in sizes {
+            offsets.push(start);
+            for i in start..start + n {
+                counts.push(n as f32);
+                for j in start..start + n {
+                    same[(i * total + j) as usize] = 1.0;
+                }
+            }
+            padded.extend((0..widest).map(|k| if k < n { start + k } else { total }));
+            start += n;
+        }
+        Branches {
+            sizes: sizes.to_vec(),
+            same: Tensor::from_slice(&same).view([total, total]),
+            counts: Tensor::from_slice(&counts),
+            offsets: Tensor::from_slice(&offsets),
+            padded: Tensor::from_slice(&padded),
+            widest,
+        }
+    }
+
+    /// The first column of each branch.
+    pub fn offsets(&self) -> Vec<i64> {
+        Vec::<i64>::try_from(&self.offsets).expect("an integer vector")
+    }
+
+    /// [`dueling`] for every branch at once: `V` is `[batch, 1]`, `A` and
+    /// the result `[batch, Σ n_d]`.
+    pub fn dueling(&self, value: &Tensor, advantages: &Tensor) -> Tensor {
+        value + advantages - advantages.matmul(&self.same) / &self.counts
+    }
+
+    /// `Q⁻_d(s', argmax_a Q_d(s', a))` for each branch, `[batch, D]`; ties
+    /// go to the lowest action, as `argmax` gives them.
+    pub fn double_q(&self, online_next: &Tensor, target_next: &Tensor) -> Tensor {
+        let rows = online_next.size()[0];
+        let below_all = Tensor::full([rows, 1], f64::NEG_INFINITY, (Kind::Float, online_next.device()));
+        let per_branch = Tensor::cat(&[online_next, &below_all], 1).index_select(1, &self.padded).view([
+            rows,
+            self.sizes.len() as i64,
+            self.widest,
+        ]);
+        let best = per_branch.argmax(2, false) + &self.offsets;
+        target_next.gather(1, &best, false)
+    }
+
+    /// Each branch's own columns, `[batch, n_d]` each.
+    pub fn split(&self, flat: &Tensor) -> Vec<Tensor> {
+        flat.split_with_sizes(&self.sizes, 1)
+    }
+}
+
 /// The averaged double-Q target, for every branch alike:
 /// `y = r + γ^h (1 − terminated) (1/N) Σ_d Q⁻_d(s', argmax_a Q_d(s', a))`,
-/// `h` being each transition's span in steps (`horizons`).
-/// `online_next[d]` and `target_next[d]` are `[batch, n_d]`.
+/// `h` being each transition's span in steps (`horizons`); `double_q` is
+/// [`Branches::double_q`]'s `[batch, D]`.
 pub fn averaged_double_q_target(
     rewards: &Tensor,
     terminated: &Tensor,
     gamma: f64,
     horizons: &Tensor,
-    online_next: &[Tensor],
-    target_next: &[Tensor],
+    double_q: &Tensor,
 ) -> Tensor {
-    let mean = Tensor::stack(&double_q_values(online_next, target_next), 0).mean_dim(0, false, Kind::Float);
+    let mean = double_q.mean_dim(1, false, Kind::Float);
     let discounts = Tensor::from(gamma).pow(horizons);
     rewards + discounts * (1.0 - terminated) * mean
 }
 
-/// The independent double-Q targets, one per branch:
+/// The independent double-Q targets, one per branch, `[batch, D]`:
 /// `y_d = r + γ^h (1 − terminated) Q⁻_d(s', argmax_a Q_d(s', a))`.
 pub fn independent_double_q_targets(
     rewards: &Tensor,
     terminated: &Tensor,
     gamma: f64,
     horizons: &Tensor,
-    online_next: &[Tensor],
-    target_next: &[Tensor],
-) -> Vec<Tensor> {
-    let discounts = Tensor::from(gamma).pow(horizons) * (1.0 - terminated);
-    double_q_values(online_next, target_next).iter().map(|value| rewards + &discounts * value).collect()
-}
-
-/// `Q⁻_d(s', argmax_a Q_d(s', a))` for each branch, `[batch]` each.
-fn double_q_values(online_next: &[Tensor], target_next: &[Tensor]) -> Vec<Tensor> {
-    online_next
-        .iter()
-        .zip(target_next)
-        .map(|(online, target)| target.gather(1, &online.argmax(1, true), false).squeeze_dim(1))
-        .collect()
+    double_q: &Tensor,
+) -> Tensor {
+    let discounts: Tensor = Tensor::from(gamma).pow(horizons) * (1.0 - terminated);
+    rewards.unsqueeze(1) + discounts.unsqueeze(1) * double_q
 }
 
 /// Xavier (Glorot) uniform weights and zero biases.
@@ -222,6 +292,7 @@ pub struct Network {
     own_trunks: Vec<Option<nn::Sequential>>,
     value: nn::Sequential,
     branches: Vec<nn::Sequential>,
+    pub layout: Branches,
 }
 
 impl Network {
@@ -246,7 +317,7 @@ impl Network {
         };
         let value = head("value".into(), 1);
         let branches = branch_sizes.iter().enumerate().map(|(d, &n)| head(format!("branch{d}"), n)).collect();
-        Network { trunk, own_trunks, value, branches }
+        Network { trunk, own_trunks, value, branches, layout: Branches::new(branch_sizes) }
     }
 
     /// Each branch's input features: its own trunk's, else the shared ones.
@@ -270,11 +341,11 @@ impl Network {
         Tensor::cat(&self.branch_outputs(states, &shared), 1)
     }
 
-    /// Q-values per branch, each `[batch, n_d]`.
-    pub fn forward(&self, states: &Tensor) -> Vec<Tensor> {
+    /// Every branch's Q-values side by side, `[batch, Σ n_d]`.
+    pub fn forward(&self, states: &Tensor) -> Tensor {
         let shared = self.trunk.forward(states);
         let value = self.value.forward(&shared);
-        self.branch_outputs(states, &shared).iter().map(|advantages| dueling(&value, advantages)).collect()
+        self.layout.dueling(&value, &Tensor::cat(&self.branch_outputs(states, &shared), 1))
     }
 }
 
@@ -624,8 +695,10 @@ impl Agent {
     /// Greedy Q-values of each branch for one state (tests, diagnostics).
     pub fn q_values(&self, state: &[f32]) -> Vec<Vec<f32>> {
         tch::no_grad(|| {
+            let q = self.online.forward(&self.states(&[state]));
             self.online
-                .forward(&self.states(&[state]))
+                .layout
+                .split(&q)
                 .iter()
                 .map(|branch| Vec::<f32>::try_from(branch.squeeze_dim(0)).expect("a float vector"))
                 .collect()
@@ -708,9 +781,14 @@ impl Agent {
         let column = |value: &dyn Fn(usize) -> f32| {
             Tensor::from_slice(&batch.indices.iter().map(|&i| value(i)).collect::<Vec<_>>()).to(self.device)
         };
-        let actions: Vec<i64> =
-            batch.indices.iter().flat_map(|&i| slots.actions(i).iter().map(|&a| i64::from(a))).collect();
-        let actions = Tensor::from_slice(&actions).view([size, self.branch_sizes.len() as i64]).to(self.device);
+        // Each branch's action as its column among all branches' side by side.
+        let offsets = self.online.layout.offsets();
+        let columns: Vec<i64> = batch
+            .indices
+            .iter()
+            .flat_map(|&i| slots.actions(i).iter().zip(&offsets).map(|(&a, offset)| i64::from(a) + offset))
+            .collect();
+        let columns = Tensor::from_slice(&columns).view([size, self.branch_sizes.len() as i64]).to(self.device);
         let rewards = column(&|i| slots.reward(i));
         let terminated = column(&|i| f32::from(u8::from(slots.terminated(i))));
         let weights = Tensor::from_slice(&batch.weights.iter().map(|&w| w as f32).collect::<Vec<_>>()).to(self.device);
@@ -721,40 +799,22 @@ impl Agent {
         // both, with s' detached, saves a dozen operations but has the
         // backward pass run over twice the rows.)
         let q = self.online.forward(&states);
-        let targets: Vec<Tensor> = tch::no_grad(|| {
+        let targets = tch::no_grad(|| {
             let online_next = self.online.forward(&next_states);
             let target_next = self.target.forward(&next_states);
+            let double_q = self.online.layout.double_q(&online_next, &target_next);
             if self.hp.independent_targets {
-                independent_double_q_targets(
-                    &rewards,
-                    &terminated,
-                    self.hp.gamma,
-                    &horizons,
-                    &online_next,
-                    &target_next,
-                )
+                independent_double_q_targets(&rewards, &terminated, self.hp.gamma, &horizons, &double_q)
             } else {
-                let shared = averaged_double_q_target(
-                    &rewards,
-                    &terminated,
-                    self.hp.gamma,
-                    &horizons,
-                    &online_next,
-                    &target_next,
-                );
-                (0..q.len()).map(|_| shared.shallow_clone()).collect()
+                averaged_double_q_target(&rewards, &terminated, self.hp.gamma, &horizons, &double_q).unsqueeze(1)
             }
         });
 
-        let mut branch_losses = Vec::with_capacity(q.len());
-        let mut abs_td = Tensor::zeros([size], (Kind::Float, self.device));
-        for (d, (branch, target)) in q.iter().zip(&targets).enumerate() {
-            let taken = branch.gather(1, &actions.narrow(1, d as i64, 1), false).squeeze_dim(1);
-            let td = target - taken;
-            abs_td += td.abs().detach();
-            branch_losses.push((&weights * td.square()).mean(Kind::Float));
-        }
-        let loss = Tensor::stack(&branch_losses, 0).mean(Kind::Float);
+        // Each branch's TD error on its own action, `[batch, D]`; the loss is
+        // the mean over branches of each branch's weighted mean square.
+        let td = &targets - q.gather(1, &columns, false);
+        let abs_td = td.abs().detach().sum_dim_intlist(1, false, Kind::Float);
+        let loss = (weights.unsqueeze(1) * td.square()).mean(Kind::Float);
         self.optimizer.step(&loss, &self.hp);
 
         let priorities = Vec::<f64>::try_from(abs_td.to_kind(Kind::Double)).expect("a float vector");
@@ -1026,29 +1086,46 @@ mod tests {
         // Two branches, one transition. The online network picks action 2
         // in branch 0 and action 0 in branch 1; the target network values
         // those at 4 and 1: y = 1 + 0.5 · (4 + 1) / 2 = 2.25.
-        let online = [tensor(&[&[0.0, 1.0, 9.0]]), tensor(&[&[5.0, 3.0]])];
-        let target = [tensor(&[&[7.0, 7.0, 4.0]]), tensor(&[&[1.0, 8.0]])];
+        let branches = Branches::new(&[3, 2]);
+        let online = tensor(&[&[0.0, 1.0, 9.0, 5.0, 3.0]]);
+        let target = tensor(&[&[7.0, 7.0, 4.0, 1.0, 8.0]]);
+        let double_q = branches.double_q(&online, &target);
+        assert_eq!(values(&double_q), [4.0, 1.0]);
         let (reward, running) = (Tensor::from_slice(&[1.0f32]), Tensor::from_slice(&[0.0f32]));
         let span = |steps: f32| Tensor::from_slice(&[steps]);
-        let y = averaged_double_q_target(&reward, &running, 0.5, &span(1.0), &online, &target);
+        let y = averaged_double_q_target(&reward, &running, 0.5, &span(1.0), &double_q);
         assert_eq!(values(&y), [2.25]);
         // Spanning three steps, it discounts by 0.5³: y = 1 + 0.125 · 2.5.
-        let y = averaged_double_q_target(&reward, &running, 0.5, &span(3.0), &online, &target);
+        let y = averaged_double_q_target(&reward, &running, 0.5, &span(3.0), &double_q);
         assert_eq!(values(&y), [1.3125]);
         // Independent targets: each branch its own double-Q value,
         // y_0 = 1 + 0.5 · 4 = 3 and y_1 = 1 + 0.5 · 1 = 1.5.
-        let ys = independent_double_q_targets(&reward, &running, 0.5, &span(1.0), &online, &target);
-        assert_eq!(ys.iter().map(values).collect::<Vec<_>>(), [[3.0], [1.5]]);
+        let ys = independent_double_q_targets(&reward, &running, 0.5, &span(1.0), &double_q);
+        assert_eq!(values(&ys), [3.0, 1.5]);
+    }
+
+    #[test]
+    fn branches_side_by_side_compute_as_each_on_its_own() {
+        // Branches of 3, 1 and 2 actions.
+        let branches = Branches::new(&[3, 1, 2]);
+        let advantages = tensor(&[&[1.0, 2.0, 6.0, 4.0, -1.0, 3.0], &[0.0, 5.0, 5.0, 7.0, 2.0, 2.0]]);
+        let value = tensor(&[&[2.0], &[-1.0]]);
+        let each: Vec<Tensor> = branches.split(&advantages).iter().map(|a| dueling(&value, a)).collect();
+        assert_eq!(values(&branches.dueling(&value, &advantages)), values(&Tensor::cat(&each, 1)));
+        // The online values pick each branch's best action (ties to the
+        // lowest: 5 and 5 in row 1, 2 and 2), the target values value it.
+        let target = tensor(&[&[10.0, 11.0, 12.0, 13.0, 14.0, 15.0], &[10.0, 11.0, 12.0, 13.0, 14.0, 15.0]]);
+        assert_eq!(values(&branches.double_q(&advantages, &target)), [12.0, 13.0, 15.0, 11.0, 13.0, 14.0]);
     }
 
     #[test]
     fn a_terminated_transition_does_not_bootstrap_and_a_truncated_one_does() {
-        let online = [tensor(&[&[0.0, 1.0], &[0.0, 1.0]])];
-        let target = [tensor(&[&[3.0, 10.0], &[3.0, 10.0]])];
+        let branches = Branches::new(&[2]);
+        let double_q = branches.double_q(&tensor(&[&[0.0, 1.0], &[0.0, 1.0]]), &tensor(&[&[3.0, 10.0], &[3.0, 10.0]]));
         let rewards = Tensor::from_slice(&[-1.0f32, -1.0]);
         // Row 0 terminated, row 1 truncated (the end of a run period).
         let ones = Tensor::from_slice(&[1.0f32, 1.0]);
-        let y = averaged_double_q_target(&rewards, &Tensor::from_slice(&[1.0f32, 0.0]), 0.9, &ones, &online, &target);
+        let y = averaged_double_q_target(&rewards, &Tensor::from_slice(&[1.0f32, 0.0]), 0.9, &ones, &double_q);
         assert_eq!(values(&y), [-1.0, -1.0 + 0.9 * 10.0]);
     }
 
