@@ -22,7 +22,7 @@ WORKDIR /octopus
 COPY scripts/setup.sh scripts/
 RUN OCTOPUS_SETUP=image scripts/setup.sh
 COPY . .
-RUN cargo build --release --locked -p octopus -p octopus-agents \
+RUN cargo build --release --locked -p octopus -p octopus-agents -p octopus-cosim \
  && scripts/docker-stage.sh /stage
 
 # The runtime: the binaries, EnergyPlus, libtorch's libraries, the models

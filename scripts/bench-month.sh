@@ -6,8 +6,8 @@
 # runs write only eplusout.err (the default) or everything
 # (--energyplus-output). Each repetition runs, in turn: standalone; BCVTB as
 # `run` chooses (--pin auto); BCVTB pinned (--pin on) and not (--pin off);
-# EnergyPlus in process (--transport api); BCVTB with output files. Prints
-# each run, the medians and their ratios to standalone, the in-process
+# EnergyPlus through its API (--transport api); BCVTB with output files. Prints
+# each run, the medians and their ratios to standalone, the API's
 # steps per second, where one quiet co-simulated run's time went, and
 # EnergyPlus's own CPU time co-simulated and standalone on the same
 # controllable copy; RUNS=n sets the repetitions, MODEL=office benchmarks
@@ -16,7 +16,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus
+cargo build --release --quiet -p octopus -p octopus-cosim
 runs="${RUNS:-7}"
 scratch="$(mktemp -d)"
 trap 'rm -rf "$scratch"' EXIT
@@ -81,7 +81,7 @@ j = json.load(sys.stdin); t = j["timing"]
 print(f"one quiet {t[\"transport\"]} run: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in t.items()))
 if t["transport"] == "api":
     simulated = t["until_connected_s"] + t["session_s"]
-    print(f"in process: {j[\"exchanges\"]} exchanges in {t[\"session_s\"]:.3f} s of session "
+    print(f"through the API: {j[\"exchanges\"]} exchanges in {t[\"session_s\"]:.3f} s of session "
           f"({j[\"exchanges\"] / t[\"session_s\"]:.0f} steps/s), {simulated:.3f} s with warm-up "
           f"({j[\"exchanges\"] / simulated:.0f} steps/s)")'
 done
@@ -134,7 +134,7 @@ label() {
     cosim) echo "BCVTB, --pin auto" ;;
     pinned) echo "BCVTB, --pin on" ;;
     unpinned) echo "BCVTB, --pin off" ;;
-    api) echo "in process (--transport api)" ;;
+    api) echo "through the API (--transport api)" ;;
     cosim-output) echo "BCVTB with EnergyPlus's output files" ;;
   esac
 }

@@ -11,7 +11,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus -p octopus-agents
+cargo build --release --quiet -p octopus -p octopus-agents -p octopus-cosim
 agent=energyplus_models/octopus_office/agents/chicago/bdq
 scratch="$(mktemp -d)"
 trap 'rm -rf "$scratch"' EXIT

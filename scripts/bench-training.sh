@@ -13,7 +13,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus -p octopus-agents
+cargo build --release --quiet -p octopus -p octopus-agents -p octopus-cosim
 config="${1:-energyplus_models/octopus_office/experiments/main/ours-chicago.toml}"
 episodes="${2:-4}"
 agent="${AGENT:-bdq}"

@@ -92,7 +92,7 @@ fi
 summary='{energy_kwh, hvac_kwh, lights_kwh, steps, occupied_steps, pmv: .pmv.violation_rate,
   illuminance: .illuminance.violation_rate, co2: .co2.violation_rate}'
 inside=$(docker run --rm octopus run --period 1/9-1/10 --json 2> "$scratch/run.err" | tail -1)
-[ -x target/release/octopus ] || cargo build --release --locked --quiet -p octopus -p octopus-agents
+[ -x target/release/octopus ] || cargo build --release --locked --quiet -p octopus -p octopus-agents -p octopus-cosim
 here=$(target/release/octopus run --period 1/9-1/10 --json --out "$scratch/run-here" | tail -1)
 if [ -n "$inside" ] && [ "$(jq -c "$summary" <<< "$inside")" = "$(jq -c "$summary" <<< "$here")" ]; then
   verdict run "the container's summary equals the checkout's: $(jq -c "$summary" <<< "$inside")"

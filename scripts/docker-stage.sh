@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Dockerfile's build stage, after the build: gathers what the runtime
 # image holds into DEST, laid out as the image has it, and nothing else:
-#   DEST/octopus/bin        octopus, octopus-agents, the entrypoint
+#   DEST/octopus/bin        octopus, octopus-agents, the API's EnergyPlus worker, the entrypoint
 #   DEST/octopus/...        the bundled models, their experiments and the weather
 #   DEST/opt/energyplus     EnergyPlus's binary, its libraries, IDD and
 #                           output-variable list (not its data sets, tools or docs)
@@ -12,10 +12,12 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dest=$1
 venv="$root/.venv"
 mkdir -p "$dest/octopus/bin" "$dest/opt/energyplus" "$dest/opt/libtorch/lib" "$dest/octopus/runs"
-install -m 755 "$root/target/release/octopus" "$root/target/release/octopus-agents" "$dest/octopus/bin/"
+install -m 755 "$root/target/release/octopus" "$root/target/release/octopus-agents" \
+  "$root/target/release/octopus-energyplus-worker" "$dest/octopus/bin/"
 # The release profile keeps line tables for backtraces (debug = 1): 140 MB
 # the image does without.
-strip --strip-debug "$dest/octopus/bin/octopus" "$dest/octopus/bin/octopus-agents"
+strip --strip-debug "$dest/octopus/bin/octopus" "$dest/octopus/bin/octopus-agents" \
+  "$dest/octopus/bin/octopus-energyplus-worker"
 install -m 755 "$root/scripts/container-entrypoint.sh" "$dest/octopus/bin/octopus-container"
 # The models, their experiments and shipped agents, and the weather; not the
 # results report and its data.

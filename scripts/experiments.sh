@@ -43,7 +43,7 @@ scripts/setup.sh
 # beside it), so that long trainings keep their code while the checkout is
 # rebuilt.
 if [ -z "${OCTOPUS:-}" ]; then
-  cargo build --release --quiet -p octopus -p octopus-agents
+  cargo build --release --quiet -p octopus -p octopus-agents -p octopus-cosim
 fi
 octopus="${OCTOPUS:-$root/target/release/octopus}"
 runs="${RUNS:-runs/experiments}"

@@ -10,7 +10,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --quiet -p octopus -p octopus-agents
+cargo build --release --quiet -p octopus -p octopus-agents -p octopus-cosim
 octopus=target/release/octopus
 traces=tests/traces
 scratch="$(mktemp -d)"

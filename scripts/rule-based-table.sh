@@ -7,7 +7,7 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh > /dev/null
-cargo build --release --quiet -p octopus
+cargo build --release --quiet -p octopus -p octopus-cosim
 models=("$@")
 [ ${#models[@]} -gt 0 ] || models=(energyplus_models/octopus_office/octopus_office_literal.toml energyplus_models/octopus_office/octopus_office.toml)
 scratch="$(mktemp -d)"

@@ -6,5 +6,5 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
-cargo build --release --locked --quiet -p octopus -p octopus-agents
+cargo build --release --locked --quiet -p octopus -p octopus-agents -p octopus-cosim
 exec target/release/octopus run "$@"

@@ -14,7 +14,7 @@ episodes="${1:-300}"
 every="${EVERY:-50}"   # report every this many episodes
 capacity="${CAPACITY:-4096}"
 scripts/setup.sh > /dev/null
-cargo build --release --quiet -p octopus -p octopus-agents
+cargo build --release --quiet -p octopus -p octopus-agents -p octopus-cosim
 scratch="$(mktemp -d)"
 cat > "$scratch/soak.toml" <<TOML
 model = "$root/energyplus_models/octopus_office/octopus_office.toml"

@@ -8,5 +8,5 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 scripts/setup.sh
 cargo test --workspace --locked "$@"
-cargo build --release --locked --quiet -p octopus -p octopus-agents
+cargo build --release --locked --quiet -p octopus -p octopus-agents -p octopus-cosim
 .venv/bin/python -m pytest python/tests -q -p no:cacheprovider

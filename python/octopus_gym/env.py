@@ -74,6 +74,10 @@ class OctopusEnv(gymnasium.Env):
             (``lights_scheduled_shutoff``, ``window_lockout_c``, ``heating_setback_c``,
             ``daylight_floor_lux``, ...); applied to every action.
         window_range: the discrete window branch's opening range.
+        transport: how EnergyPlus runs, as ``octopus --transport``: ``"auto"`` (default:
+            through ``libenergyplusapi`` in a worker process, where the EnergyPlus found
+            has it), ``"api"``, or ``"bcvtb"`` (a spawned ``energyplus`` over the BCVTB
+            socket).
     """
 
     metadata = {"render_modes": []}
@@ -97,9 +101,12 @@ class OctopusEnv(gymnasium.Env):
         rules: dict | None = None,
         window_range: list[float] | None = None,
         render_mode: str | None = None,
+        transport: str = "auto",
     ):
         if action_space not in ("discrete", "continuous"):
             raise ValueError(f"action_space must be 'discrete' or 'continuous', not {action_space!r}")
+        if transport not in ("auto", "api", "bcvtb"):
+            raise ValueError(f"transport must be 'auto', 'api' or 'bcvtb', not {transport!r}")
         if render_mode is not None:
             raise ValueError(f"OctopusEnv renders nothing (render_mode {render_mode!r})")
         self.render_mode = None
@@ -119,6 +126,7 @@ class OctopusEnv(gymnasium.Env):
             "normalized_observation": bool(normalized_observation),
             "rules": dict(rules or {}),
             "window_range": list(window_range) if window_range is not None else None,
+            "transport": transport,
         }
         self._core = _core.Core(json.dumps({k: v for k, v in settings.items() if v is not None}))
         _open_envs.add(self)

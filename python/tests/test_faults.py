@@ -1,5 +1,6 @@
 """What goes wrong: bad input gets an exception with the command line's text,
-and nothing is left running, whatever ends the episode."""
+and nothing is left running, whatever ends the episode: over either
+transport, a spawned ``energyplus`` over BCVTB or the API's worker process."""
 
 import os
 import signal
@@ -30,8 +31,9 @@ def wait_until_gone(under, seconds=10.0):
     return energyplus_processes(under)
 
 
-def test_energyplus_killed_mid_episode_fails_the_step_and_the_next_reset_works():
-    env = OctopusEnv(period=ONE_DAY)
+@pytest.mark.parametrize("transport", ["bcvtb", "api"])
+def test_energyplus_killed_mid_episode_fails_the_step_and_the_next_reset_works(transport):
+    env = OctopusEnv(period=ONE_DAY, transport=transport)
     try:
         env.reset(seed=0)
         for _ in range(10):
@@ -50,22 +52,26 @@ def test_energyplus_killed_mid_episode_fails_the_step_and_the_next_reset_works()
         env.close()
 
 
-def test_close_twice_is_harmless_and_ends_energyplus_and_the_folders():
-    env = OctopusEnv(period=ONE_DAY)
+@pytest.mark.parametrize("transport", ["bcvtb", "api"])
+def test_close_twice_is_harmless_and_ends_energyplus_and_the_folders(transport):
+    env = OctopusEnv(period=ONE_DAY, transport=transport)
     env.reset()
     env.step(env.action_space.sample())
     workdir = env.workdir
     assert energyplus_processes(workdir)
+    started = time.monotonic()
     env.close()
     env.close()
+    assert time.monotonic() - started < 10, "closing mid-episode ends the simulation at once"
     assert energyplus_processes(workdir) == []
     assert not os.path.exists(workdir), "the run folders are removed unless keep_output"
 
 
-def test_an_env_dropped_mid_episode_leaves_no_energyplus_and_no_folders():
+@pytest.mark.parametrize("transport", ["bcvtb", "api"])
+def test_an_env_dropped_mid_episode_leaves_no_energyplus_and_no_folders(transport):
     import gc
 
-    env = OctopusEnv(period=ONE_DAY)
+    env = OctopusEnv(period=ONE_DAY, transport=transport)
     env.reset()
     env.step(env.action_space.sample())
     workdir = env.workdir
@@ -93,7 +99,7 @@ DRIVER = textwrap.dedent(
     """
     import sys
     from octopus_gym import OctopusEnv
-    env = OctopusEnv(period="january")
+    env = OctopusEnv(period="january", transport="bcvtb")
     env.reset()
     print(env.workdir, flush=True)
     while True:
@@ -104,6 +110,7 @@ DRIVER = textwrap.dedent(
 
 
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["keyboard-interrupt", "killed"])
+# A stopped EnergyPlus process is BCVTB's case; in process there is none to stop.
 def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyplus(how):
     """EnergyPlus is stopped first, so that it neither answers the step nor
     notices its peer is gone: Ctrl-C must still end the step, and a killed
@@ -178,11 +185,12 @@ def test_a_misspelt_model_or_a_missing_energyplus_raise_the_command_lines_text(o
         OctopusEnv(state=["pmw"])
 
 
-def test_an_energyplus_that_fails_on_its_input_quotes_its_severe_and_fatal_lines(tmp_path):
+@pytest.mark.parametrize("transport", ["bcvtb", "api"])
+def test_an_energyplus_that_fails_on_its_input_quotes_its_severe_and_fatal_lines(tmp_path, transport):
     idf = (ROOT / "tests" / "models" / "lab.idf").read_text()
     (tmp_path / "lab.idf").write_text(idf.replace("ZoneControl:Thermostat,", "ZoneControl:Thermostatt,", 1))
     (tmp_path / "lab.toml").write_text((ROOT / "tests" / "models" / "lab.toml").read_text())
-    env = OctopusEnv(model=tmp_path / "lab.toml", period=ONE_DAY, action_space="continuous")
+    env = OctopusEnv(model=tmp_path / "lab.toml", period=ONE_DAY, action_space="continuous", transport=transport)
     try:
         with pytest.raises(OctopusError) as raised:
             env.reset()

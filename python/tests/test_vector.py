@@ -1,5 +1,6 @@
 """Vector environments: N environments in N processes run N EnergyPlus at
-once, each in its own folder, on its own seed."""
+once, each in its own folder, on its own seed (over BCVTB, where each is a
+process to count)."""
 
 import time
 
@@ -13,7 +14,7 @@ ONE_DAY = "1/9-1/9"
 
 
 def make_env():
-    return OctopusEnv(period=ONE_DAY, weather_variation={}, action_space="continuous")
+    return OctopusEnv(period=ONE_DAY, weather_variation={}, action_space="continuous", transport="bcvtb")
 
 
 def test_an_async_vector_env_of_two_runs_two_energyplus_at_once_on_distinct_seeds():

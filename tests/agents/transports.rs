@@ -1,5 +1,5 @@
 //! The two ways EnergyPlus runs, side by side: over the BCVTB socket (a
-//! spawned `energyplus`) and in process through `libenergyplusapi`. The same
+//! spawned `energyplus`) and through `libenergyplusapi` in its worker. The same
 //! controller over the same month must see the same building: every value
 //! of every step, and the summary's energy, PMV, illuminance and CO2.
 //!
@@ -72,7 +72,7 @@ fn assert_same_building(what: &str, scratch: &Path, args: &[&str]) {
         &["co2", "violation_rate"],
     ] {
         let (a, b) = (value(&api, path), value(&bcvtb, path));
-        assert!(relative(a, b) <= TEXT_ROUNDING, "{what}: {path:?} {a} in process against {b} over BCVTB");
+        assert!(relative(a, b) <= TEXT_ROUNDING, "{what}: {path:?} {a} through the API against {b} over BCVTB");
     }
 }
 

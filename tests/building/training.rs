@@ -2,7 +2,6 @@
 //! greedy evaluation from the checkpoint, and a killed run resumed with its
 //! counters intact. These fail, never skip, when EnergyPlus is missing.
 
-use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -452,34 +451,44 @@ async fn the_chosen_state_and_each_episodes_weather_seed_are_recorded_and_checke
     assert!(error.contains("the configuration asks for [outdoor_temperature"), "{error}");
 }
 
-/// Kills the EnergyPlus of `dir` (its command line names the folder) in
-/// the middle of a three-day episode: once its time-step output (asked for
-/// with `keep_output`) has grown to about half of the 94 kB the three days
-/// write.
-async fn kill_energyplus_midway(dir: PathBuf) {
+/// Kills the EnergyPlus of `dir` (its command line names the folder: the
+/// spawned `energyplus`, or the API's worker) in the middle of a three-day
+/// episode: once its time-step output (asked for with `keep_output`) has
+/// grown to about half of the 94 kB the three days write. On a thread of
+/// its own: a run through the API blocks the runtime's.
+fn kill_energyplus_midway(dir: PathBuf) {
     let eso = dir.join("eplusout.eso");
     let mut waited = Duration::ZERO;
     while std::fs::metadata(&eso).map(|m| m.len()).unwrap_or(0) < 45_000 {
         assert!(waited < Duration::from_secs(60), "episode 0 never got going");
-        tokio::time::sleep(Duration::from_millis(2)).await;
-        waited += Duration::from_millis(2);
+        std::thread::sleep(Duration::from_micros(500));
+        waited += Duration::from_micros(500);
     }
     let status = std::process::Command::new("pkill").args(["-KILL", "-f", dir.to_str().unwrap()]).status().unwrap();
     assert!(status.success(), "pkill found the EnergyPlus of {}", dir.display());
 }
 
+/// Over both transports: the spawned `energyplus`, or the API's worker.
 #[tokio::test]
 async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on() {
+    for transport in [TransportChoice::Bcvtb, TransportChoice::Api] {
+        an_episode_whose_energyplus_is_killed_is_retried(transport).await;
+    }
+}
+
+async fn an_episode_whose_energyplus_is_killed_is_retried(transport: TransportChoice) {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("killed");
     let mut request = request(Kind::DdqnHvac, 2, &out, false);
+    request.config.energyplus.transport = Some(transport);
     request.config.training.periods = vec!["1/9-1/11".into()];
     request.config.training.save_replay = true;
     // EnergyPlus's eplusout.eso is what shows how far the episode is.
     request.config.energyplus.keep_output = Some(true);
-    let killer = tokio::spawn(kill_energyplus_midway(out.join("episodes").join("0000")));
+    let episode = out.join("episodes").join("0000");
+    let killer = std::thread::spawn(move || kill_energyplus_midway(episode));
     let trained = train::train(request).await.expect("training goes on after the kill");
-    killer.await.expect("EnergyPlus was killed mid-episode");
+    killer.join().expect("EnergyPlus was killed mid-episode");
     assert_eq!(trained.episodes, 2);
     assert_eq!(csv_episodes(&out), ["0", "1"], "one row per finished episode");
     let partial = trained.env_steps - 2 * 3 * 96;
@@ -490,8 +499,8 @@ async fn an_episode_whose_energyplus_is_killed_is_retried_and_training_goes_on()
     assert!(!out.join("episodes").join("0000").exists(), "episode output is not kept by default");
 }
 
-/// Over both transports: a spawned EnergyPlus that exits, and one in this
-/// process whose `energyplus()` returns its failure.
+/// Over both transports: a spawned EnergyPlus that exits, and an API
+/// worker whose `energyplus()` returns its failure.
 #[tokio::test]
 async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line() {
     let scratch = tempfile::tempdir().unwrap();
@@ -518,12 +527,12 @@ async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line()
     }
 }
 
-/// EnergyPlus in process shares the trainer's fate: a crash inside it (an
-/// abort, injected at the 50th exchange of the second episode) ends the
-/// process. The checkpoint of the episode before stays whole, and
-/// `--resume` goes on from it.
+/// A crash inside EnergyPlus run through the API (an abort, injected at the
+/// 50th exchange of every run) ends its worker, not the trainer: the
+/// episode is retried, fails again, and training ends with the cause and
+/// the checkpoint of the episode before whole; `--resume` goes on from it.
 #[test]
-fn an_abort_inside_the_in_process_energyplus_leaves_a_checkpoint_that_resumes() {
+fn an_abort_inside_energyplus_through_the_api_leaves_a_checkpoint_that_resumes() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
     let mut file = toml::Table::new();
@@ -547,7 +556,10 @@ fn an_abort_inside_the_in_process_energyplus_leaves_a_checkpoint_that_resumes() 
     assert!(first.status.success(), "{}", String::from_utf8_lossy(&first.stderr));
 
     let crashed = train("3", true, Some("abort@50"));
-    assert_eq!(crashed.status.signal(), Some(6), "SIGABRT ends the process: {}", String::from_utf8_lossy(&crashed.stderr));
+    let said = String::from_utf8_lossy(&crashed.stderr);
+    assert_eq!(crashed.status.code(), Some(1), "the trainer ends by itself: {said}");
+    assert!(said.contains("episode 1 failed twice") && said.contains("the EnergyPlus worker died"), "{said}");
+    assert!(said.contains("signal: 6 (SIGABRT)"), "{said}");
     let (_, saved) = checkpoint::load(&out.join("checkpoint")).expect("the checkpoint is whole");
     assert_eq!(saved.episodes, 1);
     assert_eq!(csv_episodes(&out), ["0"]);

@@ -111,12 +111,14 @@ pub enum RunError {
     BadExit { status: ExitStatus, errors: Vec<String> },
     #[error("EnergyPlus ended the simulation but did not exit within {0:?}; it was killed")]
     DidNotExit(Duration),
-    #[error("EnergyPlus stopped with code {code}{}", quote(.errors))]
-    EnergyPlusFailed { code: i32, errors: Vec<String> },
+    #[error("EnergyPlus stopped with code {code}{}{}", .status.map(|s| format!(" (its worker {s})")).unwrap_or_default(), quote(.errors))]
+    EnergyPlusFailed { code: i32, status: Option<ExitStatus>, errors: Vec<String> },
     #[error("EnergyPlus finished without reaching the run period's first step{}", quote(.errors))]
     NoExchange { errors: Vec<String> },
-    #[error("the thread running EnergyPlus panicked")]
-    EnergyPlusPanicked,
+    #[error("the EnergyPlus worker died ({reason}){}{}", .status.map(|s| format!("; it {s}")).unwrap_or_default(), quote(.errors))]
+    WorkerDied { status: Option<ExitStatus>, reason: String, errors: Vec<String> },
+    #[error("the ExternalInterface:Variable {0:?} can be set over BCVTB only; run with --transport bcvtb")]
+    VariableNeedsBcvtb(String),
 }
 
 fn quote(errors: &[String]) -> String {
@@ -660,6 +662,23 @@ fn end_with_parent(command: &mut Command) {
     #[cfg(target_os = "linux")]
     // SAFETY: prctl is async-signal-safe and touches nothing of the parent's.
     unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = command;
+}
+
+/// [`end_with_parent`] for a `std::process::Command` (the API's worker).
+pub(crate) fn end_with_parent_std(command: &mut std::process::Command) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: prctl is async-signal-safe and touches nothing of the parent's.
+    unsafe {
+        use std::os::unix::process::CommandExt;
         command.pre_exec(|| {
             if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
                 return Err(std::io::Error::last_os_error());

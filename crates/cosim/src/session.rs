@@ -115,10 +115,6 @@ pub enum SessionErrorKind {
     Reported(ErrorCode),
     #[error("writing the trace failed")]
     Record(#[source] io::Error),
-    #[error("the controller panicked: {0}")]
-    Panicked(String),
-    #[error("{0}")]
-    Unresolved(String),
 }
 
 impl fmt::Display for SessionSummary {

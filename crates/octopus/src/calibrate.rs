@@ -240,8 +240,8 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         let (shared, limit, free_cpus) = (shared.clone(), limit.clone(), free_cpus.clone());
         tasks.spawn(async move {
             let permit = limit.acquire_owned().await.expect("the semaphore stays open");
-            // A thread and a runtime of its own per point: an in-process
-            // EnergyPlus blocks the thread it runs from.
+            // A thread and a runtime of its own per point: a run through
+            // the API blocks the thread it runs from on its worker's pipe.
             let job_point = point.clone();
             let result = tokio::task::spawn_blocking(move || {
                 let (_permit, point) = (permit, job_point);

@@ -65,6 +65,9 @@ pub struct EnvConfig {
     pub normalized_observation: bool,
     /// The rules the Octopus agents act under, as in `[training]`.
     pub rules: RulesEntry,
+    /// How EnergyPlus runs, as `--transport`: `auto` by default (in this
+    /// process where the EnergyPlus found has the API).
+    pub transport: Option<config::TransportChoice>,
 }
 
 /// The least a continuous action's cooling setpoint is above its heating
@@ -296,7 +299,7 @@ impl Env {
         config.reward.build()?;
         config.energyplus.keep_output = Some(env.keep_output);
         // In process where this EnergyPlus has the API, as `train` runs.
-        config.energyplus.transport = Some(config::TransportChoice::Auto);
+        config.energyplus.transport = Some(env.transport.unwrap_or(config::TransportChoice::Auto));
         let training = config::TrainingEntry::default();
         let names =
             env.state.clone().unwrap_or_else(|| StateItem::paper().iter().map(|i| i.name().to_owned()).collect());
@@ -621,7 +624,9 @@ async fn episode(
     // t = 0 is the period's first midnight, and its last exchange ends its last day.
     let _ = handoff.events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
     handoff.encoder.set_forecast(Some(prepared.forecast.clone()));
-    let mut controller = BuildingController::new(prepared.setup()?, handoff);
+    // No fallback: the handoff's error is the caller's stop (or its
+    // absence), which must end the run, not be answered by the rule book.
+    let mut controller = BuildingController::new(prepared.setup()?, handoff).without_fallback();
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller).await?;
     let timing = Timing::of(prepare_s, &report, &prepared);

@@ -30,11 +30,12 @@ fn shell_quote(word: &str) -> String {
 }
 
 /// The command `serve` prints: pasted into a shell, it starts EnergyPlus in
-/// `dir` on `weather`.
-fn serve_command(dir: &Path, weather: &Path) -> String {
+/// `dir` on `weather`, on CPU `cpu` (the one the session keeps to) if given.
+fn serve_command(dir: &Path, weather: &Path, cpu: Option<usize>) -> String {
     format!(
-        "cd {} && . ./energyplus-env.sh && energyplus -w {} -d out in.idf",
+        "cd {} && . ./energyplus-env.sh && {}energyplus -w {} -d out in.idf",
         shell_quote(&dir.display().to_string()),
+        cpu.map(|cpu| format!("taskset -c {cpu} ")).unwrap_or_default(),
         shell_quote(&weather.display().to_string())
     )
 }
@@ -65,7 +66,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
         octopus_idf::Interface::Bcvtb,
     )?;
     let (policy, label) = policy(&resolved.controller, model, None)?;
-    let mut controller = BuildingController::new(building_setup(model, config, &period)?, policy);
+    let mut controller = config.with_fallback(BuildingController::new(building_setup(model, config, &period)?, policy));
     let wiring = wiring(model, config, energyplus.as_ref().map(|e| e.version));
     let prepared = prepare_dir(&args.workdir, &wiring, &python).await?;
     validate_variables_cfg(&prepared, &python).await?;
@@ -93,12 +94,17 @@ pub async fn command(args: ServeArgs) -> Result<()> {
         ),
     )
     .with_context(|| format!("cannot write {}", env_file.display()))?;
+    // This session runs on this thread; the EnergyPlus the user starts keeps
+    // to the same CPU through the printed command's taskset, where there is one.
+    let pinning = crate::simulation::pinning(config.energyplus.pin.unwrap_or_default());
+    let cpu = pinning.cpu.filter(|_| which("taskset"));
+    let _pinned = cpu.and_then(crate::simulation::PinnedThread::to);
     println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
     println!(
         "octopus: start EnergyPlus in {dir}:\n  {command}",
         dir = dir.display(),
-        command = serve_command(&dir, &weather),
+        command = serve_command(&dir, &weather, cpu),
     );
     let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let options =
@@ -128,6 +134,10 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     finish(&info, &controller, &served.summary, args.common.json)
 }
 
+fn which(program: &str) -> bool {
+    std::env::var_os("PATH").is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -139,8 +149,12 @@ mod tests {
             assert_eq!(shell_quote(word), quoted);
         }
         assert_eq!(
-            serve_command(Path::new("/tmp/a b"), Path::new("/w/c.epw")),
+            serve_command(Path::new("/tmp/a b"), Path::new("/w/c.epw"), None),
             "cd '/tmp/a b' && . ./energyplus-env.sh && energyplus -w '/w/c.epw' -d out in.idf"
+        );
+        assert_eq!(
+            serve_command(Path::new("/tmp/o"), Path::new("/w/c.epw"), Some(1)),
+            "cd '/tmp/o' && . ./energyplus-env.sh && taskset -c 1 energyplus -w '/w/c.epw' -d out in.idf"
         );
     }
 }

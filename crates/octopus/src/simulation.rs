@@ -120,9 +120,9 @@ fn setup_csv(energyplus: &EnergyPlus) -> Option<PathBuf> {
 pub enum Transport {
     /// A spawned `energyplus`, over the BCVTB socket.
     Bcvtb,
-    /// In this process, through `libenergyplusapi`; with how EnergyPlus
-    /// keeps each sensor's variable (see `octopus_cosim::api`).
-    Api { library: Arc<octopus_cosim::api::Library>, reporting: Vec<octopus_idf::Reporting> },
+    /// Through `libenergyplusapi`, in a worker process per run; with how
+    /// EnergyPlus keeps each sensor's variable (see `octopus_cosim::api`).
+    Api { worker: PathBuf, library: PathBuf, reporting: Vec<octopus_idf::Reporting> },
 }
 
 impl Transport {
@@ -161,7 +161,12 @@ pub(crate) fn transport(
                 octopus_cosim::api::LIBRARY_NAME
             )
         })?;
-        let library = octopus_cosim::api::Library::load(&path)?;
+        let worker = api_worker().with_context(|| {
+            format!(
+                "no {} (built with the workspace: cargo build --release; or set $OCTOPUS_ENERGYPLUS_WORKER)",
+                octopus_cosim::api::WORKER_NAME
+            )
+        })?;
         let csv = setup_csv(energyplus).context("no SetupOutputVariables.csv beside EnergyPlus")?;
         let dictionary = variable_dictionary(&csv)?;
         let reporting = model
@@ -170,7 +175,7 @@ pub(crate) fn transport(
             .iter()
             .map(|sensor| dictionary.reporting(&sensor.variable).with_context(|| sensor.role.name()))
             .collect::<Result<Vec<_>>>()?;
-        Ok(Transport::Api { library, reporting })
+        Ok(Transport::Api { worker, library: path, reporting })
     };
     match (choice, api()) {
         (_, Ok(api)) => Ok(api),
@@ -180,6 +185,22 @@ pub(crate) fn transport(
             Ok(Transport::Bcvtb)
         }
     }
+}
+
+/// The API's worker binary: `$OCTOPUS_ENERGYPLUS_WORKER`, else beside this
+/// executable (a test's is one folder further down), else in the
+/// checkout's `target/release` or `target/debug` (the Python environment's
+/// executable is Python).
+fn api_worker() -> Option<PathBuf> {
+    if let Some(path) = std::env::var_os("OCTOPUS_ENERGYPLUS_WORKER") {
+        return Some(PathBuf::from(path)).filter(|p| p.is_file());
+    }
+    let name = octopus_cosim::api::WORKER_NAME;
+    let exe = std::env::current_exe().ok();
+    let beside = exe.iter().flat_map(|exe| exe.ancestors().skip(1).take(2).map(|dir| dir.join(name)));
+    let root = config::project_root();
+    let built = ["release", "debug"].map(|profile| root.join("target").join(profile).join(name));
+    beside.chain(built).find(|path| path.is_file())
 }
 
 /// Files read once a process, by path: a training run prepares a thousand
@@ -593,23 +614,28 @@ pub async fn execute<P: Policy>(
 ) -> Result<octopus_cosim::RunReport> {
     let config = &prepared.config;
     let pinning = pinning(config.energyplus.pin.unwrap_or_default());
-    if let Transport::Api { library, reporting } = &prepared.transport {
+    // The session runs on this thread (a current-thread runtime), and the
+    // EnergyPlus (or API worker) spawned from it inherits its CPU.
+    let _pinned = pinning.cpu.and_then(PinnedThread::to);
+    if let Transport::Api { worker, library, reporting } = &prepared.transport {
         let plan = octopus_cosim::api::ApiPlan {
+            worker: worker.clone(),
+            library: library.clone(),
             idf: prepared.copy.clone(),
             weather: prepared.weather.clone(),
             dir: prepared.dir.clone(),
             spec: prepared.model.session_spec(),
             reporting: reporting.clone(),
-            cpu: pinning.cpu,
+            session: session_options(
+                config.timeouts.first_message_s,
+                prepared.read_timeout_s.or(config.timeouts.read_s),
+            )?,
             fault: injected_fault()?,
         };
-        // EnergyPlus blocks its thread for the run: this one waits for it.
-        return octopus_cosim::api::run_in_process(library, &plan, controller)
-            .with_context(|| format!("run of {} in {} (in process)", prepared.model.name, plan.dir.display()));
+        // The exchange is blocking pipe reads: this thread is the session's.
+        return octopus_cosim::api::run_through_api(&plan, controller)
+            .with_context(|| format!("run of {} in {} (through the API)", prepared.model.name, plan.dir.display()));
     }
-    // The session runs on this thread (a current-thread runtime), and the
-    // EnergyPlus spawned from it inherits its CPU.
-    let _pinned = pinning.cpu.and_then(PinnedThread::to);
     let connect = prepared.connect_timeout_s.or(config.timeouts.connect_s).unwrap_or(DEFAULT_CONNECT_TIMEOUT_S);
     let plan = RunPlan {
         idf: ModelInput::Copy(prepared.copy.clone()),
@@ -648,7 +674,7 @@ impl Drop for PinnedThread {
 }
 
 /// `OCTOPUS_INJECT_FAULT=abort@N`: abort inside EnergyPlus at exchange N of
-/// an in-process run. For the tests of what a crash leaves behind.
+/// a run through the API. For the tests of what a crash leaves behind.
 fn injected_fault() -> Result<Option<octopus_cosim::api::Fault>> {
     let Some(value) = std::env::var_os("OCTOPUS_INJECT_FAULT") else { return Ok(None) };
     let value = value.to_string_lossy();

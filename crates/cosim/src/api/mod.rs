@@ -1,0 +1,384 @@
+//! The other transport: EnergyPlus through its C API (`libenergyplusapi`,
+//! opened at run time: nothing linked at build time, and an EnergyPlus
+//! without the library still runs over BCVTB), in a worker process of its
+//! own, `octopus-energyplus-worker`, one per run.
+//!
+//! Why a process, not a thread of this one: EnergyPlus 25.2 keeps
+//! references into a run's state after the state is deleted. Measured in
+//! one process: a second run read the first run's freed memory (with
+//! glibc's `perturb` filling freed memory, its zone loads came out NaN), and
+//! the third to fifth run crashed in `SolarShading::WindowShadingManager`;
+//! `stateReset` instead corrupted the heap at the third. A fresh process
+//! per run has a fresh heap, and a crash of EnergyPlus ends the worker, not
+//! the training run: the episode is retried as a BCVTB one is. The
+//! exchange costs a pipe round trip per step, the two ends on one CPU when
+//! pinned.
+//!
+//! - [`library`] loads the API; [`inside`] is the worker's side (the
+//!   callbacks, and the values as ExternalInterface would send them);
+//!   [`wire`] the frames between the two.
+
+pub mod inside;
+pub mod library;
+pub mod wire;
+
+use std::io::{Read, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use octopus_bcvtb::config::Input;
+use octopus_control::{Controller, SessionEnd, Step};
+use octopus_idf::Reporting;
+
+pub use library::{ApiError, Library};
+use wire::{encode_answer, FromWorker, WorkerConfig};
+
+use crate::energyplus::{count_warnings, severe_and_fatal, RunError, RunReport};
+use crate::session::{SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
+
+/// The library's file name beside the `energyplus` binary.
+#[cfg(target_os = "macos")]
+pub const LIBRARY_NAME: &str = "libenergyplusapi.dylib";
+#[cfg(not(target_os = "macos"))]
+pub const LIBRARY_NAME: &str = "libenergyplusapi.so";
+
+/// The worker binary's name (built with this crate).
+pub const WORKER_NAME: &str = "octopus-energyplus-worker";
+
+/// The API library beside an EnergyPlus binary (the canmet wheel and the
+/// NREL installers put it there), if there is one.
+pub fn library_beside(binary: &Path) -> Option<PathBuf> {
+    let binary = binary.canonicalize().ok()?;
+    Some(binary.parent()?.join(LIBRARY_NAME)).filter(|path| path.is_file())
+}
+
+/// One run through the API.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApiPlan {
+    /// The worker binary.
+    pub worker: PathBuf,
+    pub library: PathBuf,
+    /// The API copy of the model (`octopus_idf::Interface::Api`), written
+    /// into the run directory as `in.idf`.
+    pub idf: String,
+    pub weather: PathBuf,
+    /// The run's output folder (new or empty).
+    pub dir: PathBuf,
+    /// What is exchanged, in wire order: the inputs name schedules.
+    pub spec: SessionSpec,
+    /// How EnergyPlus keeps each output between reports, in `spec.outputs` order.
+    pub reporting: Vec<Reporting>,
+    /// Patience for the first exchange (sizing and warm-up come first) and each later one.
+    pub session: SessionOptions,
+    /// A fault to inject, for the tests of what a failure leaves behind.
+    pub fault: Option<Fault>,
+}
+
+/// A failure on purpose, at an exchange.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fault {
+    /// `abort()` inside EnergyPlus's call stack, as a crash of EnergyPlus would.
+    Abort { at_exchange: u64 },
+}
+
+/// How long a worker may take to exit once its run ended or was stopped.
+const EXIT_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Runs EnergyPlus on `plan` in a worker process with `controller`
+/// deciding, to the end of the run period. Blocks. The worker inherits this
+/// thread's CPUs (pin the thread to pin both).
+pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -> Result<RunReport, RunError> {
+    let io = |what: &'static str, path: &Path| {
+        let path = path.to_owned();
+        move |source| RunError::Io { what, path, source }
+    };
+    controller.start(&plan.spec.layout()).map_err(RunError::Controller)?;
+    let weather = plan.weather.canonicalize().map_err(io("cannot find the weather file", &plan.weather))?;
+    std::fs::create_dir_all(&plan.dir).map_err(io("cannot create run directory", &plan.dir))?;
+    let dir = plan.dir.canonicalize().map_err(io("cannot resolve run directory", &plan.dir))?;
+    if std::fs::read_dir(&dir).map_err(io("cannot list run directory", &dir))?.next().is_some() {
+        return Err(RunError::DirectoryNotEmpty(dir));
+    }
+    let idf = dir.join("in.idf");
+    std::fs::write(&idf, &plan.idf).map_err(io("cannot write", &idf))?;
+    let log_path = dir.join("energyplus.log");
+    let log = std::fs::File::create(&log_path).map_err(io("cannot create", &log_path))?;
+
+    let mut energyplus_args = vec!["--weather".to_owned(), path_arg(&weather), "--output-directory".into(), path_arg(&dir)];
+    if let Some(idd) = plan.library.parent().map(|d| d.join("Energy+.idd")).filter(|p| p.is_file()) {
+        energyplus_args.extend(["--idd".into(), path_arg(&idd)]);
+    }
+    if plan.idf.to_ascii_lowercase().contains("hvactemplate:") {
+        energyplus_args.push("--expandobjects".into());
+    }
+    energyplus_args.push(path_arg(&idf));
+    let inputs = plan
+        .spec
+        .inputs
+        .iter()
+        .map(|input| match &input.input {
+            Input::Schedule(name) => Ok(name.clone()),
+            Input::Variable(name) => Err(RunError::VariableNeedsBcvtb(name.clone())),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let config = WorkerConfig {
+        library: plan.library.clone(),
+        log: log_path.clone(),
+        energyplus_args,
+        outputs: plan
+            .spec
+            .outputs
+            .iter()
+            .zip(&plan.reporting)
+            .map(|(output, reporting)| (output.key.clone(), output.name.clone(), *reporting))
+            .collect(),
+        inputs,
+        abort_at: plan.fault.map(|Fault::Abort { at_exchange }| at_exchange),
+    };
+
+    let mut command = Command::new(&plan.worker);
+    command
+        .args(config.to_args())
+        .current_dir(&dir)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(log)
+        .env_remove("OCTOPUS_INJECT_FAULT");
+    crate::energyplus::end_with_parent_std(&mut command);
+    tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), "running EnergyPlus through its API");
+    let started = Instant::now();
+    let mut child =
+        command.spawn().map_err(|source| RunError::Io { what: "cannot start", path: plan.worker.clone(), source })?;
+    let mut worker = Worker {
+        stdin: child.stdin.take().expect("piped"),
+        stdout: child.stdout.take().expect("piped"),
+        outputs: plan.spec.outputs.len(),
+        answer: Vec::with_capacity(1 + 8 * plan.spec.inputs.len()),
+    };
+    let mut loop_state = Loop::new(plan);
+    let outcome = loop_state.exchange_until_end(&mut worker, controller, &plan.session);
+    let summary = loop_state.summary(started);
+    let until_connected = loop_state.first.map(|at| at - started).unwrap_or_default();
+    let fail = |kind| SessionError { exchange: loop_state.exchanges, time: loop_state.time, kind };
+    match outcome {
+        Ok(code) => {
+            let status = wait_or_kill(&mut child);
+            let ended = Instant::now();
+            match (code, status) {
+                (0, Some(status)) if status.success() && summary.exchanges > 0 => {
+                    controller.finish(SessionEnd::Finished);
+                    Ok(RunReport {
+                        summary,
+                        warnings: count_warnings(&dir),
+                        dir,
+                        wall: started.elapsed(),
+                        until_connected,
+                        after_session: ended.duration_since(loop_state.last.unwrap_or(ended)),
+                    })
+                }
+                (0, _) if summary.exchanges == 0 => {
+                    controller.finish(SessionEnd::Failed);
+                    Err(RunError::NoExchange { errors: severe_and_fatal(&dir) })
+                }
+                (code, status) => {
+                    controller.finish(SessionEnd::Failed);
+                    Err(RunError::EnergyPlusFailed { code, status, errors: severe_and_fatal(&dir) })
+                }
+            }
+        }
+        Err(Ended::WorkerGone(reason)) => {
+            let status = wait_or_kill(&mut child);
+            controller.finish(SessionEnd::Failed);
+            Err(RunError::WorkerDied { status, reason, errors: severe_and_fatal(&dir) })
+        }
+        Err(Ended::Session(kind)) => {
+            // The controller failed or the worker stalled: stop the run
+            // (EnergyPlus finishes its current step), else kill it.
+            let _ = worker.stop();
+            let status = wait_or_kill(&mut child);
+            controller.finish(SessionEnd::Failed);
+            Err(RunError::Session { source: fail(kind), status, errors: severe_and_fatal(&dir) })
+        }
+    }
+}
+
+fn path_arg(path: &Path) -> String {
+    path.to_string_lossy().into_owned()
+}
+
+/// Waits for the worker, killing it past [`EXIT_TIMEOUT`].
+fn wait_or_kill(child: &mut Child) -> Option<ExitStatus> {
+    let deadline = Instant::now() + EXIT_TIMEOUT;
+    loop {
+        match child.try_wait() {
+            Ok(Some(status)) => return Some(status),
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(1)),
+            _ => {
+                let _ = child.kill();
+                return child.wait().ok();
+            }
+        }
+    }
+}
+
+/// The parent's ends of the worker's pipes.
+struct Worker {
+    stdin: ChildStdin,
+    stdout: ChildStdout,
+    outputs: usize,
+    answer: Vec<u8>,
+}
+
+/// Why the exchange loop ended early.
+enum Ended {
+    /// The worker's stdout closed or broke: it died (a crash of EnergyPlus).
+    WorkerGone(String),
+    Session(SessionErrorKind),
+}
+
+impl Worker {
+    /// The next frame, within `wait`.
+    fn next(&mut self, wait: Duration) -> Result<FromWorker, Ended> {
+        let mut poll = libc::pollfd { fd: self.stdout.as_raw_fd(), events: libc::POLLIN, revents: 0 };
+        let millis = wait.as_millis().min(i32::MAX as u128) as i32;
+        // SAFETY: one valid pollfd.
+        let ready = unsafe { libc::poll(&mut poll, 1, millis) };
+        if ready == 0 {
+            return Err(Ended::Session(SessionErrorKind::Timeout(wait)));
+        }
+        let gone = |e: std::io::Error| Ended::WorkerGone(e.to_string());
+        let mut tag = [0u8];
+        self.stdout.read_exact(&mut tag).map_err(gone)?;
+        let length = FromWorker::body_len(tag[0], self.outputs)
+            .ok_or_else(|| Ended::WorkerGone(format!("it sent an unknown frame tag {}", tag[0])))?;
+        let mut body = vec![0u8; length];
+        self.stdout.read_exact(&mut body).map_err(gone)?;
+        FromWorker::decode(tag[0], &body).map_err(Ended::WorkerGone)
+    }
+
+    fn answer(&mut self, inputs: &[f64]) -> Result<(), Ended> {
+        self.answer.clear();
+        encode_answer(Some(inputs), &mut self.answer);
+        self.stdin.write_all(&self.answer).map_err(|e| Ended::WorkerGone(e.to_string()))
+    }
+
+    fn stop(&mut self) -> std::io::Result<()> {
+        self.answer.clear();
+        encode_answer(None, &mut self.answer);
+        self.stdin.write_all(&self.answer)
+    }
+}
+
+/// The exchange loop's counters and clock.
+struct Loop<'a> {
+    plan: &'a ApiPlan,
+    inputs: Vec<f64>,
+    warned: Vec<bool>,
+    exchanges: u64,
+    steps: u64,
+    clamped: u64,
+    time: Option<f64>,
+    first: Option<Instant>,
+    last: Option<Instant>,
+}
+
+impl<'a> Loop<'a> {
+    fn new(plan: &'a ApiPlan) -> Loop<'a> {
+        let inputs = plan.spec.inputs.len();
+        Loop {
+            plan,
+            inputs: vec![0.0; inputs],
+            warned: vec![false; inputs],
+            exchanges: 0,
+            steps: 0,
+            clamped: 0,
+            time: None,
+            first: None,
+            last: None,
+        }
+    }
+
+    /// Answers the worker's steps until it says it finished; its code.
+    fn exchange_until_end(
+        &mut self,
+        worker: &mut Worker,
+        controller: &mut (dyn Controller + '_),
+        options: &SessionOptions,
+    ) -> Result<i32, Ended> {
+        loop {
+            let wait = if self.exchanges == 0 { options.first_message_timeout } else { options.read_timeout };
+            let (time, outputs) = match worker.next(wait)? {
+                FromWorker::Finished { code } => return Ok(code),
+                FromWorker::Step { time, outputs } => (time, outputs),
+            };
+            self.first.get_or_insert_with(Instant::now);
+            self.time = Some(time);
+            let step = Step { time, index: self.exchanges, outputs: &outputs };
+            controller.decide(&step, &mut self.inputs).map_err(|e| Ended::Session(SessionErrorKind::Controller(e)))?;
+            // As the BCVTB session checks them: nothing non-finite is sent,
+            // out-of-range values are clamped and counted.
+            for ((value, input), warned) in self.inputs.iter_mut().zip(&self.plan.spec.inputs).zip(&mut self.warned) {
+                if !value.is_finite() {
+                    return Err(Ended::Session(SessionErrorKind::NonFiniteInput {
+                        input: input.input.name().to_owned(),
+                        value: *value,
+                    }));
+                }
+                if *value < input.min || *value > input.max {
+                    if !*warned {
+                        tracing::warn!(
+                            input = %input.input.name(), value = *value, min = input.min, max = input.max,
+                            "controller value out of range; clamping (warned once per input and run)"
+                        );
+                        *warned = true;
+                    }
+                    *value = value.clamp(input.min, input.max);
+                    self.clamped += 1;
+                }
+            }
+            worker.answer(&self.inputs)?;
+            self.exchanges += 1;
+            if time > 0.0 {
+                self.steps += 1;
+            }
+            self.last = Some(Instant::now());
+        }
+    }
+
+    fn summary(&self, started: Instant) -> SessionSummary {
+        SessionSummary {
+            exchanges: self.exchanges,
+            steps: self.steps,
+            last_time: self.time.unwrap_or(0.0),
+            clamped: self.clamped,
+            wall: self.last.map(|at| at.duration_since(self.first.unwrap_or(started))).unwrap_or(Duration::ZERO),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finds_no_library_where_there_is_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let binary = dir.path().join("energyplus");
+        std::fs::write(&binary, "").unwrap();
+        assert_eq!(library_beside(&binary), None);
+        std::fs::write(dir.path().join(LIBRARY_NAME), "").unwrap();
+        assert_eq!(library_beside(&binary), Some(dir.path().canonicalize().unwrap().join(LIBRARY_NAME)));
+    }
+
+    #[test]
+    fn a_file_that_is_not_the_library_is_a_load_error_naming_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let fake = dir.path().join(LIBRARY_NAME);
+        std::fs::write(&fake, "not a shared object").unwrap();
+        let error = Library::load(&fake).err().expect("not loadable");
+        assert!(matches!(error, ApiError::Load { .. }), "{error}");
+        assert!(error.to_string().contains(LIBRARY_NAME), "{error}");
+    }
+}
