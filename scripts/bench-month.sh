@@ -76,14 +76,19 @@ done
 for variant in cosim api; do
   # shellcheck disable=SC2046
   target/release/octopus run --model "$model.toml" --controller "$controller" --period january --json $(flags "$variant") \
-    --out "$scratch/timed-$variant" | tail -1 | .venv/bin/python3 -c 'import json, sys
-j = json.load(sys.stdin); t = j["timing"]
-print(f"one quiet {t[\"transport\"]} run: " + ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in t.items()))
-if t["transport"] == "api":
-    simulated = t["until_connected_s"] + t["session_s"]
-    print(f"through the API: {j[\"exchanges\"]} exchanges in {t[\"session_s\"]:.3f} s of session "
-          f"({j[\"exchanges\"] / t[\"session_s\"]:.0f} steps/s), {simulated:.3f} s with warm-up "
-          f"({j[\"exchanges\"] / simulated:.0f} steps/s)")'
+    --out "$scratch/timed-$variant" | tail -1 > "$scratch/timed-$variant.json"
+  .venv/bin/python3 - "$scratch/timed-$variant.json" <<'PY'
+import json, sys
+run = json.load(open(sys.argv[1]))
+timing = run["timing"]
+shown = ", ".join(f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}" for k, v in timing.items())
+print(f"one quiet {timing['transport']} run: {shown}")
+if timing["transport"] == "api":
+    exchanges, session = run["exchanges"], timing["session_s"]
+    simulated = timing["until_connected_s"] + session
+    print(f"through the API: {exchanges} exchanges in {session:.3f} s of session ({exchanges / session:.0f} steps/s), "
+          f"{simulated:.3f} s with start-up and warm-up ({exchanges / simulated:.0f} steps/s)")
+PY
 done
 # Where the co-simulated time goes: the time stamps of one recorded session
 # split each exchange into the server's turn (EnergyPlus's line in, reply

@@ -153,7 +153,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
         command.spawn().map_err(|source| RunError::Io { what: "cannot start", path: plan.worker.clone(), source })?;
     let mut worker = Worker {
         stdin: child.stdin.take().expect("piped"),
-        stdout: child.stdout.take().expect("piped"),
+        stdout: std::io::BufReader::with_capacity(1 << 16, child.stdout.take().expect("piped")),
         outputs: plan.spec.outputs.len(),
         answer: Vec::with_capacity(1 + 8 * plan.spec.inputs.len()),
     };
@@ -226,7 +226,8 @@ fn wait_or_kill(child: &mut Child) -> Option<ExitStatus> {
 /// The parent's ends of the worker's pipes.
 struct Worker {
     stdin: ChildStdin,
-    stdout: ChildStdout,
+    /// Buffered: a frame's tag and body come in one read.
+    stdout: std::io::BufReader<ChildStdout>,
     outputs: usize,
     answer: Vec<u8>,
 }
@@ -241,12 +242,14 @@ enum Ended {
 impl Worker {
     /// The next frame, within `wait`.
     fn next(&mut self, wait: Duration) -> Result<FromWorker, Ended> {
-        let mut poll = libc::pollfd { fd: self.stdout.as_raw_fd(), events: libc::POLLIN, revents: 0 };
-        let millis = wait.as_millis().min(i32::MAX as u128) as i32;
-        // SAFETY: one valid pollfd.
-        let ready = unsafe { libc::poll(&mut poll, 1, millis) };
-        if ready == 0 {
-            return Err(Ended::Session(SessionErrorKind::Timeout(wait)));
+        if self.stdout.buffer().is_empty() {
+            let mut poll = libc::pollfd { fd: self.stdout.get_ref().as_raw_fd(), events: libc::POLLIN, revents: 0 };
+            let millis = wait.as_millis().min(i32::MAX as u128) as i32;
+            // SAFETY: one valid pollfd.
+            let ready = unsafe { libc::poll(&mut poll, 1, millis) };
+            if ready == 0 {
+                return Err(Ended::Session(SessionErrorKind::Timeout(wait)));
+            }
         }
         let gone = |e: std::io::Error| Ended::WorkerGone(e.to_string());
         let mut tag = [0u8];

@@ -14,17 +14,26 @@ use octopus_cosim::api::Library;
 
 /// The parent, over this process's stdin and stdout.
 struct Parent {
-    answers: BufReader<std::io::Stdin>,
-    frames: std::io::Stdout,
+    answers: BufReader<std::fs::File>,
+    /// Stdout as a plain file: `std::io::Stdout` is line-buffered, and a
+    /// frame's bytes hold newlines, each of which would be a write of its own.
+    frames: std::fs::File,
     buffer: Vec<u8>,
 }
 
 impl Parent {
+    fn new() -> Parent {
+        use std::os::fd::FromRawFd;
+        // SAFETY: this process's stdin and stdout, used only here from now on.
+        let (stdin, stdout) = unsafe { (std::fs::File::from_raw_fd(0), std::fs::File::from_raw_fd(1)) };
+        Parent { answers: BufReader::new(stdin), frames: stdout, buffer: Vec::new() }
+    }
+
+    /// One frame, in one write.
     fn send(&mut self, frame: &FromWorker) -> std::io::Result<()> {
         self.buffer.clear();
         frame.encode(&mut self.buffer);
-        self.frames.write_all(&self.buffer)?;
-        self.frames.flush()
+        self.frames.write_all(&self.buffer)
     }
 }
 
@@ -71,7 +80,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut parent = Parent { answers: BufReader::new(std::io::stdin()), frames: std::io::stdout(), buffer: Vec::new() };
+    let mut parent = Parent::new();
     let ended = inside::run(&library, &config, &mut parent, log);
     if let Some(why) = &ended.stopped {
         eprintln!("octopus-energyplus-worker: stopped: {why}");
