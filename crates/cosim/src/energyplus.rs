@@ -246,6 +246,9 @@ pub async fn validate_variables_cfg(prepared: &PreparedDir, python: &Path) -> Re
     if !known {
         let mut command = Command::new(python);
         command.args(prepared.bcvtb.validator_args(&file)).stdin(Stdio::null()).kill_on_drop(true);
+        // It runs while EnergyPlus starts: off the exchange's CPU, if that is
+        // pinned, it does not delay EnergyPlus.
+        run_on_any_cpu(&mut command);
         let output = match timeout(VALIDATOR_TIMEOUT, command.output()).await {
             Ok(Ok(output)) => output,
             Ok(Err(source)) => {
@@ -666,6 +669,26 @@ fn end_with_parent(command: &mut Command) {
             if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
                 return Err(std::io::Error::last_os_error());
             }
+            Ok(())
+        });
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = command;
+}
+
+/// Lets a child run on any CPU this process may use, whatever the CPU the
+/// spawning thread is pinned to.
+fn run_on_any_cpu(command: &mut Command) {
+    #[cfg(target_os = "linux")]
+    // SAFETY: sched_setaffinity is async-signal-safe; a full mask is cut to
+    // the CPUs the process may use.
+    unsafe {
+        command.pre_exec(|| {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            for cpu in 0..libc::CPU_SETSIZE as usize {
+                libc::CPU_SET(cpu, &mut set);
+            }
+            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
             Ok(())
         });
     }
