@@ -92,16 +92,15 @@ async fn calibrate_ranks_the_hidden_parameter_values_first() {
     )
     .unwrap();
     let out = dir.join("calibrated");
-    let calibrated =
-        calibrate(CalibrateRequest {
-            file: dir.join("calibration.toml"),
-            out: out.clone(),
-            jobs: 2,
-            progress: false,
-            exchange: Default::default(),
-        })
-            .await
-            .expect("calibrate runs the grid");
+    let calibrated = calibrate(CalibrateRequest {
+        file: dir.join("calibration.toml"),
+        out: out.clone(),
+        jobs: 2,
+        progress: false,
+        exchange: Default::default(),
+    })
+    .await
+    .expect("calibrate runs the grid");
     assert_eq!((calibrated.points, calibrated.failed), (9, 3));
     assert_eq!(
         calibrated.best,

@@ -5,8 +5,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use octopus::config::{TrainingEntry, TransportChoice};
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
+use octopus::config::{TrainingEntry, TransportChoice};
 use octopus::{simulate, Simulation};
 use octopus_agents::train::{self, TrainRequest};
 use octopus_agents::{self as agent, Kind};

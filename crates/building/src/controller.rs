@@ -93,7 +93,11 @@ impl<P: Policy> BuildingController<P> {
 }
 
 fn panic_message(panic: &(dyn std::any::Any + Send)) -> &str {
-    panic.downcast_ref::<&str>().copied().or_else(|| panic.downcast_ref::<String>().map(String::as_str)).unwrap_or("no message")
+    panic
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| panic.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("no message")
 }
 
 /// What the step that ended in `observation` measured, with the inputs that
@@ -299,7 +303,9 @@ mod tests {
             controller.decide(&Step { time: at(0.0), index: 0, outputs: &outputs }, &mut inputs).unwrap();
             assert_eq!(inputs[0], 0.25, "{failure}: the policy's own answer");
             for step in 1..4 {
-                controller.decide(&Step { time: at(step as f64), index: step, outputs: &outputs }, &mut inputs).unwrap();
+                controller
+                    .decide(&Step { time: at(step as f64), index: step, outputs: &outputs }, &mut inputs)
+                    .unwrap();
                 assert_eq!(inputs[0], 1.0, "{failure}: the rule-based lights at step {step}");
                 assert!(inputs.iter().all(|v| v.is_finite()));
             }

@@ -142,7 +142,8 @@ mod tests {
 
     #[test]
     fn pinning_helps_only_when_crossing_cpus_costs_half_as_much_again() {
-        let micros = |same, across| Probe { same_cpu: Duration::from_micros(same), across_cpus: Duration::from_micros(across) };
+        let micros =
+            |same, across| Probe { same_cpu: Duration::from_micros(same), across_cpus: Duration::from_micros(across) };
         let cases = [(micros(10, 40), true), (micros(10, 15), true), (micros(10, 14), false), (micros(10, 8), false)];
         for (probe, helps) in cases {
             assert_eq!(probe.pinning_helps(), helps, "{probe:?}");

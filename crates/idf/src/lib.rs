@@ -186,9 +186,8 @@ pub fn controllable_copy(
             return Err(IdfError::OtherInterface { found: interface.name().unwrap_or("").to_owned() })
         }
         (Some(_), Interface::Bcvtb) => {}
-        (Some(interface), Interface::Api) => {
-            removed.push((interface, "! ExternalInterface is taken out: Octopus drives this copy through the API".into()))
-        }
+        (Some(interface), Interface::Api) => removed
+            .push((interface, "! ExternalInterface is taken out: Octopus drives this copy through the API".into())),
         (None, Interface::Bcvtb) => added.push_str(&format!("\n{EXTERNAL_INTERFACE}")),
         (None, Interface::Api) => {}
     }

@@ -66,17 +66,13 @@ pub(crate) fn controllable_model(
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
     let period = run_period(model, &text, period)?;
     let dictionary = match energyplus {
-        Some(energyplus) if model.check_variable_names => {
-            match setup_csv(energyplus) {
-                Some(path) => Some(variable_dictionary(&path)?),
-                None => {
-                    tracing::warn!(
-                        "no SetupOutputVariables.csv beside EnergyPlus; sensor variable names are not checked"
-                    );
-                    None
-                }
+        Some(energyplus) if model.check_variable_names => match setup_csv(energyplus) {
+            Some(path) => Some(variable_dictionary(&path)?),
+            None => {
+                tracing::warn!("no SetupOutputVariables.csv beside EnergyPlus; sensor variable names are not checked");
+                None
             }
-        }
+        },
         _ => None,
     };
     let actuators: Vec<_> = model
@@ -497,7 +493,9 @@ pub fn pinning(choice: PinChoice) -> Pinning {
                 tracing::info!(?probe, "the exchange's round trip, on one CPU and across two");
                 match probe {
                     Some(probe) if probe.pinning_helps() => pinned("auto: crossing CPUs is slow here"),
-                    Some(_) => Pinning { cpu: None, others: cpus.clone(), reason: "auto: crossing CPUs costs little here" },
+                    Some(_) => {
+                        Pinning { cpu: None, others: cpus.clone(), reason: "auto: crossing CPUs costs little here" }
+                    }
                     None => Pinning { cpu: None, others: cpus.clone(), reason: "auto: threads cannot be pinned here" },
                 }
             })

@@ -232,7 +232,12 @@ impl<T, S: Slots<Item = T>> PrioritizedReplay<T, S> {
 
     /// The positions [`PrioritizedReplay::sample`] draws, with their
     /// weights, for a buffer whose slots are read by position.
-    pub fn sample_positions<R: Rng + ?Sized>(&self, size: usize, beta: f64, rng: &mut R) -> Result<Sample, ReplayError> {
+    pub fn sample_positions<R: Rng + ?Sized>(
+        &self,
+        size: usize,
+        beta: f64,
+        rng: &mut R,
+    ) -> Result<Sample, ReplayError> {
         if size == 0 || size > self.len() {
             return Err(ReplayError::TooFew { wanted: size, held: self.len() });
         }

@@ -84,9 +84,9 @@ struct Run<'a> {
 /// Where a callback comes from.
 #[derive(Debug, Clone, Copy)]
 enum Event {
-    BeginZoneStep,
-    EndSystemStep,
-    EndZoneStep,
+    ZoneBegins,
+    SystemStepEnds,
+    ZoneEnds,
 }
 
 thread_local! {
@@ -104,15 +104,15 @@ impl Drop for Active {
 }
 
 extern "C" fn on_begin_zone_step(state: State) {
-    dispatch(state, Event::BeginZoneStep);
+    dispatch(state, Event::ZoneBegins);
 }
 
 extern "C" fn on_end_system_step(state: State) {
-    dispatch(state, Event::EndSystemStep);
+    dispatch(state, Event::SystemStepEnds);
 }
 
 extern "C" fn on_end_zone_step(state: State) {
-    dispatch(state, Event::EndZoneStep);
+    dispatch(state, Event::ZoneEnds);
 }
 
 extern "C" fn on_stdout(message: *const c_char) {
@@ -228,7 +228,7 @@ impl<'a> Run<'a> {
             unsafe { (f.variable_value)(state, handle) }
         };
         match event {
-            Event::EndSystemStep => {
+            Event::SystemStepEnds => {
                 // SAFETY: a live state, in its own callback.
                 let share = unsafe { (f.system_step_h)(state) / (f.zone_step_h)(state) };
                 for ((sum, (_, _, reporting)), &handle) in
@@ -239,7 +239,7 @@ impl<'a> Run<'a> {
                     }
                 }
             }
-            Event::EndZoneStep => {
+            Event::ZoneEnds => {
                 for (index, &handle) in handles.outputs.iter().enumerate() {
                     self.kept[index] = if self.config.outputs[index].2.system_step {
                         std::mem::take(&mut self.accumulated[index])
@@ -248,7 +248,7 @@ impl<'a> Run<'a> {
                     };
                 }
             }
-            Event::BeginZoneStep => {
+            Event::ZoneBegins => {
                 // SAFETY: a live state, in its own callback.
                 let exchanging = unsafe { (f.warmup)(state) == 0 && (f.kind_of_sim)(state) == RUN_PERIOD_WEATHER };
                 if !exchanging {

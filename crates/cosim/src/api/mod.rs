@@ -106,7 +106,8 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
     let log_path = dir.join("energyplus.log");
     let log = std::fs::File::create(&log_path).map_err(io("cannot create", &log_path))?;
 
-    let mut energyplus_args = vec!["--weather".to_owned(), path_arg(&weather), "--output-directory".into(), path_arg(&dir)];
+    let mut energyplus_args =
+        vec!["--weather".to_owned(), path_arg(&weather), "--output-directory".into(), path_arg(&dir)];
     if let Some(idd) = plan.library.parent().map(|d| d.join("Energy+.idd")).filter(|p| p.is_file()) {
         energyplus_args.extend(["--idd".into(), path_arg(&idd)]);
     }

@@ -80,7 +80,6 @@ impl WorkerConfig {
                 other => return Err(format!("unknown argument {other:?}")),
             }
         }
-        drop(next);
         config.energyplus_args = args.collect();
         Ok(config)
     }
