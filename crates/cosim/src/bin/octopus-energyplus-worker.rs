@@ -86,9 +86,10 @@ fn main() -> ExitCode {
         eprintln!("octopus-energyplus-worker: stopped: {why}");
     }
     let _ = parent.send(&FromWorker::Finished { code: ended.code });
-    if ended.code == 0 && ended.stopped.is_none() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::FAILURE
-    }
+    let status = if ended.code == 0 && ended.stopped.is_none() { 0 } else { 1 };
+    // Straight out: EnergyPlus's static destructors and the unmapping of its
+    // 50 MB library took about 40 ms of every run's end, and there is nothing
+    // left to flush (the log is written unbuffered, the frames are sent).
+    // SAFETY: ends the process at once.
+    unsafe { libc::_exit(status) }
 }
