@@ -32,6 +32,21 @@ fn tiny() -> ConfigFile {
     }
 }
 
+/// [`tiny`] as a configuration file in `dir`, for the `octopus-agents`
+/// binary: the office, one January day per episode, and `training` added to
+/// its `[training]`.
+fn tiny_config_file(dir: &Path, training: &str) -> PathBuf {
+    let mut file = toml::Table::new();
+    let model = repo_root().join("energyplus_models/octopus_office/octopus_office.toml");
+    file.insert("model".into(), model.display().to_string().into());
+    file.insert("agent".into(), tiny().agent.unwrap().into());
+    let training: toml::Table = toml::from_str(&format!("periods = [\"1/9-1/9\"]\n{training}")).unwrap();
+    file.insert("training".into(), training.into());
+    let config = dir.join("config.toml");
+    std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
+    config
+}
+
 fn request(kind: Kind, episodes: u64, out: &Path, resume: bool) -> TrainRequest {
     TrainRequest {
         kind,
@@ -361,17 +376,9 @@ fn octopus_agents() -> PathBuf {
 async fn a_killed_training_run_resumes_from_its_checkpoint() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
-    let mut file = toml::Table::new();
-    let model = repo_root().join("energyplus_models/octopus_office/octopus_office.toml");
-    file.insert("model".into(), model.display().to_string().into());
-    file.insert("agent".into(), tiny().agent.unwrap().into());
     // Checkpoints after the second and fourth episodes; episode folders
     // are kept, so that a re-run episode would show.
-    let training: toml::Table =
-        toml::from_str("periods = [\"1/9-1/9\"]\ncheckpoint_every = 2\nkeep_episode_output = true\n").unwrap();
-    file.insert("training".into(), training.into());
-    let config = scratch.path().join("config.toml");
-    std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
+    let config = tiny_config_file(scratch.path(), "checkpoint_every = 2\nkeep_episode_output = true\n");
     let train = |resume: bool| {
         let mut command = std::process::Command::new(octopus_agents());
         command.args(["train", "--agent", "bdq", "--episodes", "4", "--quiet", "--config"]).arg(&config);
@@ -535,14 +542,7 @@ async fn an_episode_that_fails_twice_ends_training_with_energypluss_fatal_line()
 fn an_abort_inside_energyplus_through_the_api_leaves_a_checkpoint_that_resumes() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
-    let mut file = toml::Table::new();
-    let model = repo_root().join("energyplus_models/octopus_office/octopus_office.toml");
-    file.insert("model".into(), model.display().to_string().into());
-    file.insert("agent".into(), tiny().agent.unwrap().into());
-    let training: toml::Table = toml::from_str("periods = [\"1/9-1/9\"]\ncheckpoint_every = 1\n").unwrap();
-    file.insert("training".into(), training.into());
-    let config = scratch.path().join("config.toml");
-    std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
+    let config = tiny_config_file(scratch.path(), "checkpoint_every = 1\n");
     let train = |episodes: &str, resume: bool, fault: Option<&str>| {
         let mut command = std::process::Command::new(octopus_agents());
         command.args(["train", "--agent", "bdq", "--transport", "api", "--quiet", "--episodes", episodes]);

@@ -47,6 +47,28 @@ pub fn pin_current_thread_to(cpus: &[usize]) -> io::Result<()> {
     }
 }
 
+/// Lets the calling thread run on any CPU the process may use (a full
+/// mask, which the kernel cuts to those). Allocates nothing: safe between
+/// fork and exec.
+pub fn unpin_current_thread() -> io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        // SAFETY: a zeroed cpu_set_t filled by CPU_SET; sched_setaffinity reads it.
+        unsafe {
+            let mut set: libc::cpu_set_t = std::mem::zeroed();
+            for cpu in 0..libc::CPU_SETSIZE as usize {
+                libc::CPU_SET(cpu, &mut set);
+            }
+            if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+                return Err(io::Error::last_os_error());
+            }
+        }
+        Ok(())
+    }
+    #[cfg(not(target_os = "linux"))]
+    Err(io::Error::new(io::ErrorKind::Unsupported, "pinning is implemented for Linux only"))
+}
+
 /// Keeps the calling thread on one CPU.
 pub fn pin_current_thread(cpu: usize) -> io::Result<()> {
     pin_current_thread_to(&[cpu])

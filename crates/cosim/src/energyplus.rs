@@ -204,7 +204,8 @@ fn venv_energyplus(venv: &Path) -> Option<PathBuf> {
         .find(|binary| binary.is_file())
 }
 
-fn find_on_path(program: &str) -> Option<PathBuf> {
+/// `program` in a folder of `PATH`, if there is one.
+pub fn find_on_path(program: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
     std::env::split_paths(&path).map(|dir| dir.join(program)).find(|candidate| candidate.is_file())
 }
@@ -435,7 +436,7 @@ pub async fn run_energyplus(
         .stdout(log)
         .stderr(log_err)
         .kill_on_drop(true);
-    end_with_parent(&mut command);
+    end_with_parent(command.as_std_mut());
     tracing::info!(binary = %energyplus.binary.display(), version = %energyplus.version, dir = %dir.display(), port = prepared.address.port(), "spawning EnergyPlus");
     let started = Instant::now();
     let mut child = command.spawn().map_err(|source| RunError::Io {
@@ -661,10 +662,12 @@ pub async fn serve_prepared(
 /// environment), the kernel kills it too, so that no simulation is left
 /// running that nobody will answer. Octopus spawns from threads that live
 /// until the run is over (tokio's workers, an environment's episode thread).
-fn end_with_parent(command: &mut Command) {
+/// A `std` command (the API's worker) or tokio's, through `as_std_mut`.
+pub(crate) fn end_with_parent(command: &mut std::process::Command) {
     #[cfg(target_os = "linux")]
     // SAFETY: prctl is async-signal-safe and touches nothing of the parent's.
     unsafe {
+        use std::os::unix::process::CommandExt;
         command.pre_exec(|| {
             if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
                 return Err(std::io::Error::last_os_error());
@@ -680,32 +683,11 @@ fn end_with_parent(command: &mut Command) {
 /// spawning thread is pinned to.
 fn run_on_any_cpu(command: &mut Command) {
     #[cfg(target_os = "linux")]
-    // SAFETY: sched_setaffinity is async-signal-safe; a full mask is cut to
-    // the CPUs the process may use.
+    // SAFETY: sched_setaffinity, which the helper calls, is async-signal-safe
+    // and allocates nothing.
     unsafe {
         command.pre_exec(|| {
-            let mut set: libc::cpu_set_t = std::mem::zeroed();
-            for cpu in 0..libc::CPU_SETSIZE as usize {
-                libc::CPU_SET(cpu, &mut set);
-            }
-            libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set);
-            Ok(())
-        });
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = command;
-}
-
-/// [`end_with_parent`] for a `std::process::Command` (the API's worker).
-pub(crate) fn end_with_parent_std(command: &mut std::process::Command) {
-    #[cfg(target_os = "linux")]
-    // SAFETY: prctl is async-signal-safe and touches nothing of the parent's.
-    unsafe {
-        use std::os::unix::process::CommandExt;
-        command.pre_exec(|| {
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) == -1 {
-                return Err(std::io::Error::last_os_error());
-            }
+            let _ = crate::affinity::unpin_current_thread();
             Ok(())
         });
     }

@@ -225,22 +225,7 @@ where
 
         let step = Step { time: values.time(), index: state.exchange, outputs: values.doubles() };
         controller.decide(&step, &mut inputs).map_err(SessionErrorKind::Controller)?;
-        for ((value, input), warned) in inputs.iter_mut().zip(&spec.inputs).zip(&mut clamped_inputs) {
-            if !value.is_finite() {
-                return Err(SessionErrorKind::NonFiniteInput { input: input.input.name().to_owned(), value: *value });
-            }
-            if *value < input.min || *value > input.max {
-                if !*warned {
-                    tracing::warn!(
-                        input = %input.input.name(), value = *value, min = input.min, max = input.max,
-                        "controller value out of range; clamping (warned once per input and session)"
-                    );
-                    *warned = true;
-                }
-                *value = value.clamp(input.min, input.max);
-                summary.clamped += 1;
-            }
-        }
+        summary.clamped += check_inputs(&mut inputs, &spec.inputs, &mut clamped_inputs)?;
 
         let message = Message::Normal(Values::new(values.time(), inputs.clone()).expect("inputs were checked finite"));
         reply.clear();
@@ -255,6 +240,35 @@ where
         summary.last_time = values.time();
         state.exchange += 1;
     }
+}
+
+/// A controller's values as EnergyPlus may get them, over either
+/// transport: a non-finite one is refused (the run ends; NaN never reaches
+/// EnergyPlus), an out-of-range one clamped to its input's bounds and
+/// warned of once per input (`warned`). Returns how many were clamped.
+pub(crate) fn check_inputs(
+    values: &mut [f64],
+    inputs: &[InputSpec],
+    warned: &mut [bool],
+) -> Result<u64, SessionErrorKind> {
+    let mut clamped = 0;
+    for ((value, input), warned) in values.iter_mut().zip(inputs).zip(warned) {
+        if !value.is_finite() {
+            return Err(SessionErrorKind::NonFiniteInput { input: input.input.name().to_owned(), value: *value });
+        }
+        if *value < input.min || *value > input.max {
+            if !*warned {
+                tracing::warn!(
+                    input = %input.input.name(), value = *value, min = input.min, max = input.max,
+                    "controller value out of range; clamping (warned once per input and run)"
+                );
+                *warned = true;
+            }
+            *value = value.clamp(input.min, input.max);
+            clamped += 1;
+        }
+    }
+    Ok(clamped)
 }
 
 async fn read<S: AsyncRead + AsyncWrite + Unpin>(

@@ -97,7 +97,7 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     // This session runs on this thread; the EnergyPlus the user starts keeps
     // to the same CPU through the printed command's taskset, where there is one.
     let pinning = crate::simulation::pinning(config.energyplus.pin.unwrap_or_default());
-    let cpu = pinning.cpu.filter(|_| which("taskset"));
+    let cpu = pinning.cpu.filter(|_| octopus_cosim::energyplus::find_on_path("taskset").is_some());
     let _pinned = cpu.and_then(crate::simulation::PinnedThread::to);
     println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
@@ -132,10 +132,6 @@ pub async fn command(args: ServeArgs) -> Result<()> {
         timing: None,
     };
     finish(&info, &controller, &served.summary, args.common.json)
-}
-
-fn which(program: &str) -> bool {
-    std::env::var_os("PATH").is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
 }
 
 #[cfg(test)]

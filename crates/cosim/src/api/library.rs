@@ -3,7 +3,6 @@
 
 use std::ffi::{c_char, c_int, c_void};
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex, OnceLock};
 
 pub(crate) type State = *mut c_void;
 pub(crate) type Callback = extern "C" fn(State);
@@ -57,19 +56,9 @@ pub enum ApiError {
 }
 
 impl Library {
-    /// Loads the library at `path`, once a process: later calls share it.
-    pub fn load(path: &Path) -> Result<Arc<Library>, ApiError> {
-        static LOADED: OnceLock<Mutex<Vec<Arc<Library>>>> = OnceLock::new();
-        let mut loaded = LOADED.get_or_init(Default::default).lock().unwrap_or_else(|p| p.into_inner());
-        if let Some(library) = loaded.iter().find(|l| l.path == path) {
-            return Ok(library.clone());
-        }
-        let library = Arc::new(Library::open(path)?);
-        loaded.push(library.clone());
-        Ok(library)
-    }
-
-    fn open(path: &Path) -> Result<Library, ApiError> {
+    /// Loads the library at `path` and finds the functions it must have
+    /// (a worker loads it once, for its one run).
+    pub fn load(path: &Path) -> Result<Library, ApiError> {
         let library = open_library(path).map_err(|source| ApiError::Load { path: path.to_owned(), source })?;
         macro_rules! symbol {
             ($name:literal) => {

@@ -36,7 +36,7 @@ pub use library::{ApiError, Library};
 use wire::{encode_answer, FromWorker, WorkerConfig};
 
 use crate::energyplus::{count_warnings, severe_and_fatal, RunError, RunReport};
-use crate::session::{SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
+use crate::session::{check_inputs, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
 
 /// The library's file name beside the `energyplus` binary.
 #[cfg(target_os = "macos")]
@@ -147,7 +147,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
         .stdout(Stdio::piped())
         .stderr(log)
         .env_remove("OCTOPUS_INJECT_FAULT");
-    crate::energyplus::end_with_parent_std(&mut command);
+    crate::energyplus::end_with_parent(&mut command);
     tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), "running EnergyPlus through its API");
     let started = Instant::now();
     let mut child =
@@ -321,27 +321,8 @@ impl<'a> Loop<'a> {
             self.time = Some(time);
             let step = Step { time, index: self.exchanges, outputs: &outputs };
             controller.decide(&step, &mut self.inputs).map_err(|e| Ended::Session(SessionErrorKind::Controller(e)))?;
-            // As the BCVTB session checks them: nothing non-finite is sent,
-            // out-of-range values are clamped and counted.
-            for ((value, input), warned) in self.inputs.iter_mut().zip(&self.plan.spec.inputs).zip(&mut self.warned) {
-                if !value.is_finite() {
-                    return Err(Ended::Session(SessionErrorKind::NonFiniteInput {
-                        input: input.input.name().to_owned(),
-                        value: *value,
-                    }));
-                }
-                if *value < input.min || *value > input.max {
-                    if !*warned {
-                        tracing::warn!(
-                            input = %input.input.name(), value = *value, min = input.min, max = input.max,
-                            "controller value out of range; clamping (warned once per input and run)"
-                        );
-                        *warned = true;
-                    }
-                    *value = value.clamp(input.min, input.max);
-                    self.clamped += 1;
-                }
-            }
+            self.clamped +=
+                check_inputs(&mut self.inputs, &self.plan.spec.inputs, &mut self.warned).map_err(Ended::Session)?;
             worker.answer(&self.inputs)?;
             self.exchanges += 1;
             if time > 0.0 {
