@@ -12,7 +12,8 @@ pub fn repo() -> PathBuf {
 }
 
 /// The `octopus` binary beside this package's `octopus-agents`: the
-/// workspace's `cargo test` builds both (scripts/test.sh).
+/// workspace's `cargo test` builds both, and the API worker beside them
+/// (`tests/cosim`), which `--transport api` finds there.
 pub fn octopus() -> PathBuf {
     let octopus = Path::new(env!("CARGO_BIN_EXE_octopus-agents")).with_file_name("octopus");
     assert!(octopus.is_file(), "{} is missing: run the workspace's tests (scripts/test.sh)", octopus.display());
