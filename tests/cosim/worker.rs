@@ -51,8 +51,7 @@ fn a_file_that_is_not_the_energyplus_library_is_named() {
     let fake = dir.path().join("libenergyplusapi.so");
     std::fs::write(&fake, "not a shared object").unwrap();
     let log = dir.path().join("energyplus.log");
-    let output =
-        worker(&["--library", fake.to_str().unwrap(), "--log", log.to_str().unwrap(), "--", "in.idf"]);
+    let output = worker(&["--library", fake.to_str().unwrap(), "--log", log.to_str().unwrap(), "--", "in.idf"]);
     assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
     assert!(stderr(&output).contains(fake.to_str().unwrap()), "{}", stderr(&output));
 }
