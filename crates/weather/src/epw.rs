@@ -52,21 +52,56 @@ pub enum EpwError {
     NotANumber { line: usize, field: usize, text: String },
 }
 
-/// One hourly record.
+/// One hourly record: its line as read, and where each field starts in it.
+/// One string a record, not one a field: a year's file has 300,000 fields,
+/// and reading them into strings of their own was most of a short run's
+/// preparation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
-    fields: Vec<String>,
-    /// `"\r\n"`, `"\n"`, or empty for a last line without one.
-    ending: String,
+    /// The line as read, its ending (`"\r\n"`, `"\n"`, or none on a
+    /// last line) included.
+    text: String,
+    /// Where each field starts in `text`; it ends at the next comma, the
+    /// last at `end`.
+    starts: Vec<u32>,
+    /// Where the line's ending starts.
+    end: u32,
     line: usize,
 }
 
 impl Record {
+    fn new(text: &str, line: usize) -> Record {
+        let body = text.trim_end_matches(['\r', '\n']);
+        let mut starts = Vec::with_capacity(36);
+        starts.push(0);
+        starts.extend(body.match_indices(',').map(|(at, _)| at as u32 + 1));
+        Record { text: text.to_owned(), starts, end: body.len() as u32, line }
+    }
+
+    fn field_count(&self) -> usize {
+        self.starts.len()
+    }
+
+    fn span(&self, index: usize) -> std::ops::Range<usize> {
+        let start = self.starts[index] as usize;
+        let end = self.starts.get(index + 1).map_or(self.end as usize, |next| *next as usize - 1);
+        start..end
+    }
+
+    /// A field's text, as read.
+    fn field(&self, index: usize) -> &str {
+        &self.text[self.span(index)]
+    }
+
     /// A numeric field.
     pub fn get(&self, field: Field) -> Result<f64, EpwError> {
         let index = field as usize;
-        let text = &self.fields[index];
-        text.trim().parse().map_err(|_| EpwError::NotANumber { line: self.line, field: index + 1, text: text.clone() })
+        let text = self.field(index);
+        text.trim().parse().map_err(|_| EpwError::NotANumber {
+            line: self.line,
+            field: index + 1,
+            text: text.to_owned(),
+        })
     }
 
     /// Sets a numeric field, written with `decimals` digits after the point
@@ -77,7 +112,14 @@ impl Record {
         if text.starts_with("-0") && text.trim_start_matches(['-', '0', '.']).is_empty() {
             text.remove(0);
         }
-        self.fields[field as usize] = text;
+        let index = field as usize;
+        let span = self.span(index);
+        let shift = text.len() as i64 - span.len() as i64;
+        self.text.replace_range(span, &text);
+        for start in &mut self.starts[index + 1..] {
+            *start = (*start as i64 + shift) as u32;
+        }
+        self.end = (self.end as i64 + shift) as u32;
     }
 }
 
@@ -104,14 +146,11 @@ impl Epw {
         let header = lines[..HEADER_LINES].iter().map(|l| (*l).to_owned()).collect();
         let mut records = Vec::with_capacity(lines.len() - HEADER_LINES);
         for (offset, line) in lines[HEADER_LINES..].iter().enumerate() {
-            let body = line.trim_end_matches(['\r', '\n']);
-            let ending = line[body.len()..].to_owned();
-            let fields: Vec<String> = body.split(',').map(str::to_owned).collect();
             let number = HEADER_LINES + offset + 1;
-            if fields.len() < 22 {
-                return Err(EpwError::ShortRecord { line: number, fields: fields.len() });
+            let record = Record::new(line, number);
+            if record.field_count() < 22 {
+                return Err(EpwError::ShortRecord { line: number, fields: record.field_count() });
             }
-            let record = Record { fields, ending, line: number };
             for field in [Field::Month, Field::Day, Field::Hour, Field::DryBulb, Field::RelativeHumidity] {
                 record.get(field)?;
             }
@@ -132,8 +171,7 @@ impl Epw {
             text.push_str(line);
         }
         for record in &self.records {
-            text.push_str(&record.fields.join(","));
-            text.push_str(&record.ending);
+            text.push_str(&record.text);
         }
         text
     }
@@ -193,12 +231,31 @@ mod tests {
     }
 
     #[test]
+    fn setting_a_field_longer_or_shorter_leaves_every_other_field_as_read() {
+        let text = std::fs::read_to_string(bundled("USA_AZ_Davis-Monthan.AFB.722745_TMY3.epw")).unwrap();
+        let mut epw = Epw::parse(&text).unwrap();
+        let noon = &mut epw.records[12];
+        let before: Vec<String> = (0..noon.field_count()).map(|i| noon.field(i).to_owned()).collect();
+        let changes = [(Field::DryBulb, 1234.5, 1), (Field::DirectNormalIlluminance, 0.0, 0), (Field::Year, 7.0, 0)];
+        for (field, value, decimals) in changes {
+            noon.set(field, value, decimals);
+        }
+        for (index, was) in before.iter().enumerate() {
+            match changes.iter().find(|(field, ..)| *field as usize == index) {
+                Some((field, value, _)) => assert_eq!(noon.get(*field).unwrap(), *value, "field {index}"),
+                None => assert_eq!(noon.field(index), was, "field {index}"),
+            }
+        }
+        assert!(noon.text.ends_with("\r\n"), "the line keeps its ending");
+    }
+
+    #[test]
     fn values_are_written_as_epw_files_write_them() {
         let mut epw = Epw::parse(&format!("{}1986,1,1,1,0,x,{}\n", "H\n".repeat(8), vec!["1"; 30].join(","))).unwrap();
         let cases = [(-0.04, 1, "0.0"), (21.25, 1, "21.2"), (-3.96, 1, "-4.0"), (812.6, 0, "813")];
         for (value, decimals, text) in cases {
             epw.records[0].set(Field::DryBulb, value, decimals);
-            assert_eq!(epw.records[0].fields[6], text, "{value}");
+            assert_eq!(epw.records[0].field(6), text, "{value}");
         }
     }
 
