@@ -1,17 +1,19 @@
 //! `octopus-energyplus-worker`, the API transport's process, as its parent
-//! sees it: arguments in, frames out, an exit status that says how it went.
+//! sees it: arguments in, frames through the shared page, an exit status
+//! that says how it went.
 //!
 //! Being an integration test of this package also makes the workspace's
 //! `cargo test` build the worker into `target/debug`, beside the `octopus`
 //! and `octopus-agents` that the other packages' tests run with
 //! `--transport api` (they find it there, as a user's install does).
 
-use std::io::Read;
+use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
-use octopus_cosim::api::wire::FromWorker;
-use octopus_cosim::api::{library_beside, WORKER_NAME};
+use octopus_cosim::api::handoff::{FromWorker, Handoff, Shared};
+use octopus_cosim::api::{hand_over, library_beside, WORKER_NAME};
 use octopus_cosim::EnergyPlus;
 
 fn worker(args: &[&str]) -> Output {
@@ -56,6 +58,18 @@ fn a_file_that_is_not_the_energyplus_library_is_named() {
     assert!(stderr(&output).contains(fake.to_str().unwrap()), "{}", stderr(&output));
 }
 
+#[test]
+fn a_worker_started_without_its_exchange_page_says_so_before_energyplus_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("energyplus.log");
+    let library = library();
+    let output = worker(&["--library", library.to_str().unwrap(), "--log", log.to_str().unwrap(), "--", "in.idf"]);
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(stderr(&output).contains("no exchange page on descriptor 3"), "{}", stderr(&output));
+    let logged = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(logged.is_empty(), "EnergyPlus never started, so it wrote nothing: {logged}");
+}
+
 /// EnergyPlus itself refuses the input: the parent hears it in one
 /// `Finished` frame with EnergyPlus's code, and EnergyPlus's messages are
 /// in the log and eplusout.err, where the parent quotes them from.
@@ -66,26 +80,30 @@ fn energyplus_refusing_its_input_is_one_finished_frame_and_exit_status_1() {
     std::fs::write(&idf, "Version, 25.2;\nZone, Lonely Zone, 0, 0, 0, 0, 1, 1;\nNot:An:Object, 1;\n").unwrap();
     let log = dir.path().join("energyplus.log");
     let library = library();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_octopus-energyplus-worker"))
+    let (mut shared, fd) = Shared::create(0, 0).unwrap();
+    let mut command = Command::new(env!("CARGO_BIN_EXE_octopus-energyplus-worker"));
+    command
         .args(["--library", library.to_str().unwrap(), "--log", log.to_str().unwrap(), "--"])
         .args(["--output-directory", dir.path().to_str().unwrap(), idf.to_str().unwrap()])
         .current_dir(dir.path())
-        .stdin(Stdio::piped())
+        .stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("the worker starts");
-    let mut frames = Vec::new();
-    child.stdout.take().unwrap().read_to_end(&mut frames).unwrap();
-    let status = child.wait().unwrap();
+        .stderr(Stdio::piped());
+    hand_over(&mut command, fd.as_raw_fd(), None);
+    let child = command.spawn().expect("the worker starts");
+    let far = Instant::now() + Duration::from_secs(60);
+    let frame = shared.wait_frame(Handoff::Sleep, far, || None::<()>).expect("a frame");
+    let output = child.wait_with_output().unwrap();
 
-    assert_eq!(status.code(), Some(1));
-    let body = FromWorker::body_len(frames[0], 0).expect("a frame tag");
-    assert_eq!(frames.len(), 1 + body, "one frame and nothing after it");
-    match FromWorker::decode(frames[0], &frames[1..]).unwrap() {
-        FromWorker::Finished { code } => assert_ne!(code, 0, "EnergyPlus's own failure code"),
+    assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));
+    match frame {
+        FromWorker::Finished { code, clean } => {
+            assert_ne!(code, 0, "EnergyPlus's own failure code");
+            assert!(clean, "nothing stopped it: it ended by itself");
+        }
         step => panic!("no step before the input is read: {step:?}"),
     }
+    assert!(output.stdout.is_empty(), "nothing on stdout: the frames go through the shared page");
     let err = std::fs::read_to_string(dir.path().join("eplusout.err")).expect("EnergyPlus wrote eplusout.err");
     assert!(err.contains("\"Not:An:Object\" is not a valid Object Type"), "{err}");
     assert!(err.contains("**  Fatal  **"), "{err}");

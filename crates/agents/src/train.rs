@@ -341,7 +341,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             policy.set_forecast(Some(prepared.forecast.clone()));
             let started = Instant::now();
             let mut controller = prepared.config.with_fallback(BuildingController::new(prepared.setup()?, policy));
-            let result = execute(&prepared, &mut controller).await;
+            let result = execute(&prepared, &mut controller, octopus::simulation::Company::Shared).await;
             let summary = controller.summary();
             policy = controller.into_policy();
             policy.end_of_episode();

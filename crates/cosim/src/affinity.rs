@@ -90,8 +90,8 @@ impl Probe {
 }
 
 /// Times a channel ping-pong between this thread and a helper, both on `a`,
-/// then on `a` and `b` (the median of a hundred round trips each); a few
-/// milliseconds. None where threads cannot be pinned.
+/// then on `a` and `b` (the median of 31 round trips each); a millisecond
+/// or two, paid by every process that runs EnergyPlus. None where threads cannot be pinned.
 pub fn probe(a: usize, b: usize) -> Option<Probe> {
     let before = allowed_cpus();
     let same = ping_pong(a, a);
@@ -102,7 +102,7 @@ pub fn probe(a: usize, b: usize) -> Option<Probe> {
 
 fn ping_pong(here: usize, there: usize) -> Option<Duration> {
     use std::sync::mpsc::sync_channel;
-    const ROUNDS: usize = 100;
+    const ROUNDS: usize = 31;
     pin_current_thread(here).ok()?;
     let (to_helper, from_main) = sync_channel::<u8>(0);
     let (to_main, from_helper) = sync_channel::<u8>(0);

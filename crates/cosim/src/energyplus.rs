@@ -374,6 +374,9 @@ pub struct RunReport {
     pub after_session: Duration,
     /// `** Warning **` lines in eplusout.err.
     pub warnings: usize,
+    /// How the two ends handed each step over: `socket` (BCVTB), or the
+    /// API's `spin` or `sleep` (`api::Handoff`).
+    pub handoff: &'static str,
 }
 
 /// How long EnergyPlus may take to exit after the end of the simulation
@@ -496,7 +499,15 @@ pub async fn run_energyplus(
             }
             let after_session = session_ended.elapsed();
             let warnings = count_warnings(&dir);
-            Ok(RunReport { summary, dir, wall: started.elapsed(), until_connected, after_session, warnings })
+            Ok(RunReport {
+                summary,
+                dir,
+                wall: started.elapsed(),
+                until_connected,
+                after_session,
+                warnings,
+                handoff: "socket",
+            })
         }
         Err(source) => {
             tracing::error!(error = %error_chain(&source), "co-simulation failed; stopping EnergyPlus");

@@ -241,7 +241,7 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         tasks.spawn(async move {
             let permit = limit.acquire_owned().await.expect("the semaphore stays open");
             // A thread and a runtime of its own per point: a run through
-            // the API blocks the thread it runs from on its worker's pipe.
+            // the API blocks the thread it runs from on its worker's turn.
             let job_point = point.clone();
             let result = tokio::task::spawn_blocking(move || {
                 let (_permit, point) = (permit, job_point);

@@ -628,7 +628,7 @@ async fn episode(
     // absence), which must end the run, not be answered by the rule book.
     let mut controller = BuildingController::new(prepared.setup()?, handoff).without_fallback();
     let prepare_s = started.elapsed().as_secs_f64();
-    let report = execute(&prepared, &mut controller).await?;
+    let report = execute(&prepared, &mut controller, crate::simulation::Company::Shared).await?;
     let timing = Timing::of(prepare_s, &report, &prepared);
     let period = prepared.period.label();
     let info = RunInfo {

@@ -77,6 +77,7 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
             "transport": t.transport,
             "pinned_cpu": t.pinned_cpu,
             "pin": t.pin_reason,
+            "handoff": t.handoff,
         })),
     })
 }

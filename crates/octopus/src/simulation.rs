@@ -441,6 +441,8 @@ pub struct Timing {
     pub pinned_cpu: Option<usize>,
     /// Why it was pinned or not.
     pub pin_reason: &'static str,
+    /// How a step was handed over: `socket`, `spin` or `sleep`.
+    pub handoff: &'static str,
 }
 
 impl Timing {
@@ -455,6 +457,7 @@ impl Timing {
             transport: prepared.transport.name(),
             pinned_cpu: pinning.cpu,
             pin_reason: pinning.reason,
+            handoff: report.handoff,
         }
     }
 }
@@ -604,17 +607,59 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     })
 }
 
+/// Whether a run has the machine to itself (`run`, `eval`, `compare`), or
+/// shares it with a learner or the Python caller (training, the
+/// environment).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Company {
+    Alone,
+    Shared,
+}
+
+/// How long an end of the API's exchange spins for the other's turn before
+/// it sleeps, when the two have CPUs of their own: longer than nearly every
+/// zone step of EnergyPlus's (tens of µs), so that sleeping, and a wake-up
+/// across CPUs, is for start-up and warm-up.
+const SPIN: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// Where the session thread and EnergyPlus run, and how the API's ends hand over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Placement {
+    session_cpu: Option<usize>,
+    /// None: EnergyPlus inherits the session's CPU.
+    energyplus_cpu: Option<usize>,
+    handoff: octopus_cosim::api::Handoff,
+}
+
+/// Pinned and through the API, a run alone takes two CPUs, EnergyPlus one
+/// and the session the other, each end spinning while the other works;
+/// else both ends share the pinned CPU (the learner or the Python caller
+/// has the others) and sleep between turns.
+fn placement(pinning: &Pinning, transport: &Transport, company: Company) -> Placement {
+    use octopus_cosim::api::Handoff;
+    let shared_cpu = Placement { session_cpu: pinning.cpu, energyplus_cpu: None, handoff: Handoff::Sleep };
+    match (pinning.cpu, pinning.others.first(), transport, company) {
+        (Some(cpu), Some(&other), Transport::Api { .. }, Company::Alone) => {
+            Placement { session_cpu: Some(other), energyplus_cpu: Some(cpu), handoff: Handoff::Spin(SPIN) }
+        }
+        _ => shared_cpu,
+    }
+}
+
 /// Spawns EnergyPlus on a prepared simulation and runs `controller` to the
 /// end of the run period. The controller stays the caller's, whatever happens.
 pub async fn execute<P: Policy>(
     prepared: &Prepared,
     controller: &mut BuildingController<P>,
+    company: Company,
 ) -> Result<octopus_cosim::RunReport> {
     let config = &prepared.config;
     let pinning = pinning(config.energyplus.pin.unwrap_or_default());
+    let placement = placement(&pinning, &prepared.transport, company);
     // The session runs on this thread (a current-thread runtime), and the
-    // EnergyPlus (or API worker) spawned from it inherits its CPU.
-    let _pinned = pinning.cpu.and_then(PinnedThread::to);
+    // EnergyPlus (or API worker) spawned from it inherits its CPU unless
+    // placed on one of its own.
+    let _pinned = placement.session_cpu.and_then(PinnedThread::to);
     if let Transport::Api { worker, library, reporting } = &prepared.transport {
         let plan = octopus_cosim::api::ApiPlan {
             worker: worker.clone(),
@@ -629,8 +674,10 @@ pub async fn execute<P: Policy>(
                 prepared.read_timeout_s.or(config.timeouts.read_s),
             )?,
             fault: injected_fault()?,
+            handoff: placement.handoff,
+            worker_cpu: placement.energyplus_cpu,
         };
-        // The exchange is blocking pipe reads: this thread is the session's.
+        // The exchange blocks (or spins): this thread is the session's.
         return octopus_cosim::api::run_through_api(&plan, controller)
             .with_context(|| format!("run of {} in {} (through the API)", prepared.model.name, plan.dir.display()));
     }
@@ -689,7 +736,7 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
     let (policy, controller_label) = policy(&controller, &prepared.model, Some(&prepared.forecast))?;
     let mut controller = prepared.config.with_fallback(BuildingController::new(prepared.setup()?, policy));
     let prepare_s = started.elapsed().as_secs_f64();
-    let report = execute(&prepared, &mut controller).await?;
+    let report = execute(&prepared, &mut controller, Company::Alone).await?;
     let timing = Timing::of(prepare_s, &report, &prepared);
     tracing::info!(?timing, "run timing");
     Ok(Outcome {
@@ -702,4 +749,35 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
         energyplus: prepared.energyplus,
         timing,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use octopus_cosim::api::Handoff;
+
+    #[test]
+    fn a_run_alone_through_the_api_takes_two_cpus_and_spins_and_every_other_shares_one_and_sleeps() {
+        let api = Transport::Api { worker: "w".into(), library: "l".into(), reporting: Vec::new() };
+        let pinned = Pinning { cpu: Some(1), others: vec![0], reason: "on" };
+        let one_cpu = Pinning { cpu: Some(0), others: vec![], reason: "on" };
+        let unpinned = Pinning { cpu: None, others: vec![0, 1], reason: "off" };
+        let spin = Placement { session_cpu: Some(0), energyplus_cpu: Some(1), handoff: Handoff::Spin(SPIN) };
+        let shared = |cpu| Placement { session_cpu: cpu, energyplus_cpu: None, handoff: Handoff::Sleep };
+        let cases = [
+            (&pinned, &api, Company::Alone, spin),
+            (&pinned, &api, Company::Shared, shared(Some(1))),
+            (&pinned, &Transport::Bcvtb, Company::Alone, shared(Some(1))),
+            (&one_cpu, &api, Company::Alone, shared(Some(0))),
+            (&unpinned, &api, Company::Alone, shared(None)),
+        ];
+        for (pinning, transport, company, expected) in cases {
+            assert_eq!(
+                placement(pinning, transport, company),
+                expected,
+                "{pinning:?} {} {company:?}",
+                transport.name()
+            );
+        }
+    }
 }

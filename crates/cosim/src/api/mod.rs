@@ -10,30 +10,31 @@
 //! the third to fifth run crashed in `SolarShading::WindowShadingManager`;
 //! `stateReset` instead corrupted the heap at the third. A fresh process
 //! per run has a fresh heap, and a crash of EnergyPlus ends the worker, not
-//! the training run: the episode is retried as a BCVTB one is. The
-//! exchange costs a pipe round trip per step, the two ends on one CPU when
-//! pinned.
+//! the training run: the episode is retried as a BCVTB one is. Each step
+//! is handed over in shared memory ([`handoff`]).
 //!
 //! - [`library`] loads the API; [`inside`] is the worker's side (the
 //!   callbacks, and the values as ExternalInterface would send them);
-//!   [`wire`] the frames between the two.
+//!   [`wire`] the worker's configuration; [`handoff`] the exchange.
 
+pub mod handoff;
 pub mod inside;
 pub mod library;
 pub mod wire;
 
-use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
+use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use octopus_bcvtb::config::Input;
 use octopus_control::{Controller, SessionEnd, Step};
 use octopus_idf::Reporting;
 
+pub use handoff::Handoff;
+use handoff::{FromWorker, Shared, Waited};
 pub use library::{ApiError, Library};
-use wire::{encode_answer, FromWorker, WorkerConfig};
+use wire::WorkerConfig;
 
 use crate::energyplus::{count_warnings, severe_and_fatal, RunError, RunReport};
 use crate::session::{check_inputs, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
@@ -74,6 +75,10 @@ pub struct ApiPlan {
     pub session: SessionOptions,
     /// A fault to inject, for the tests of what a failure leaves behind.
     pub fault: Option<Fault>,
+    /// How each end waits for the other.
+    pub handoff: Handoff,
+    /// The CPU the worker is kept on; None: the spawning thread's.
+    pub worker_cpu: Option<usize>,
 }
 
 /// A failure on purpose, at an exchange.
@@ -88,7 +93,8 @@ const EXIT_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Runs EnergyPlus on `plan` in a worker process with `controller`
 /// deciding, to the end of the run period. Blocks. The worker inherits this
-/// thread's CPUs (pin the thread to pin both).
+/// thread's CPUs (pin the thread to pin both) unless `plan.worker_cpu` says
+/// where it goes.
 pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -> Result<RunReport, RunError> {
     let io = |what: &'static str, path: &Path| {
         let path = path.to_owned();
@@ -137,38 +143,39 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
             .collect(),
         inputs,
         abort_at: plan.fault.map(|Fault::Abort { at_exchange }| at_exchange),
+        handoff: plan.handoff,
     };
+    let (shared, shared_fd) = Shared::create(plan.spec.outputs.len(), plan.spec.inputs.len())
+        .map_err(|source| RunError::Io { what: "cannot share memory with the worker", path: dir.clone(), source })?;
 
     let mut command = Command::new(&plan.worker);
-    command
-        .args(config.to_args())
-        .current_dir(&dir)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(log)
-        .env_remove("OCTOPUS_INJECT_FAULT");
+    command.args(config.to_args()).current_dir(&dir).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
+    command.env_remove("OCTOPUS_INJECT_FAULT");
     crate::energyplus::end_with_parent(&mut command);
-    tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), "running EnergyPlus through its API");
+    hand_over(&mut command, shared_fd.as_raw_fd(), plan.worker_cpu);
+    tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), handoff = plan.handoff.name(), "running EnergyPlus through its API");
     let started = Instant::now();
     let mut child =
         command.spawn().map_err(|source| RunError::Io { what: "cannot start", path: plan.worker.clone(), source })?;
-    let mut worker = Worker {
-        stdin: child.stdin.take().expect("piped"),
-        stdout: std::io::BufReader::with_capacity(1 << 16, child.stdout.take().expect("piped")),
-        outputs: plan.spec.outputs.len(),
-        answer: Vec::with_capacity(1 + 8 * plan.spec.inputs.len()),
-    };
+    drop(shared_fd);
+    let mut worker = Worker { shared, child: &mut child, handoff: plan.handoff, outputs: Vec::new() };
     let mut loop_state = Loop::new(plan);
     let outcome = loop_state.exchange_until_end(&mut worker, controller, &plan.session);
     let summary = loop_state.summary(started);
     let until_connected = loop_state.first.map(|at| at - started).unwrap_or_default();
     let fail = |kind| SessionError { exchange: loop_state.exchanges, time: loop_state.time, kind };
     match outcome {
-        Ok(code) => {
-            let status = wait_or_kill(&mut child);
+        Ok(Finish { code, clean }) => {
+            // A clean end is one the worker's exit status can only repeat:
+            // its process is left to exit (EnergyPlus's memory takes ~20 ms
+            // to unmap) and reaped on a thread of its own, while the caller
+            // goes on.
+            let done = code == 0 && clean && summary.exchanges > 0;
+            let status = if done { None } else { wait_or_kill(&mut child) };
             let ended = Instant::now();
             match (code, status) {
-                (0, Some(status)) if status.success() && summary.exchanges > 0 => {
+                _ if done => {
+                    std::thread::spawn(move || child.wait());
                     controller.finish(SessionEnd::Finished);
                     Ok(RunReport {
                         summary,
@@ -177,6 +184,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
                         wall: started.elapsed(),
                         until_connected,
                         after_session: ended.duration_since(loop_state.last.unwrap_or(ended)),
+                        handoff: plan.handoff.name(),
                     })
                 }
                 (0, _) if summary.exchanges == 0 => {
@@ -197,7 +205,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
         Err(Ended::Session(kind)) => {
             // The controller failed or the worker stalled: stop the run
             // (EnergyPlus finishes its current step), else kill it.
-            let _ = worker.stop();
+            worker.stop();
             let status = wait_or_kill(&mut child);
             controller.finish(SessionEnd::Failed);
             Err(RunError::Session { source: fail(kind), status, errors: severe_and_fatal(&dir) })
@@ -224,54 +232,80 @@ fn wait_or_kill(child: &mut Child) -> Option<ExitStatus> {
     }
 }
 
-/// The parent's ends of the worker's pipes.
-struct Worker {
-    stdin: ChildStdin,
-    /// Buffered: a frame's tag and body come in one read.
-    stdout: std::io::BufReader<ChildStdout>,
-    outputs: usize,
-    answer: Vec<u8>,
+/// What a worker needs of the command that starts it: the shared page as
+/// its [`handoff::WORKER_FD`], and a CPU of its own if `cpu` names one.
+pub fn hand_over(command: &mut Command, shared: std::os::fd::RawFd, cpu: Option<usize>) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: dup2 and sched_setaffinity are async-signal-safe and allocate
+    // nothing; the descriptor stays open in the parent until the spawn returns.
+    unsafe {
+        command.pre_exec(move || {
+            // dup2 onto itself would keep close-on-exec set.
+            let moved = if shared == handoff::WORKER_FD {
+                libc::fcntl(shared, libc::F_SETFD, 0)
+            } else {
+                libc::dup2(shared, handoff::WORKER_FD)
+            };
+            if moved < 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if let Some(cpu) = cpu {
+                let _ = crate::affinity::pin_current_thread(cpu);
+            }
+            Ok(())
+        });
+    }
+}
+
+/// The parent's end of the exchange, and the worker's process.
+struct Worker<'c> {
+    shared: Shared,
+    child: &'c mut Child,
+    handoff: Handoff,
+    outputs: Vec<f64>,
+}
+
+/// The worker's last word: `energyplus()`'s code, and whether nothing
+/// stopped the run.
+struct Finish {
+    code: i32,
+    clean: bool,
 }
 
 /// Why the exchange loop ended early.
 enum Ended {
-    /// The worker's stdout closed or broke: it died (a crash of EnergyPlus).
+    /// The worker exited without finishing (a crash of EnergyPlus).
     WorkerGone(String),
     Session(SessionErrorKind),
 }
 
-impl Worker {
+impl Worker<'_> {
     /// The next frame, within `wait`.
     fn next(&mut self, wait: Duration) -> Result<FromWorker, Ended> {
-        if self.stdout.buffer().is_empty() {
-            let mut poll = libc::pollfd { fd: self.stdout.get_ref().as_raw_fd(), events: libc::POLLIN, revents: 0 };
-            let millis = wait.as_millis().min(i32::MAX as u128) as i32;
-            // SAFETY: one valid pollfd.
-            let ready = unsafe { libc::poll(&mut poll, 1, millis) };
-            if ready == 0 {
-                return Err(Ended::Session(SessionErrorKind::Timeout(wait)));
+        let child = &mut *self.child;
+        let gone = || match child.try_wait() {
+            Ok(Some(status)) => Some(format!("it exited ({status})")),
+            Ok(None) => None,
+            Err(error) => Some(format!("cannot tell whether it runs: {error}")),
+        };
+        match self.shared.wait_frame(self.handoff, Instant::now() + wait, gone) {
+            Ok(frame) => {
+                if let FromWorker::Step { .. } = frame {
+                    self.shared.outputs(&mut self.outputs);
+                }
+                Ok(frame)
             }
+            Err(Waited::Timeout) => Err(Ended::Session(SessionErrorKind::Timeout(wait))),
+            Err(Waited::GaveUp(why)) => Err(Ended::WorkerGone(why)),
         }
-        let gone = |e: std::io::Error| Ended::WorkerGone(e.to_string());
-        let mut tag = [0u8];
-        self.stdout.read_exact(&mut tag).map_err(gone)?;
-        let length = FromWorker::body_len(tag[0], self.outputs)
-            .ok_or_else(|| Ended::WorkerGone(format!("it sent an unknown frame tag {}", tag[0])))?;
-        let mut body = vec![0u8; length];
-        self.stdout.read_exact(&mut body).map_err(gone)?;
-        FromWorker::decode(tag[0], &body).map_err(Ended::WorkerGone)
     }
 
-    fn answer(&mut self, inputs: &[f64]) -> Result<(), Ended> {
-        self.answer.clear();
-        encode_answer(Some(inputs), &mut self.answer);
-        self.stdin.write_all(&self.answer).map_err(|e| Ended::WorkerGone(e.to_string()))
+    fn answer(&mut self, inputs: &[f64]) {
+        self.shared.answer(Some(inputs));
     }
 
-    fn stop(&mut self) -> std::io::Result<()> {
-        self.answer.clear();
-        encode_answer(None, &mut self.answer);
-        self.stdin.write_all(&self.answer)
+    fn stop(&mut self) {
+        self.shared.answer(None);
     }
 }
 
@@ -310,20 +344,20 @@ impl<'a> Loop<'a> {
         worker: &mut Worker,
         controller: &mut (dyn Controller + '_),
         options: &SessionOptions,
-    ) -> Result<i32, Ended> {
+    ) -> Result<Finish, Ended> {
         loop {
             let wait = if self.exchanges == 0 { options.first_message_timeout } else { options.read_timeout };
-            let (time, outputs) = match worker.next(wait)? {
-                FromWorker::Finished { code } => return Ok(code),
-                FromWorker::Step { time, outputs } => (time, outputs),
+            let time = match worker.next(wait)? {
+                FromWorker::Finished { code, clean } => return Ok(Finish { code, clean }),
+                FromWorker::Step { time } => time,
             };
             self.first.get_or_insert_with(Instant::now);
             self.time = Some(time);
-            let step = Step { time, index: self.exchanges, outputs: &outputs };
+            let step = Step { time, index: self.exchanges, outputs: &worker.outputs };
             controller.decide(&step, &mut self.inputs).map_err(|e| Ended::Session(SessionErrorKind::Controller(e)))?;
             self.clamped +=
                 check_inputs(&mut self.inputs, &self.plan.spec.inputs, &mut self.warned).map_err(Ended::Session)?;
-            worker.answer(&self.inputs)?;
+            worker.answer(&self.inputs);
             self.exchanges += 1;
             if time > 0.0 {
                 self.steps += 1;

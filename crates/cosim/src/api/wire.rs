@@ -1,10 +1,12 @@
-//! What the parent and its EnergyPlus worker say to each other over the
-//! worker's stdin and stdout: the worker's configuration as arguments, then
-//! frames of little-endian numbers. Sans-IO: bytes in, values out.
+//! The worker's configuration, as its arguments (the exchange itself is in
+//! shared memory: `handoff`).
 
 use std::path::PathBuf;
+use std::time::Duration;
 
 use octopus_idf::Reporting;
+
+use super::handoff::Handoff;
 
 /// What a worker runs, passed as its arguments.
 #[derive(Debug, Clone, PartialEq)]
@@ -20,6 +22,8 @@ pub struct WorkerConfig {
     pub inputs: Vec<String>,
     /// Abort inside EnergyPlus at this exchange (tests).
     pub abort_at: Option<u64>,
+    /// How the worker waits for the parent's answers.
+    pub handoff: Handoff,
 }
 
 impl WorkerConfig {
@@ -41,6 +45,9 @@ impl WorkerConfig {
         if let Some(at) = self.abort_at {
             args.extend(["--abort-at".into(), at.to_string()]);
         }
+        if let Handoff::Spin(spin) = self.handoff {
+            args.extend(["--spin-ns".into(), spin.as_nanos().to_string()]);
+        }
         args.push("--".into());
         args.extend(self.energyplus_args.iter().cloned());
         args
@@ -56,6 +63,7 @@ impl WorkerConfig {
             outputs: Vec::new(),
             inputs: Vec::new(),
             abort_at: None,
+            handoff: Handoff::Sleep,
         };
         loop {
             match next("--")?.as_str() {
@@ -76,85 +84,16 @@ impl WorkerConfig {
                 "--abort-at" => {
                     config.abort_at = Some(next("the exchange")?.parse().map_err(|e| format!("--abort-at: {e}"))?)
                 }
+                "--spin-ns" => {
+                    let nanos = next("the spin")?.parse().map_err(|e| format!("--spin-ns: {e}"))?;
+                    config.handoff = Handoff::Spin(Duration::from_nanos(nanos));
+                }
                 "--" => break,
                 other => return Err(format!("unknown argument {other:?}")),
             }
         }
         config.energyplus_args = args.collect();
         Ok(config)
-    }
-}
-
-/// A frame from the worker.
-#[derive(Debug, Clone, PartialEq)]
-pub enum FromWorker {
-    /// An exchange: the outputs at `time`; the parent answers with the inputs.
-    Step { time: f64, outputs: Vec<f64> },
-    /// `energyplus()` returned this code; nothing follows.
-    Finished { code: i32 },
-}
-
-const STEP: u8 = 1;
-const FINISHED: u8 = 2;
-
-/// The parent's answer to a step: the inputs, or a stop.
-pub const ANSWER: u8 = 1;
-pub const STOP: u8 = 0;
-
-impl FromWorker {
-    pub fn encode(&self, out: &mut Vec<u8>) {
-        match self {
-            FromWorker::Step { time, outputs } => {
-                out.push(STEP);
-                out.extend_from_slice(&time.to_le_bytes());
-                out.extend_from_slice(&(outputs.len() as u32).to_le_bytes());
-                for value in outputs {
-                    out.extend_from_slice(&value.to_le_bytes());
-                }
-            }
-            FromWorker::Finished { code } => {
-                out.push(FINISHED);
-                out.extend_from_slice(&code.to_le_bytes());
-            }
-        }
-    }
-
-    /// How many bytes follow a frame's tag byte, knowing the outputs' count.
-    pub fn body_len(tag: u8, outputs: usize) -> Option<usize> {
-        match tag {
-            STEP => Some(8 + 4 + 8 * outputs),
-            FINISHED => Some(4),
-            _ => None,
-        }
-    }
-
-    /// A frame from its tag and body.
-    pub fn decode(tag: u8, body: &[u8]) -> Result<FromWorker, String> {
-        let f64_at = |at: usize| f64::from_le_bytes(body[at..at + 8].try_into().expect("8 bytes"));
-        match tag {
-            STEP => {
-                let count = u32::from_le_bytes(body[8..12].try_into().expect("4 bytes")) as usize;
-                if body.len() != 12 + 8 * count {
-                    return Err(format!("a step of {count} outputs in {} bytes", body.len()));
-                }
-                Ok(FromWorker::Step { time: f64_at(0), outputs: (0..count).map(|i| f64_at(12 + 8 * i)).collect() })
-            }
-            FINISHED => Ok(FromWorker::Finished { code: i32::from_le_bytes(body[..4].try_into().expect("4 bytes")) }),
-            other => Err(format!("unknown frame tag {other}")),
-        }
-    }
-}
-
-/// The parent's answer: `ANSWER` and the inputs, or `STOP`.
-pub fn encode_answer(inputs: Option<&[f64]>, out: &mut Vec<u8>) {
-    match inputs {
-        Some(inputs) => {
-            out.push(ANSWER);
-            for value in inputs {
-                out.extend_from_slice(&value.to_le_bytes());
-            }
-        }
-        None => out.push(STOP),
     }
 }
 
@@ -174,27 +113,11 @@ mod tests {
             ],
             inputs: vec!["HtgSP".into(), "Slat Angle".into()],
             abort_at: Some(50),
+            handoff: Handoff::Spin(Duration::from_micros(2500)),
         };
         assert_eq!(WorkerConfig::from_args(config.to_args()).unwrap(), config);
+        let sleeping = WorkerConfig { handoff: Handoff::Sleep, abort_at: None, ..config };
+        assert_eq!(WorkerConfig::from_args(sleeping.to_args()).unwrap(), sleeping);
         assert!(WorkerConfig::from_args(["--frob".to_owned()]).unwrap_err().contains("--frob"));
-    }
-
-    #[test]
-    fn frames_decode_as_they_were_encoded() {
-        for frame in [
-            FromWorker::Step { time: 900.0, outputs: vec![-1.5, f64::MAX, 0.0] },
-            FromWorker::Step { time: 0.0, outputs: vec![] },
-            FromWorker::Finished { code: -3 },
-        ] {
-            let mut bytes = Vec::new();
-            frame.encode(&mut bytes);
-            let outputs = match &frame {
-                FromWorker::Step { outputs, .. } => outputs.len(),
-                FromWorker::Finished { .. } => 0,
-            };
-            assert_eq!(FromWorker::body_len(bytes[0], outputs), Some(bytes.len() - 1));
-            assert_eq!(FromWorker::decode(bytes[0], &bytes[1..]).unwrap(), frame);
-        }
-        assert!(FromWorker::decode(9, &[]).is_err());
     }
 }
