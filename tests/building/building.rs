@@ -593,7 +593,9 @@ async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
             .unwrap();
             let setup = prepared.setup().unwrap();
             let mut controller = octopus_building::BuildingController::new(setup, SlatSwitch { at: switch_at });
-            octopus::execute(&prepared, &mut controller).await.unwrap_or_else(|e| panic!("{name}: {e:#}"));
+            octopus::execute(&prepared, &mut controller, octopus::simulation::Company::Alone)
+                .await
+                .unwrap_or_else(|e| panic!("{name}: {e:#}"));
             let daylight = series(controller.records(), &roles, Sensor::DaylightIlluminance);
             let angle = series(controller.records(), &roles, Sensor::BlindAngle);
             assert!(daylight[&switch_at] < 5.0, "{name}: {} lux before the switch", daylight[&switch_at]);
