@@ -1,6 +1,7 @@
 //! What a run leaves behind: the paper's table row (printed, `summary.json`,
 //! `summary.csv`) and the per-step CSV.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{Context, Result};
@@ -190,25 +191,37 @@ pub fn write(
         .map(str::to_owned),
     );
     csv.write_record(&header)?;
+    // Field by field through one buffer: a string per value was most of
+    // the time a month's report took (3000 rows of 40 values).
+    let mut text = String::new();
+    let mut field = |csv: &mut csv::Writer<std::fs::File>, value: &dyn std::fmt::Display| {
+        text.clear();
+        let _ = write!(text, "{value}");
+        csv.write_field(&text)
+    };
     for record in records {
-        let mut row = vec![record.time.to_string(), record.clock.format("%Y-%m-%d %H:%M:%S").to_string()];
-        row.push(u8::from(record.measures.occupied).to_string());
-        row.extend(record.outputs.iter().map(|v| v.to_string()));
-        row.extend(record.applied.iter().map(|v| v.to_string()));
-        row.push(record.measures.illuminance.map(|v| v.to_string()).unwrap_or_default());
-        row.extend(
-            [
-                record.terms.energy_kwh,
-                record.measures.hvac_kwh,
-                record.measures.lights_kwh,
-                record.terms.thermal,
-                record.terms.visual,
-                record.terms.air,
-                record.terms.reward,
-            ]
-            .map(|v| v.to_string()),
-        );
-        csv.write_record(&row)?;
+        field(&mut csv, &record.time)?;
+        field(&mut csv, &record.clock.format("%Y-%m-%d %H:%M:%S"))?;
+        field(&mut csv, &u8::from(record.measures.occupied))?;
+        for value in record.outputs.iter().chain(&record.applied) {
+            field(&mut csv, value)?;
+        }
+        match record.measures.illuminance {
+            Some(lux) => field(&mut csv, &lux)?,
+            None => field(&mut csv, &"")?,
+        }
+        for value in [
+            record.terms.energy_kwh,
+            record.measures.hvac_kwh,
+            record.measures.lights_kwh,
+            record.terms.thermal,
+            record.terms.visual,
+            record.terms.air,
+            record.terms.reward,
+        ] {
+            field(&mut csv, &value)?;
+        }
+        csv.write_record(None::<&[u8]>)?;
     }
     csv.flush()?;
     Ok(())
