@@ -95,9 +95,14 @@ def test_keep_output_keeps_the_episodes_folder_with_the_run_reports(tmp_path):
     assert (episode / "eplusout.err").is_file()
 
 
+# The driver puts Python's own Ctrl-C handler back: a process started in
+# the background by a shell without job control (`cmd &` in a script, as
+# some CI runners and `nohup` users do) inherits SIGINT ignored, and Python
+# then never raises KeyboardInterrupt.
 DRIVER = textwrap.dedent(
     """
-    import sys
+    import signal, sys
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from octopus_gym import OctopusEnv
     env = OctopusEnv(period="january", transport="bcvtb")
     env.reset()
@@ -124,7 +129,15 @@ def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyp
     os.kill(int(running[0].split(":")[0]), signal.SIGSTOP)
     time.sleep(0.2)
     driver.send_signal(how)
-    _, stderr = driver.communicate(timeout=30)
+    try:
+        _, stderr = driver.communicate(timeout=30)
+    finally:
+        # A driver that did not end must not leave its stopped EnergyPlus
+        # to the tests after this one.
+        if driver.poll() is None:
+            driver.kill()
+            for process in energyplus_processes(workdir):
+                os.kill(int(process.split(":")[0]), signal.SIGKILL)
     if how == signal.SIGINT:
         assert "KeyboardInterrupt" in stderr, stderr
     assert wait_until_gone(workdir) == []
