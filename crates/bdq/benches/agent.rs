@@ -5,19 +5,10 @@
 //! in training is `examples/learner_cost.rs`'s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use octopus_bdq::{Agent, Exploration, Hyperparameters, Transition};
+use octopus_bdq::{Agent, Exploration, Hyperparameters};
 
-fn transition(i: usize, state: usize, branches: &[usize]) -> Transition {
-    let values: Vec<f32> = (0..state).map(|k| ((i * 7 + k * 3) % 100) as f32 / 100.0).collect();
-    Transition {
-        next_state: values.iter().map(|v| 1.0 - v).collect(),
-        state: values,
-        actions: branches.iter().map(|&n| (i % n) as i64).collect(),
-        reward: -((i % 10) as f32) / 10.0,
-        terminated: false,
-        horizon: 1,
-    }
-}
+mod common;
+use common::transition;
 
 fn layout(c: &mut Criterion, name: &str, state: usize, branches: &[usize], hp: Hyperparameters) {
     let hp = Hyperparameters { learning_starts: 64, buffer_capacity: 100_000, ..hp };

@@ -11,6 +11,9 @@
 
 use octopus_bdq::{Agent, Exploration, Hyperparameters, Transition};
 
+#[path = "../benches/common/mod.rs"]
+mod common;
+
 fn resident_kib() -> u64 {
     let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
     status
@@ -39,19 +42,8 @@ fn main() {
     println!("transitions,rss_mib,kib_per_transition_above_start");
     const DAY: usize = 96;
     for day in 0..total.div_ceil(DAY) {
-        let collected: Vec<Transition> = (day * DAY..((day + 1) * DAY).min(total))
-            .map(|i| {
-                let values: Vec<f32> = (0..state).map(|k| ((i * 7 + k * 3) % 100) as f32 / 100.0).collect();
-                Transition {
-                    next_state: values.iter().map(|v| 1.0 - v).collect(),
-                    state: values,
-                    actions: branches.iter().map(|&n| (i % n) as i64).collect(),
-                    reward: -((i % 10) as f32) / 10.0,
-                    terminated: false,
-                    horizon: 1,
-                }
-            })
-            .collect();
+        let collected: Vec<Transition> =
+            (day * DAY..((day + 1) * DAY).min(total)).map(|i| common::transition(i, state, &branches)).collect();
         let stored = collected.len();
         if in_turn {
             for (k, transition) in collected.into_iter().enumerate() {

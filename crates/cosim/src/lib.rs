@@ -5,7 +5,7 @@
 //! - [`connection`] owns a socket and yields framed lines.
 //! - [`session`] is the lock-step loop over one connection.
 //! - [`energyplus`] finds EnergyPlus, prepares a run directory and runs it.
-//! - [`api`] runs EnergyPlus in this process through its C API instead.
+//! - [`api`] runs EnergyPlus through its C API instead, in a worker process.
 //! - [`affinity`] pins threads to CPUs, and measures whether that pays.
 //! - [`trace`] records and reads the lines a session exchanged.
 //! - [`replay`] plays a trace back to a server, without EnergyPlus.

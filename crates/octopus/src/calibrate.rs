@@ -15,9 +15,7 @@ use octopus_calibrate::{FieldRef, Fit, Outcome, Parameter, Score, Target, HOURLY
 use serde::Deserialize;
 
 use crate::cli::{CalibrateArgs, ExchangeArgs};
-use crate::config::{
-    load_model, weather_relative_to, ConfigFile, ControllerEntry, EnergyPlusEntry, Model, PinChoice, TransportChoice,
-};
+use crate::config::{load_model, weather_relative_to, ConfigFile, ControllerEntry, Model, PinChoice, TransportChoice};
 use crate::simulation::{simulate, Simulation};
 
 /// The calibration file.
@@ -168,14 +166,15 @@ pub async fn command(args: CalibrateArgs) -> Result<()> {
 
 pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     let CalibrateRequest { file, out, jobs, progress, exchange } = request;
-    let mut energyplus_entry = EnergyPlusEntry::default();
-    energyplus_entry.choose(&exchange, TransportChoice::Auto);
-    // Each job keeps to a CPU of its own (below), not to the one exchange CPU.
-    let job_cpus = match energyplus_entry.pin.unwrap_or_default() {
+    let mut config = ConfigFile::default();
+    config.choose(&exchange, TransportChoice::Auto);
+    // Each job keeps to a CPU of its own (below), not to the one exchange
+    // CPU; so no point's session spins for a CPU of its own either.
+    let job_cpus = match config.energyplus.pin.unwrap_or_default() {
         PinChoice::Off => None,
         _ => Some(octopus_cosim::affinity::allowed_cpus()),
     };
-    energyplus_entry.pin = Some(PinChoice::Off);
+    config.energyplus.pin = Some(PinChoice::Off);
     let text = std::fs::read_to_string(&file).with_context(|| format!("cannot read {}", file.display()))?;
     let spec: CalibrationFile =
         toml::from_str(&text).with_context(|| format!("invalid calibration file {}", file.display()))?;
@@ -231,7 +230,7 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         measured,
         controller,
         out: out.clone(),
-        energyplus: energyplus_entry,
+        config,
     });
     let limit = Arc::new(tokio::sync::Semaphore::new(jobs.max(1)));
     let free_cpus = Arc::new(std::sync::Mutex::new(job_cpus.unwrap_or_default()));
@@ -299,7 +298,8 @@ struct Shared {
     measured: Option<Measured>,
     controller: ControllerEntry,
     out: PathBuf,
-    energyplus: EnergyPlusEntry,
+    /// Transport, pinning and fallback, as the command line chose.
+    config: ConfigFile,
 }
 
 fn values(parameters: &[Parameter], point: &[usize]) -> Vec<(String, String)> {
@@ -318,7 +318,7 @@ async fn run_point(shared: &Shared, index: usize, point: &[usize]) -> Result<Sco
     for case in &shared.cases {
         let outcome = simulate(
             Simulation {
-                config: ConfigFile { energyplus: shared.energyplus.clone(), ..ConfigFile::default() },
+                config: shared.config.clone(),
                 model: model.clone(),
                 weather: case.weather.clone(),
                 weather_variation: None,

@@ -101,13 +101,14 @@ pub struct TrainArgs {
 /// How EnergyPlus runs and where, and what answers when the controller fails.
 #[derive(Debug, Args, Default, Clone)]
 pub struct ExchangeArgs {
-    /// api: EnergyPlus in this process, through libenergyplusapi; bcvtb: a
+    /// api: EnergyPlus through libenergyplusapi, in a worker process; bcvtb: a
     /// spawned energyplus over the BCVTB socket; auto: the API where the
     /// EnergyPlus found has it. Default bcvtb for run, auto elsewhere.
     #[arg(long, value_enum)]
     pub transport: Option<crate::config::TransportChoice>,
-    /// Keep the exchange on one CPU and a learner off it: auto (where a
-    /// quick probe finds crossing CPUs slow), on, off.
+    /// Pin the exchange to CPUs (one shared by both ends, a learner off it;
+    /// or, for a run alone through the API, one each): auto (where a quick
+    /// probe finds crossing CPUs slow), on, off.
     #[arg(long, value_enum)]
     pub pin: Option<crate::config::PinChoice>,
     /// What answers a step the controller fails (an error, a non-finite

@@ -381,7 +381,7 @@ pub struct EnergyPlusEntry {
     /// default off: only eplusout.err, since the values come over the socket.
     pub keep_output: Option<bool>,
     /// How EnergyPlus runs: `bcvtb` (a spawned `energyplus` over the
-    /// socket), `api` (in this process, through `libenergyplusapi`), or
+    /// socket), `api` (through `libenergyplusapi`, in a worker process), or
     /// `auto` (the API where the EnergyPlus found has it). Default: `bcvtb`
     /// for `run` and `serve`, `auto` for the rest.
     pub transport: Option<TransportChoice>,

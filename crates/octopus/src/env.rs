@@ -65,8 +65,8 @@ pub struct EnvConfig {
     pub normalized_observation: bool,
     /// The rules the Octopus agents act under, as in `[training]`.
     pub rules: RulesEntry,
-    /// How EnergyPlus runs, as `--transport`: `auto` by default (in this
-    /// process where the EnergyPlus found has the API).
+    /// How EnergyPlus runs, as `--transport`: `auto` by default (through
+    /// the API, in a worker process, where the EnergyPlus found has it).
     pub transport: Option<config::TransportChoice>,
 }
 
@@ -298,7 +298,7 @@ impl Env {
         let mut config = ConfigFile { reward: env.reward.clone(), ..ConfigFile::default() };
         config.reward.build()?;
         config.energyplus.keep_output = Some(env.keep_output);
-        // In process where this EnergyPlus has the API, as `train` runs.
+        // Through the API where this EnergyPlus has it, as `train` runs.
         config.energyplus.transport = Some(env.transport.unwrap_or(config::TransportChoice::Auto));
         let training = config::TrainingEntry::default();
         let names =
