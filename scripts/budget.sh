@@ -1,0 +1,124 @@
+#!/usr/bin/env bash
+# The budget curve of the January question (experiments/budget/README.md,
+# where the rule that reads it was committed before the runs finished):
+#
+#   scripts/budget.sh train   BDQ and DDQN-HVAC, Chicago and Merced, seeds 0-3, at the
+#                             main settings, to 240 episodes (16 runs at once; a run cut
+#                             short resumes from its last checkpoint)
+#   scripts/budget.sh eval    every run's snapshot at each 20 episodes, greedy on the TMY3
+#                             January and July, appended to results/data/budget.csv (rows
+#                             there already are not measured again)
+#   scripts/budget.sh check   each run's first 80 episodes against the committed main run's
+#                             (results/data/training), and budget.csv's 80-episode rows
+#                             against seeds.csv's
+#
+# BUDGET_RUNS (default /work/budget-runs, outside the work tree, which a new
+# session lays anew) holds the runs; OCTOPUS a frozen copy of the binaries
+# (default BUDGET_RUNS/bin, copied from target/release the first time), so
+# that the checkout can be rebuilt while they train; BUDGET_EPISODES (240)
+# and BUDGET_EVERY (20) the budget and the snapshots measured.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+runs="${BUDGET_RUNS:-/work/budget-runs}"
+episodes="${BUDGET_EPISODES:-240}"
+every="${BUDGET_EVERY:-20}"
+data=energyplus_models/octopus_office/results/data
+table="$data/budget.csv"
+mkdir -p "$runs"
+
+if [ -z "${OCTOPUS:-}" ]; then
+  if [ ! -x "$runs/bin/octopus" ]; then
+    scripts/setup.sh
+    cargo build --release --locked --quiet -p octopus -p octopus-agents -p octopus-cosim
+    mkdir -p "$runs/bin"
+    cp target/release/octopus target/release/octopus-agents target/release/octopus-energyplus-worker "$runs/bin/"
+  fi
+  export OCTOPUS="$runs/bin/octopus"
+fi
+
+config_of() {
+  if [ "$2" = ddqn-hvac ]; then echo "energyplus_models/octopus_office/experiments/main/ddqn-$1.toml"
+  else echo "energyplus_models/octopus_office/experiments/main/ours-$1.toml"; fi
+}
+
+case "${1:-}" in
+  train)
+    # The main runs' own driver, so that seeds and configurations are made
+    # exactly as they were for the committed runs.
+    RUNS="$runs" SEEDS="0 1 2 3" MAIN_EPISODES="$episodes" JOBS="${JOBS:-16}" scripts/experiments.sh train-main
+    ;;
+  eval)
+    header="city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation"
+    [ -f "$table" ] || echo "$header" > "$table"
+    for city in chicago merced; do
+      for agent in bdq ddqn-hvac; do
+        config=$(config_of "$city" "$agent")
+        for run in "$runs/$city-$agent" "$runs/$city-$agent"-seed{1,2,3}; do
+          name=$(basename "$run")
+          for snapshot in "$run"/snapshots/episode-*; do
+            [ -f "$snapshot/state.json" ] || continue
+            at=$((10#${snapshot##*episode-}))
+            [ $((at % every)) = 0 ] || continue
+            for period in january july; do
+              if grep -q "^\"$city\",\"$agent\",\"$name\",[0-9]*,$at,\"$period\"," "$table"; then continue; fi
+              out=$(mktemp -d)
+              "$OCTOPUS" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
+                --json --out "$out/eval" < /dev/null | tail -1 |
+                jq -r --arg city "$city" --arg agent "$agent" --arg run "$name" --arg period "$period" \
+                  --argjson state "$(cat "$snapshot/state.json")" \
+                  '[$city, $agent, $run, $state.hyperparameters.seed, $state.episodes, $period, .energy_kwh,
+                    .hvac_kwh, .lights_kwh, .pmv.violation_rate, .illuminance.violation_rate,
+                    .co2.violation_rate] | @csv' >> "$table"
+              rm -rf "$out"
+            done
+          done
+        done
+      done
+    done
+    # One order whatever order the snapshots were measured in.
+    { head -1 "$table"; tail -n +2 "$table" | sort -t, -k1,3 -k5,5n -k6,6; } > "$table.sorted"
+    mv "$table.sorted" "$table"
+    echo "budget.csv: $(($(wc -l < "$table") - 1)) rows"
+    ;;
+  check)
+    status=0
+    for city in chicago merced; do
+      for agent in bdq ddqn-hvac; do
+        for name in "$city-$agent" "$city-$agent"-seed{1,2,3}; do
+          new="$runs/$name/episodes.csv"
+          [ -f "$new" ] || { echo "check: $name has not started"; continue; }
+          # Every column but the three wall-clock ones, over the episodes both have.
+          verdict=$(python3 - "$data/training/$name.csv" "$new" <<'PY'
+import csv, sys
+clocks = {"wall_s", "learner_s", "energyplus_s"}
+def rows(path):
+    with open(path, newline="") as f:
+        return [{k: v for k, v in row.items() if k not in clocks} for row in csv.DictReader(f)][:80]
+committed, new = rows(sys.argv[1]), rows(sys.argv[2])
+same = committed[: len(new)] == new
+print(("equal" if same else "differ") + f" {len(new)}")
+PY
+)
+          if [ "${verdict% *}" = equal ]; then
+            echo "check: $name's first ${verdict#* } episodes equal the committed run's"
+          else
+            echo "check: $name differs from the committed run within its first ${verdict#* } episodes"
+            status=1
+          fi
+        done
+      done
+    done
+    if [ -f "$table" ]; then
+      while IFS= read -r row; do
+        if grep -qxF "$row" "$data/seeds.csv"; then :; else echo "check: not in seeds.csv: $row"; status=1; fi
+      done < <(awk -F, '$5 == 80' "$table")
+      echo "check: $(awk -F, '$5 == 80' "$table" | wc -l) rows at 80 episodes compared with seeds.csv"
+    fi
+    exit $status
+    ;;
+  *)
+    sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//' >&2
+    exit 2
+    ;;
+esac
