@@ -46,7 +46,11 @@ case "${1:-}" in
   train)
     # The main runs' own driver, so that seeds and configurations are made
     # exactly as they were for the committed runs.
-    RUNS="$runs" SEEDS="0 1 2 3" MAIN_EPISODES="$episodes" JOBS="${JOBS:-16}" scripts/experiments.sh train-main
+    # The committed runs trained over BCVTB: the API gives EnergyPlus's
+    # outputs to 1e-13 of BCVTB's text, enough to part two trainings.
+    # Unpinned, as they ran: sixteen runs pinned would share one pair of CPUs.
+    TRAIN_FLAGS="--transport bcvtb --pin off" RUNS="$runs" SEEDS="${SEEDS:-0 1 2 3}" AGENTS="${AGENTS:-bdq ddqn-hvac}" \
+      MAIN_EPISODES="$episodes" JOBS="${JOBS:-16}" scripts/experiments.sh train-main
     ;;
   eval)
     header="city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation"
@@ -63,8 +67,8 @@ case "${1:-}" in
             for period in january july; do
               if grep -q "^\"$city\",\"$agent\",\"$name\",[0-9]*,$at,\"$period\"," "$table"; then continue; fi
               out=$(mktemp -d)
-              "$OCTOPUS" eval --checkpoint "$snapshot" --config "$config" --weather "$city" --period "$period" \
-                --json --out "$out/eval" < /dev/null | tail -1 |
+              "$OCTOPUS" eval --transport bcvtb --checkpoint "$snapshot" --config "$config" --weather "$city" \
+                --period "$period" --json --out "$out/eval" < /dev/null | tail -1 |
                 jq -r --arg city "$city" --arg agent "$agent" --arg run "$name" --arg period "$period" \
                   --argjson state "$(cat "$snapshot/state.json")" \
                   '[$city, $agent, $run, $state.hyperparameters.seed, $state.episodes, $period, .energy_kwh,

@@ -34,7 +34,9 @@
 # the agents and CITIES (default "chicago merced") the cities that
 # train-main trains and select chooses for; VARIANT (unset) trains, chooses and measures both agents with
 # ours-VARIANT-CITY.toml and ddqn-VARIANT-CITY.toml instead; JOBS (default 2) trainings run at
-# once, each on one libtorch thread.
+# once, each on one libtorch thread; TRAIN_FLAGS (unset) more flags for every
+# `octopus train` (`--transport bcvtb`: the runs committed before the API
+# transport trained over BCVTB, and reproduce to the bit only over it).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -78,9 +80,11 @@ export OMP_NUM_THREADS=1
 train() {
   local agent=$1 config=$2 episodes=$3 name=$4
   if [ -f "$runs/$name/checkpoint/state.json" ]; then
-    "$octopus" train --agent "$agent" --config "$config" --episodes "$episodes" --resume "$runs/$name" --quiet
+    "$octopus" train --agent "$agent" --config "$config" --episodes "$episodes" --resume "$runs/$name" --quiet \
+      ${TRAIN_FLAGS:-}
   else
-    "$octopus" train --agent "$agent" --config "$config" --episodes "$episodes" --out "$runs/$name" --quiet
+    "$octopus" train --agent "$agent" --config "$config" --episodes "$episodes" --out "$runs/$name" --quiet \
+      ${TRAIN_FLAGS:-}
   fi > "$runs/$name.log" 2>&1
   echo "trained $name: $(tail -1 "$runs/$name.log")"
 }

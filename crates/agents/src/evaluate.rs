@@ -63,7 +63,7 @@ pub async fn eval_command(args: EvalArgs) -> Result<()> {
             connect_timeout_s: None,
             read_timeout_s: None,
         },
-        ControllerEntry::Agent { checkpoint: args.checkpoint.clone() },
+        ControllerEntry::Agent { checkpoint: args.checkpoint.clone(), rule_branches: args.rule_branches.clone() },
     )
     .await?;
     let period_label = outcome.period_label();
@@ -136,7 +136,7 @@ pub async fn compare(
         controllers.push(("setback".to_owned(), ControllerEntry::rule_based_setback()));
     }
     for (name, checkpoint) in agents {
-        controllers.push(((*name).to_owned(), ControllerEntry::Agent { checkpoint: checkpoint.clone() }));
+        controllers.push(((*name).to_owned(), ControllerEntry::agent(checkpoint.clone())));
     }
     let mut rows = Vec::new();
     for (name, controller) in controllers {

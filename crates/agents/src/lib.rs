@@ -18,7 +18,7 @@ use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
-use octopus_building::{HourlyTemperature, Policy};
+use octopus_building::{Branch, HourlyTemperature, Policy};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -42,12 +42,27 @@ pub fn register() {
 
 fn load_greedy(
     checkpoint: &Path,
+    rule_branches: &[String],
     model: &Model,
     forecast: Option<&HourlyTemperature>,
 ) -> Result<(Box<dyn Policy>, String)> {
     let (mut policy, kind) = greedy_policy(checkpoint, model)?;
     policy.set_forecast(forecast.cloned());
-    Ok((Box::new(policy), format!("{kind} ({})", checkpoint.display())))
+    let mut label = format!("{kind} ({})", checkpoint.display());
+    if !rule_branches.is_empty() {
+        let branches = rule_branches
+            .iter()
+            .map(|name| {
+                Branch::parse(name).with_context(|| {
+                    let known: Vec<&str> = Branch::ALL.iter().map(|branch| branch.name()).collect();
+                    format!("--rule-branch: unknown branch {name:?} (known: {})", known.join(", "))
+                })
+            })
+            .collect::<Result<Vec<Branch>>>()?;
+        policy.rule_branches(&branches).map_err(|why| anyhow::anyhow!("--rule-branch: {why}"))?;
+        label.push_str(&format!(", {} by the rule book", rule_branches.join(" and ")));
+    }
+    Ok((Box::new(policy), label))
 }
 
 /// `octopus export`: the checkpoint's greedy network as TorchScript. The

@@ -6,7 +6,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, AgentRules, Context, HourlyTemperature, Policy, RoleMap, StateEncoder,
+    ActionConfig, ActionSpace, Actuation, AgentRules, Branch, Context, HourlyTemperature, Policy, RoleMap, StateEncoder,
     StateError, StateItem,
 };
 use octopus_control::ControlError;
@@ -93,6 +93,10 @@ pub struct AgentPolicy {
     /// What stands whatever the branches choose: the rule-based baseline
     /// for the actuators they leave alone, and the rules set below.
     rules: AgentRules,
+    /// Branches whose choices are dropped before the rules: their actuators
+    /// follow the rule book, as DDQN-HVAC's do (what one branch costs or
+    /// saves, measured on a trained agent).
+    ruled_branches: Vec<Branch>,
     stats: EpisodeStats,
     loss_sum: f64,
     on_step: Option<Box<dyn FnMut(u64) + Send>>,
@@ -137,6 +141,7 @@ impl AgentPolicy {
             previous: None,
             pending: VecDeque::new(),
             rules: AgentRules::default(),
+            ruled_branches: Vec::new(),
             stats: EpisodeStats::default(),
             loss_sum: 0.0,
             on_step: None,
@@ -155,6 +160,19 @@ impl AgentPolicy {
     /// transitions keep each branch's own choice.
     pub fn set_rules(&mut self, rules: AgentRules) {
         self.rules = rules;
+    }
+
+    /// Hands `branches` to the rule book: their choices are dropped every
+    /// step (`eval --rule-branch`). A branch the agent does not have is
+    /// refused, with the branches it has.
+    pub fn rule_branches(&mut self, branches: &[Branch]) -> Result<(), String> {
+        let own: Vec<Branch> = self.space.branches.iter().map(|(branch, _)| *branch).collect();
+        if let Some(missing) = branches.iter().find(|branch| !own.contains(branch)) {
+            let names: Vec<&str> = own.iter().map(|branch| branch.name()).collect();
+            return Err(format!("the agent has no {} branch (its branches: {})", missing.name(), names.join(", ")));
+        }
+        self.ruled_branches = branches.to_vec();
+        Ok(())
     }
 
     /// Greedy actions then maximise the mean Q-value of the agent and
@@ -360,7 +378,11 @@ impl Policy for AgentPolicy {
         // nothing under the shutoff, and the setpoint choices above the
         // setback's cap change nothing outside the HVAC hours, so they learn
         // no preference there.
-        let actuation = self.rules.apply(context, &self.space.actuation(&indices))?;
+        let mut chosen = self.space.actuation(&indices);
+        for branch in &self.ruled_branches {
+            branch.unset(&mut chosen);
+        }
+        let actuation = self.rules.apply(context, &chosen)?;
         self.previous = Some((state, indices));
         if let Some(callback) = self.on_step.as_mut() {
             callback(self.stats.steps);

@@ -66,12 +66,30 @@ pub enum Branch {
 }
 
 impl Branch {
+    pub const ALL: [Branch; 4] = [Branch::Hvac, Branch::Lighting, Branch::Blind, Branch::Window];
+
     pub fn name(self) -> &'static str {
         match self {
             Branch::Hvac => "hvac",
             Branch::Lighting => "lighting",
             Branch::Blind => "blind",
             Branch::Window => "window",
+        }
+    }
+
+    /// The branch of this name (`hvac`, `lighting`, `blind`, `window`).
+    pub fn parse(name: &str) -> Option<Branch> {
+        Branch::ALL.into_iter().find(|branch| branch.name() == name)
+    }
+
+    /// Forgets what this branch chose in `actuation`, so that whatever
+    /// fills unset actuators (the rule book under an agent) decides them.
+    pub fn unset(self, actuation: &mut Actuation) {
+        match self {
+            Branch::Hvac => (actuation.heating_setpoint, actuation.cooling_setpoint) = (None, None),
+            Branch::Lighting => actuation.dimming = None,
+            Branch::Blind => actuation.slat_angle = None,
+            Branch::Window => actuation.window_opening = None,
         }
     }
 }

@@ -120,6 +120,9 @@ pub fn measure(setup: &BuildingSetup, applied: &[f64], observation: &Observation
             + joules(Sensor::CoolingCoilEnergy)
             + joules(Sensor::FanEnergy)),
         lights_kwh: kwh(joules(Sensor::LightsEnergy)),
+        heating_kwh: kwh(joules(Sensor::HeatingCoilEnergy)),
+        cooling_kwh: kwh(joules(Sensor::CoolingCoilEnergy)),
+        fans_kwh: kwh(joules(Sensor::FanEnergy)),
     }
 }
 
@@ -271,6 +274,28 @@ mod tests {
         let summary = controller.summary();
         assert_eq!(summary.steps, 1);
         assert_eq!(summary.illuminance.violation_rate, 1.0, "450 lux is below 500");
+    }
+
+    #[test]
+    fn each_energy_meter_is_kept_apart_and_the_parts_add_up_to_the_total() {
+        let mut setup = setup();
+        let sensor = |role| SensorWire { role, key: "K".into(), variable: "V".into() };
+        setup.roles.sensors.extend([sensor(Sensor::CoolingCoilEnergy), sensor(Sensor::FanEnergy)]);
+        let index = |role| setup.roles.sensors.iter().position(|s| s.role == role).unwrap();
+        // (heating, cooling, fan, lights) in joules: each alone, and all at once.
+        for joules in [[3.6e6, 0.0, 0.0, 0.0], [0.0, 7.2e6, 0.0, 0.0], [0.0, 0.0, 1.8e6, 0.0], [1.0e6, 2.0e6, 3.0e5, 9.0e5]]
+        {
+            let mut outputs = vec![0.0; setup.roles.sensors.len()];
+            outputs[index(Sensor::HeatingCoilEnergy)] = joules[0];
+            outputs[index(Sensor::CoolingCoilEnergy)] = joules[1];
+            outputs[index(Sensor::FanEnergy)] = joules[2];
+            outputs[index(Sensor::LightsEnergy)] = joules[3];
+            let observation = Observation::new(&setup.roles, &outputs);
+            let m = measure(&setup, &[1.0, 20.0], &observation);
+            let expected = joules.map(|j| j / 3.6e6);
+            assert_eq!([m.heating_kwh, m.cooling_kwh, m.fans_kwh, m.lights_kwh], expected, "{joules:?}");
+            assert!((m.heating_kwh + m.cooling_kwh + m.fans_kwh - m.hvac_kwh).abs() < 1e-12, "{joules:?}: {m:?}");
+        }
     }
 
     /// A policy that fails in the way it is told to, from its second step on.

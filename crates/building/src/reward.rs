@@ -77,8 +77,15 @@ pub struct StepMeasures {
     /// Daylight at the reference point plus the lights' contribution.
     pub illuminance: Option<f64>,
     pub co2: Option<f64>,
+    /// The heating coil, cooling coil and fan together, summed in joules
+    /// before the conversion (as the reward's energy term has always read it).
     pub hvac_kwh: f64,
     pub lights_kwh: f64,
+    /// HVAC's parts, each converted on its own: they add up to `hvac_kwh`
+    /// to rounding, not bit for bit.
+    pub heating_kwh: f64,
+    pub cooling_kwh: f64,
+    pub fans_kwh: f64,
 }
 
 impl StepMeasures {
@@ -154,6 +161,9 @@ pub struct Metrics {
     occupied_steps: u64,
     hvac_kwh: f64,
     lights_kwh: f64,
+    heating_kwh: f64,
+    cooling_kwh: f64,
+    fans_kwh: f64,
     pmv: Accumulator,
     illuminance: Accumulator,
     co2: Accumulator,
@@ -195,6 +205,10 @@ pub struct Summary {
     pub energy_kwh: f64,
     pub hvac_kwh: f64,
     pub lights_kwh: f64,
+    /// Where the HVAC's energy went: heating coil, cooling coil, fans.
+    pub heating_kwh: f64,
+    pub cooling_kwh: f64,
+    pub fans_kwh: f64,
     pub pmv: ComfortStats,
     pub illuminance: ComfortStats,
     pub co2: ComfortStats,
@@ -214,6 +228,9 @@ impl Metrics {
         self.steps += 1;
         self.hvac_kwh += step.hvac_kwh;
         self.lights_kwh += step.lights_kwh;
+        self.heating_kwh += step.heating_kwh;
+        self.cooling_kwh += step.cooling_kwh;
+        self.fans_kwh += step.fans_kwh;
         self.reward += terms.reward;
         if !step.occupied {
             return;
@@ -238,6 +255,9 @@ impl Metrics {
             energy_kwh: self.hvac_kwh + self.lights_kwh,
             hvac_kwh: self.hvac_kwh,
             lights_kwh: self.lights_kwh,
+            heating_kwh: self.heating_kwh,
+            cooling_kwh: self.cooling_kwh,
+            fans_kwh: self.fans_kwh,
             pmv: self.pmv.stats(),
             illuminance: self.illuminance.stats(),
             co2: self.co2.stats(),
@@ -264,7 +284,16 @@ mod tests {
     use super::*;
 
     fn step(occupied: bool, pmv: f64, lux: f64, ppm: f64, hvac_kwh: f64, lights_kwh: f64) -> StepMeasures {
-        StepMeasures { occupied, pmv: Some(pmv), illuminance: Some(lux), co2: Some(ppm), hvac_kwh, lights_kwh }
+        StepMeasures {
+            occupied,
+            pmv: Some(pmv),
+            illuminance: Some(lux),
+            co2: Some(ppm),
+            hvac_kwh,
+            lights_kwh,
+            heating_kwh: hvac_kwh,
+            ..StepMeasures::default()
+        }
     }
 
     #[test]

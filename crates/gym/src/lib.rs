@@ -75,6 +75,9 @@ fn info<'py>(py: Python<'py>, view: &StepView) -> PyResult<Bound<'py, PyDict>> {
         info.set_item("energy_kwh", measures.energy_kwh())?;
         info.set_item("hvac_kwh", measures.hvac_kwh)?;
         info.set_item("lights_kwh", measures.lights_kwh)?;
+        info.set_item("heating_kwh", measures.heating_kwh)?;
+        info.set_item("cooling_kwh", measures.cooling_kwh)?;
+        info.set_item("fans_kwh", measures.fans_kwh)?;
         info.set_item("pmv", measures.pmv)?;
         info.set_item("illuminance", measures.illuminance)?;
         info.set_item("co2", measures.co2)?;

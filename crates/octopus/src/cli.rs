@@ -149,6 +149,13 @@ pub struct EvalArgs {
     /// A checkpoint folder written by `octopus train`.
     #[arg(long)]
     pub checkpoint: PathBuf,
+    /// Hand this branch of the agent (hvac, lighting, blind, window) to the
+    /// rule book: its choice is dropped every step, and its actuators do
+    /// what DDQN-HVAC's do (lights on the office schedule, blind and window
+    /// closed), under the agent's rules. Repeat for several. What one
+    /// branch costs or saves, without training again.
+    #[arg(long = "rule-branch", value_name = "BRANCH")]
+    pub rule_branches: Vec<String>,
     #[command(flatten)]
     pub scenario: Scenario,
     /// Print the summary as one JSON object.

@@ -244,8 +244,13 @@ pub enum ControllerEntry {
     },
     /// Wire-level night setback: one value per input, in wire order.
     Setback { occupied: Vec<f64>, unoccupied: Vec<f64>, occupied_hours: [f64; 2] },
-    /// A trained agent (BDQ or DDQN-HVAC), acting greedily.
-    Agent { checkpoint: PathBuf },
+    /// A trained agent (BDQ or DDQN-HVAC), acting greedily; the branches in
+    /// `rule_branches` are handed to the rule book (`eval --rule-branch`).
+    Agent {
+        checkpoint: PathBuf,
+        #[serde(default)]
+        rule_branches: Vec<String>,
+    },
     /// Another controller with some actuators held at fixed values, by
     /// role, whatever it chooses (`--set` beside `--controller`).
     Holding { values: BTreeMap<String, f64>, controller: Box<ControllerEntry> },
@@ -282,10 +287,15 @@ impl ControllerEntry {
         ControllerEntry::RuleBasedSetback { occupied_f: None, unoccupied_f: None, hvac_hours: None }
     }
 
+    /// The trained agent in `checkpoint`, all its branches its own.
+    pub fn agent(checkpoint: PathBuf) -> ControllerEntry {
+        ControllerEntry::Agent { checkpoint, rule_branches: Vec::new() }
+    }
+
     /// The trained agent's checkpoint folder, if an agent chooses.
     fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
         match self {
-            ControllerEntry::Agent { checkpoint } => Some(checkpoint),
+            ControllerEntry::Agent { checkpoint, .. } => Some(checkpoint),
             ControllerEntry::Holding { controller, .. }
             | ControllerEntry::WindowLockout { controller, .. }
             | ControllerEntry::DaylightDimming { controller, .. }
@@ -930,7 +940,7 @@ mod tests {
         else {
             panic!("{controller:?}")
         };
-        assert_eq!(**controller, ControllerEntry::Agent { checkpoint: dir.path().join("agents/bdq") });
+        assert_eq!(**controller, ControllerEntry::agent(dir.path().join("agents/bdq")));
         assert!(config.controller.as_ref().unwrap().is_an_agent());
     }
 
@@ -947,7 +957,7 @@ mod tests {
         let config = load_config(&path).unwrap();
         let Some(ControllerEntry::Holding { values, controller }) = &config.controller else { panic!() };
         assert_eq!(values, &BTreeMap::from([("window_opening".to_string(), 0.0)]));
-        assert_eq!(**controller, ControllerEntry::Agent { checkpoint: dir.path().join("agents/bdq") });
+        assert_eq!(**controller, ControllerEntry::agent(dir.path().join("agents/bdq")));
         assert!(config.controller.as_ref().unwrap().is_an_agent());
     }
 }

@@ -62,6 +62,9 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
         "energy_kwh": summary.energy_kwh,
         "hvac_kwh": summary.hvac_kwh,
         "lights_kwh": summary.lights_kwh,
+        "heating_kwh": summary.heating_kwh,
+        "cooling_kwh": summary.cooling_kwh,
+        "fans_kwh": summary.fans_kwh,
         "pmv": comfort_json(&summary.pmv),
         "illuminance": comfort_json(&summary.illuminance),
         "co2": comfort_json(&summary.co2),
@@ -108,9 +111,12 @@ pub fn table(info: &RunInfo<'_>, summary: &Summary, session: &SessionSummary) ->
     text.push_str(&row("illuminance", "lux", &summary.illuminance, 0));
     text.push_str(&row("CO2", "ppm", &summary.co2, 0));
     text.push_str(&format!(
-        "  energy       {:.1} kWh (HVAC {:.1}, lights {:.1})\n  output in {}\n",
+        "  energy       {:.1} kWh (HVAC {:.1}: heating {:.1}, cooling {:.1}, fans {:.1}; lights {:.1})\n  output in {}\n",
         summary.energy_kwh,
         summary.hvac_kwh,
+        summary.heating_kwh,
+        summary.cooling_kwh,
+        summary.fans_kwh,
         summary.lights_kwh,
         info.dir.display()
     ));
@@ -244,6 +250,9 @@ mod tests {
             energy_kwh: 1.5,
             hvac_kwh: 1.25,
             lights_kwh: 0.25,
+            heating_kwh: 1.0,
+            cooling_kwh: 0.125,
+            fans_kwh: 0.125,
             pmv: stats(-0.25, 0.125, 0.5),
             illuminance: stats(512.0, 3.0, 0.0),
             co2: stats(640.0, 20.0, 0.0),
@@ -332,6 +341,6 @@ mod tests {
         let table = table(&info(dir.path()), &summary(), &session());
         assert!(table.starts_with("octopus run: office | Chicago, IL | 1/9-1/9 2017 | rule-based\n  steps 3 (2 occupied), 0.25 s co-simulated\n"), "{table}");
         assert!(table.contains("  PMV          mean    -0.25      std    0.12   violation  50.0 %\n"), "{table}");
-        assert!(table.contains("  energy       1.5 kWh (HVAC 1.2, lights 0.2)\n"), "{table}");
+        assert!(table.contains("  energy       1.5 kWh (HVAC 1.2: heating 1.0, cooling 0.1, fans 0.1; lights 0.2)\n"), "{table}");
     }
 }

@@ -52,7 +52,7 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         Some("fixed") | None if !common.set.is_empty() => ControllerEntry::Fixed { values: parse_set(&common.set)? },
         Some("fixed") => bail!("--controller fixed needs --set ROLE=VALUE for the actuators to fix"),
         Some("bdq" | "ddqn-hvac" | "agent") => match &common.checkpoint {
-            Some(checkpoint) => ControllerEntry::Agent { checkpoint: checkpoint.clone() },
+            Some(checkpoint) => ControllerEntry::agent(checkpoint.clone()),
             None => bail!("--controller {} needs --checkpoint DIR", common.controller.as_deref().unwrap_or("")),
         },
         _ => config.controller.clone().unwrap_or(ControllerEntry::RuleBased),

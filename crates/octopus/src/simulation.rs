@@ -357,8 +357,8 @@ pub(crate) fn policy(
             let setback = HeatingSetback::with_cap(*cap_c);
             (Box::new(CappedHeating { inner, setback }), format!("{label}, {setback}"))
         }
-        ControllerEntry::Agent { checkpoint } => match AGENT_LOADER.get() {
-            Some(load) => load(checkpoint, model, forecast)?,
+        ControllerEntry::Agent { checkpoint, rule_branches } => match AGENT_LOADER.get() {
+            Some(load) => load(checkpoint, rule_branches, model, forecast)?,
             None => bail!(
                 "a trained agent ({}) needs the octopus-agents binary, which links libtorch; this one does not",
                 checkpoint.display()
@@ -372,9 +372,9 @@ fn values_label(values: &BTreeMap<String, f64>) -> String {
     values.iter().map(|(role, value)| format!("{role}={value}")).collect::<Vec<_>>().join(",")
 }
 
-/// Loads a trained agent's checkpoint as a greedy policy for `model`, with
-/// its label for reports.
-pub type AgentLoader = fn(&Path, &Model, Option<&HourlyTemperature>) -> Result<(Box<dyn Policy>, String)>;
+/// Loads a trained agent's checkpoint as a greedy policy for `model`, the
+/// branches named handed to the rule book, with its label for reports.
+pub type AgentLoader = fn(&Path, &[String], &Model, Option<&HourlyTemperature>) -> Result<(Box<dyn Policy>, String)>;
 
 /// This crate links no libtorch, so it knows no agent: `octopus-agents`
 /// registers its loader at start-up, and the `octopus` binary hands every
