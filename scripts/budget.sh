@@ -49,11 +49,12 @@ case "${1:-}" in
     # The committed runs trained over BCVTB: the API gives EnergyPlus's
     # outputs to 1e-13 of BCVTB's text, enough to part two trainings.
     # Unpinned, as they ran: sixteen runs pinned would share one pair of CPUs.
-    TRAIN_FLAGS="--transport bcvtb --pin off" RUNS="$runs" SEEDS="${SEEDS:-0 1 2 3}" AGENTS="${AGENTS:-bdq ddqn-hvac}" \
+    TRAIN_FLAGS="${TRAIN_FLAGS---transport bcvtb --pin off}" RUNS="$runs" SEEDS="${SEEDS:-0 1 2 3}" AGENTS="${AGENTS:-bdq ddqn-hvac}" \
       MAIN_EPISODES="$episodes" JOBS="${JOBS:-16}" scripts/experiments.sh train-main
     ;;
   eval)
-    header="city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation"
+    # seeds.csv's columns, then where the HVAC's energy went.
+    header="city,agent,run,seed,episodes,period,energy_kwh,hvac_kwh,lights_kwh,pmv_violation,illuminance_violation,co2_violation,heating_kwh,cooling_kwh,fans_kwh"
     [ -f "$table" ] || echo "$header" > "$table"
     for city in chicago merced; do
       for agent in bdq ddqn-hvac; do
@@ -73,7 +74,7 @@ case "${1:-}" in
                   --argjson state "$(cat "$snapshot/state.json")" \
                   '[$city, $agent, $run, $state.hyperparameters.seed, $state.episodes, $period, .energy_kwh,
                     .hvac_kwh, .lights_kwh, .pmv.violation_rate, .illuminance.violation_rate,
-                    .co2.violation_rate] | @csv' >> "$table"
+                    .co2.violation_rate, .heating_kwh, .cooling_kwh, .fans_kwh] | @csv' >> "$table"
               rm -rf "$out"
             done
           done
@@ -84,6 +85,51 @@ case "${1:-}" in
     { head -1 "$table"; tail -n +2 "$table" | sort -t, -k1,3 -k5,5n -k6,6; } > "$table.sorted"
     mv "$table.sorted" "$table"
     echo "budget.csv: $(($(wc -l < "$table") - 1)) rows"
+    ;;
+  branches)
+    # Where BDQ's energy goes, branch by branch: the shipped agent and the
+    # last agents (80 episodes) of seeds 0-3 (these runs' snapshots) and
+    # 4-7 (SEED_RUNS, the main runs trained again), greedy on the TMY3,
+    # first as they are, then with each non-HVAC branch handed to the rule
+    # book (DDQN-HVAC's lights, blind and window), then all three at once.
+    seed_runs="${SEED_RUNS:-/work/seed-runs}"
+    branches="$data/branches.csv"
+    echo "city,source,run,seed,episodes,period,ruled,energy_kwh,hvac_kwh,lights_kwh,heating_kwh,cooling_kwh,fans_kwh,pmv_violation,illuminance_violation,co2_violation" > "$branches.new"
+    for city in chicago merced; do
+      agents=("shipped:energyplus_models/octopus_office/agents/$city/bdq")
+      for run in "$runs/$city-bdq" "$runs/$city-bdq"-seed{1,2,3}; do agents+=("last:$run/snapshots/episode-0080"); done
+      for run in "$seed_runs/$city-bdq"-seed{4,5,6,7}; do agents+=("last:$run/checkpoint"); done
+      for entry in "${agents[@]}"; do
+        source=${entry%%:*} checkpoint=${entry#*:}
+        [ -f "$checkpoint/state.json" ] || { echo "branches: no agent in $checkpoint" >&2; exit 1; }
+        case "$checkpoint" in
+          */snapshots/*) name=$(basename "$(dirname "$(dirname "$checkpoint")")") ;;
+          */checkpoint) name=$(basename "$(dirname "$checkpoint")") ;;
+          *) name=shipped ;;
+        esac
+        if [ "$source" = last ] && [ "$(jq .episodes "$checkpoint/state.json")" != 80 ]; then
+          echo "branches: $checkpoint is not a last agent of 80 episodes" >&2; exit 1
+        fi
+        for period in january july; do
+          for ruled in none lighting blind window lighting,blind,window; do
+            flags=()
+            [ "$ruled" = none ] || for branch in ${ruled//,/ }; do flags+=(--rule-branch "$branch"); done
+            out=$(mktemp -d)
+            "$OCTOPUS" eval --transport bcvtb --checkpoint "$checkpoint" "${flags[@]}" \
+              --config "$(config_of "$city" bdq)" --weather "$city" --period "$period" --json --out "$out/eval" \
+              < /dev/null | tail -1 |
+              jq -r --arg city "$city" --arg source "$source" --arg run "$name" --arg period "$period" \
+                --arg ruled "$ruled" --argjson state "$(cat "$checkpoint/state.json")" \
+                '[$city, $source, $run, $state.hyperparameters.seed, $state.episodes, $period, $ruled, .energy_kwh,
+                  .hvac_kwh, .lights_kwh, .heating_kwh, .cooling_kwh, .fans_kwh, .pmv.violation_rate,
+                  .illuminance.violation_rate, .co2.violation_rate] | @csv' >> "$branches.new"
+            rm -rf "$out"
+          done
+        done
+      done
+    done
+    mv "$branches.new" "$branches"
+    echo "branches.csv: $(($(wc -l < "$branches") - 1)) rows"
     ;;
   check)
     status=0
@@ -116,7 +162,7 @@ PY
     if [ -f "$table" ]; then
       while IFS= read -r row; do
         if grep -qxF "$row" "$data/seeds.csv"; then :; else echo "check: not in seeds.csv: $row"; status=1; fi
-      done < <(awk -F, '$5 == 80' "$table")
+      done < <(awk -F, '$5 == 80' "$table" | cut -d, -f1-12)
       echo "check: $(awk -F, '$5 == 80' "$table" | wc -l) rows at 80 episodes compared with seeds.csv"
     fi
     exit $status

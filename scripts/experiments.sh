@@ -418,7 +418,9 @@ case "${1:-}" in
       local city=$1 period=$2 out=$3
       shift 3
       rm -rf "$out"
-      "$octopus" compare --bdq "$(agent_of "$city-bdq")" --ddqn "$(agent_of "$city-ddqn-hvac")" \
+      # Over BCVTB, as the committed comparisons were made: the API's
+      # outputs agree with its text to 1e-13, not to the last digit.
+      "$octopus" compare --transport bcvtb --bdq "$(agent_of "$city-bdq")" --ddqn "$(agent_of "$city-ddqn-hvac")" \
         --config "$experiments/main/ours-$city.toml" --weather "$city" --period "$period" --out "$out" "$@"
     }
     for city in chicago merced; do
@@ -471,8 +473,16 @@ case "${1:-}" in
     # episodes.csv, select's tables, every comparison's summaries and the
     # main cases' daily energy. The README is then written from this data
     # alone, so that it can be checked against what is committed.
+    # The January question's tables are written there by scripts/budget.sh,
+    # not from RUNS: they stay.
+    kept=$(mktemp -d)
+    for file in budget.csv branches.csv; do
+      [ -f "$results/data/$file" ] && cp "$results/data/$file" "$kept/"
+    done
     rm -rf "$results/data"
     mkdir -p "$results/data/training" "$results/data/comparisons"
+    cp "$kept"/*.csv "$results/data/" 2>/dev/null || true
+    rm -rf "$kept"
     [ -f "$runs/seeds.csv" ] && cp "$runs/seeds.csv" "$results/data/seeds.csv"
     [ -f "$runs/ensembles.csv" ] && cp "$runs/ensembles.csv" "$results/data/ensembles.csv"
     [ -f "$runs/ceiling.csv" ] && cp "$runs/ceiling.csv" "$results/data/ceiling.csv"
@@ -511,7 +521,8 @@ case "${1:-}" in
           ;;
       esac
     done
-    "$octopus" report "$results/data" --template "$results/README.template.md" --out "$results" --update README.md
+    "$octopus" report "$results/data" --template "$results/README.template.md" --out "$results" --update README.md \
+      --update "$results/january.md"
     # The report's estimators, checked against rliable's on the same seeds.
     scripts/check-stats.sh
     ;;
