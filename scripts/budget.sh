@@ -2,9 +2,9 @@
 # The budget curve of the January question (experiments/budget/README.md,
 # where the rule that reads it was committed before the runs finished):
 #
-#   scripts/budget.sh train   BDQ and DDQN-HVAC, Chicago and Merced, seeds 0-3, at the
-#                             main settings, to 240 episodes (16 runs at once; a run cut
-#                             short resumes from its last checkpoint)
+#   scripts/budget.sh train   BDQ and DDQN-HVAC, Chicago and Merced, seeds 0-3 (SEEDS), at
+#                             the main settings, to 240 episodes (all at once; a run cut
+#                             short resumes from its last checkpoint, replay buffer included)
 #   scripts/budget.sh eval    every run's snapshot at each 20 episodes, greedy on the TMY3
 #                             January and July, appended to results/data/budget.csv (rows
 #                             there already are not measured again)
@@ -12,11 +12,14 @@
 #                             (results/data/training), and budget.csv's 80-episode rows
 #                             against seeds.csv's
 #
+#   scripts/budget.sh bin     the training build (below) into BUDGET_RUNS/bin, made anew
+#
 # BUDGET_RUNS (default /work/budget-runs, outside the work tree, which a new
-# session lays anew) holds the runs; OCTOPUS a frozen copy of the binaries
-# (default BUDGET_RUNS/bin, copied from target/release the first time), so
-# that the checkout can be rebuilt while they train; BUDGET_EPISODES (240)
-# and BUDGET_EVERY (20) the budget and the snapshots measured.
+# session lays anew) holds the runs; OCTOPUS the binaries that train and
+# evaluate (default BUDGET_RUNS/bin: commit 133961c with the patch beside
+# the rule, built the first time), apart from the checkout so that it can
+# be rebuilt while they train; BUDGET_EPISODES (240) and BUDGET_EVERY (20)
+# the budget and the snapshots measured.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -27,15 +30,31 @@ data=energyplus_models/octopus_office/results/data
 table="$data/budget.csv"
 mkdir -p "$runs"
 
-if [ -z "${OCTOPUS:-}" ]; then
-  if [ ! -x "$runs/bin/octopus" ]; then
-    scripts/setup.sh
-    cargo build --release --locked --quiet -p octopus -p octopus-agents -p octopus-cosim
-    mkdir -p "$runs/bin"
-    cp target/release/octopus target/release/octopus-agents target/release/octopus-energyplus-worker "$runs/bin/"
-  fi
-  export OCTOPUS="$runs/bin/octopus"
+# The build the runs train with (experiments/budget/README.md, "The
+# build"): 133961c's, which the committed main runs trained with, and its
+# checkpoints made to keep the replay buffer's sampling state.
+build=133961c
+patch=energyplus_models/octopus_office/experiments/budget/$build-sampling-state.patch
+make_bin() {
+  scripts/setup.sh
+  rm -rf "$runs/src"
+  git worktree prune
+  git worktree add --force --detach "$runs/src" "$build" > /dev/null
+  git -C "$runs/src" apply "$root/$patch"
+  ln -sfn "$root/.venv" "$runs/src/.venv"
+  (cd "$runs/src" && CARGO_TARGET_DIR="$runs/target" cargo build --release --locked --quiet -p octopus -p octopus-agents)
+  mkdir -p "$runs/bin"
+  cp "$runs/target/release/octopus" "$runs/target/release/octopus-agents" "$runs/bin/"
+  echo "$build + $(basename "$patch")" > "$runs/bin/BUILD"
+}
+if [ "${1:-}" = bin ] || { [ -z "${OCTOPUS:-}" ] && [ ! -x "$runs/bin/octopus" ]; }; then
+  make_bin
 fi
+export OCTOPUS="${OCTOPUS:-$runs/bin/octopus}"
+[ "${1:-}" != bin ] || exit 0
+# Snapshots are measured with today's `octopus eval` (EVALUATOR), which
+# breaks the energy down and hands branches to the rule book.
+evaluator="${EVALUATOR:-$root/target/release/octopus}"
 
 config_of() {
   if [ "$2" = ddqn-hvac ]; then echo "energyplus_models/octopus_office/experiments/main/ddqn-$1.toml"
@@ -44,13 +63,35 @@ config_of() {
 
 case "${1:-}" in
   train)
-    # The main runs' own driver, so that seeds and configurations are made
-    # exactly as they were for the committed runs.
-    # The committed runs trained over BCVTB: the API gives EnergyPlus's
-    # outputs to 1e-13 of BCVTB's text, enough to part two trainings.
-    # Unpinned, as they ran: sixteen runs pinned would share one pair of CPUs.
-    TRAIN_FLAGS="${TRAIN_FLAGS---transport bcvtb --pin off}" RUNS="$runs" SEEDS="${SEEDS:-0 1 2 3}" AGENTS="${AGENTS:-bdq ddqn-hvac}" \
-      MAIN_EPISODES="$episodes" JOBS="${JOBS:-16}" scripts/experiments.sh train-main
+    # The main settings as the committed runs had them, seeds made as
+    # experiments.sh's `seeded` makes them, plus `save_replay = true`, so
+    # that a run cut short (a session ends, a machine goes) resumes with
+    # its replay buffer; saving it changes nothing of the training.
+    mkdir -p "$runs/configs"
+    queue=()
+    for seed in ${SEEDS:-0 1 2 3}; do
+      for city in chicago merced; do
+        for agent in ${AGENTS:-bdq ddqn-hvac}; do
+          name=$city-$agent; [ "$seed" = 0 ] || name=$name-seed$seed
+          config="$runs/configs/$name.toml"
+          sed -e "s#^model = \"\.\./\.\./#model = \"$root/energyplus_models/octopus_office/#" \
+            -e "s#^\[training\]\$#[training]\nsave_replay = true#" "$(config_of "$city" "$agent")" > "$config"
+          [ "$seed" = 0 ] || sed -i "s#^\[agent\]\$#[agent]\nseed = $seed#" "$config"
+          queue+=("$agent $config $name")
+        done
+      done
+    done
+    export OMP_NUM_THREADS=1
+    for entry in "${queue[@]}"; do
+      read -r agent config name <<< "$entry"
+      if [ -f "$runs/$name/checkpoint/state.json" ]; then where=(--resume "$runs/$name"); else where=(--out "$runs/$name"); fi
+      # The committed runs trained over BCVTB, unpinned: today's build needs
+      # the flags to say so, 133961c's knows none (TRAIN_FLAGS=).
+      # shellcheck disable=SC2086 # TRAIN_FLAGS is a list of flags
+      "$OCTOPUS" train --agent "$agent" --config "$config" --episodes "$episodes" "${where[@]}" --quiet \
+        ${TRAIN_FLAGS---transport bcvtb --pin off} > "$runs/$name.log" 2>&1 &
+    done
+    wait
     ;;
   eval)
     # seeds.csv's columns, then where the HVAC's energy went.
@@ -68,7 +109,7 @@ case "${1:-}" in
             for period in january july; do
               if grep -q "^\"$city\",\"$agent\",\"$name\",[0-9]*,$at,\"$period\"," "$table"; then continue; fi
               out=$(mktemp -d)
-              "$OCTOPUS" eval --transport bcvtb --checkpoint "$snapshot" --config "$config" --weather "$city" \
+              "$evaluator" eval --transport bcvtb --checkpoint "$snapshot" --config "$config" --weather "$city" \
                 --period "$period" --json --out "$out/eval" < /dev/null | tail -1 |
                 jq -r --arg city "$city" --arg agent "$agent" --arg run "$name" --arg period "$period" \
                   --argjson state "$(cat "$snapshot/state.json")" \
@@ -115,7 +156,7 @@ case "${1:-}" in
             flags=()
             [ "$ruled" = none ] || for branch in ${ruled//,/ }; do flags+=(--rule-branch "$branch"); done
             out=$(mktemp -d)
-            "$OCTOPUS" eval --transport bcvtb --checkpoint "$checkpoint" "${flags[@]}" \
+            "$evaluator" eval --transport bcvtb --checkpoint "$checkpoint" "${flags[@]}" \
               --config "$(config_of "$city" bdq)" --weather "$city" --period "$period" --json --out "$out/eval" \
               < /dev/null | tail -1 |
               jq -r --arg city "$city" --arg source "$source" --arg run "$name" --arg period "$period" \
