@@ -76,7 +76,7 @@ async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus::Outcome<Box<dyn o
             connect_timeout_s: None,
             read_timeout_s: None,
         },
-        ControllerEntry::Agent { checkpoint: checkpoint.to_owned() },
+        ControllerEntry::agent(checkpoint.to_owned()),
     )
     .await
     .expect("greedy evaluation runs")
@@ -422,6 +422,51 @@ async fn a_killed_training_run_resumes_from_its_checkpoint() {
 
     let again = train::train(request(Kind::Bdq, 4, &out, false)).await;
     assert!(again.is_err(), "a new run refuses a folder that holds one");
+}
+
+/// A run stopped at a checkpoint and resumed trains as one that never
+/// stopped, to the bit: the weights, Adam, the counters and the replay
+/// buffer's sampling (its priorities, sum-tree and next slot) all come back.
+/// The budget study's runs go on across machines this way. A buffer of 200
+/// transitions is full after the second episode, so the last ones also
+/// overwrite ring-wise from where the saved buffer would have.
+#[tokio::test]
+async fn a_resumed_run_trains_as_one_that_never_stopped() {
+    let scratch = tempfile::tempdir().unwrap();
+    let mut config = tiny();
+    let mut agent = config.agent.take().unwrap();
+    agent.insert("buffer_capacity".into(), 200.into());
+    config.agent = Some(agent);
+    config.training.checkpoint_every = 2;
+    config.training.save_replay = true;
+    let run = |out: PathBuf, episodes: u64, resume: bool| {
+        let config = config.clone();
+        async move {
+            let request = TrainRequest { config, ..request(Kind::Bdq, episodes, &out, resume) };
+            train::train(request).await.expect("training runs");
+        }
+    };
+    let whole = scratch.path().join("whole");
+    run(whole.clone(), 4, false).await;
+    let parted = scratch.path().join("parted");
+    run(parted.clone(), 2, false).await;
+    run(parted.clone(), 4, true).await;
+    let without_clocks = |out: &Path| -> Vec<Vec<String>> {
+        let mut reader = csv::Reader::from_path(out.join("episodes.csv")).unwrap();
+        let headers = reader.headers().unwrap().clone();
+        let keep: Vec<usize> =
+            (0..headers.len()).filter(|&i| !["wall_s", "learner_s", "energyplus_s"].contains(&&headers[i])).collect();
+        reader.records().map(|r| keep.iter().map(|&i| r.as_ref().unwrap()[i].to_owned()).collect()).collect()
+    };
+    let (whole_rows, parted_rows) = (without_clocks(&whole), without_clocks(&parted));
+    assert_eq!(whole_rows.len(), 4);
+    for (episode, (a, b)) in whole_rows.iter().zip(&parted_rows).enumerate() {
+        assert_eq!(a, b, "episode {episode}: the resumed run parted from the whole one");
+    }
+    let (whole_agent, _) = checkpoint::load(&whole.join("checkpoint")).unwrap();
+    let (parted_agent, _) = checkpoint::load(&parted.join("checkpoint")).unwrap();
+    assert_eq!(whole_agent.replay.len(), 200, "the buffer filled and wrapped");
+    assert_eq!(whole_agent.replay.sampling_state(), parted_agent.replay.sampling_state());
 }
 
 #[tokio::test]

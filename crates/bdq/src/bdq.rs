@@ -1201,6 +1201,50 @@ mod tests {
         Hyperparameters { trunk: [8, 8], branch_hidden: 4, ..Hyperparameters::default() }
     }
 
+    /// One learning step over a buffer that holds one transition (four
+    /// times, so that a batch of four draws only it), with the TD errors
+    /// worked out by hand from the networks before the step: a learner that
+    /// read s' from the wrong slot, ignored the terminal flag or discounted
+    /// by γ rather than γ^h gives other errors.
+    #[test]
+    fn learn_bootstraps_from_the_sampled_next_state_over_its_horizon_unless_terminal() {
+        let (state, next_state) = ([0.1f32, 0.2, 0.3], [0.9f32, -0.4, 0.7]);
+        let (actions, reward, gamma, horizon) = ([2i64, 1], 0.5f32, 0.9f64, 3u32);
+        for terminated in [false, true] {
+            let hp = Hyperparameters { batch_size: 4, gamma, learning_starts: 1_000, ..tiny() };
+            let mut agent = Agent::new(3, &[5, 4], Exploration::Gaussian, hp).unwrap();
+            agent.sync_target();
+            for _ in 0..4 {
+                agent.store(Transition {
+                    state: state.to_vec(),
+                    actions: actions.to_vec(),
+                    reward,
+                    next_state: next_state.to_vec(),
+                    terminated,
+                    horizon,
+                });
+            }
+            // Online and target agree before the step: the double-Q value of
+            // each branch is its largest Q-value at s'.
+            let best_next: Vec<f64> = agent
+                .q_values(&next_state)
+                .iter()
+                .map(|branch| branch.iter().copied().fold(f32::MIN, f32::max) as f64)
+                .collect();
+            let bootstrap = best_next.iter().sum::<f64>() / best_next.len() as f64;
+            let target = reward as f64 + if terminated { 0.0 } else { gamma.powi(horizon as i32) * bootstrap };
+            let q = agent.q_values(&state);
+            let expected: f64 =
+                actions.iter().zip(&q).map(|(&a, branch)| (target - branch[a as usize] as f64).abs()).sum();
+            let stats = agent.learn();
+            assert!(
+                (stats.mean_abs_td - expected).abs() < 1e-5 * expected.max(1.0),
+                "terminated {terminated}: Σ|TD| {} against {expected} by hand",
+                stats.mean_abs_td
+            );
+        }
+    }
+
     #[test]
     fn each_branch_picks_its_first_largest_value() {
         let cases: [(&[f32], &[i64], &[usize]); 4] = [

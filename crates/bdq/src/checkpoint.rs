@@ -118,6 +118,18 @@ const ONLINE: &str = "online.ot";
 const TARGET: &str = "target.ot";
 const ADAM: &str = "adam.ot";
 const REPLAY: &str = "replay.jsonl";
+/// Beside the replay buffer, what its sampling depends on: the next slot
+/// and the highest priority (JSON), and the sum-tree's nodes (f64,
+/// little-endian). Without them a resumed run replays every transition at
+/// one priority and overwrites from the wrong slot once the buffer is full.
+const SAMPLING: &str = "replay-sampling.json";
+const TREE: &str = "replay-tree.bin";
+
+#[derive(serde::Serialize, serde::Deserialize)]
+struct SamplingFile {
+    next: usize,
+    max_priority: f64,
+}
 
 /// Writes `dir` (replacing it whole, never half): the weights, `state`, and
 /// the replay buffer when `with_replay`.
@@ -184,6 +196,14 @@ fn stage(
             text.push('\n');
         }
         write(&path, text.as_bytes()).map_err(io("cannot write", &path))?;
+        let sampling = agent.replay.sampling_state();
+        let path = staging.join(SAMPLING);
+        let file = SamplingFile { next: sampling.next, max_priority: sampling.max_priority };
+        let text = serde_json::to_string(&file).expect("the sampling state serialises");
+        write(&path, text.as_bytes()).map_err(io("cannot write", &path))?;
+        let path = staging.join(TREE);
+        let bytes: Vec<u8> = sampling.nodes.iter().flat_map(|node| node.to_le_bytes()).collect();
+        write(&path, &bytes).map_err(io("cannot write", &path))?;
     }
     Ok(())
 }
@@ -279,6 +299,22 @@ pub fn load(dir: &Path) -> Result<(Agent, CheckpointState), CheckpointError> {
             })?;
             agent.replay.push(transition);
         }
+        let sampling = dir.join(SAMPLING);
+        // Checkpoints written before the sampling state was kept resume at
+        // one priority for all, as they always did.
+        if sampling.exists() {
+            let invalid = |reason: String| CheckpointError::Invalid { path: sampling.clone(), reason };
+            let text = fs::read_to_string(&sampling).map_err(io("cannot read", &sampling))?;
+            let file: SamplingFile = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+            let tree = dir.join(TREE);
+            let bytes = fs::read(&tree).map_err(io("cannot read", &tree))?;
+            if bytes.len() % 8 != 0 {
+                return Err(invalid(format!("{} is {} bytes, not a whole number of f64", TREE, bytes.len())));
+            }
+            let nodes = bytes.chunks_exact(8).map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes"))).collect();
+            let restored = octopus_replay::SamplingState { next: file.next, max_priority: file.max_priority, nodes };
+            agent.replay.restore_sampling(restored).map_err(|e| invalid(e.to_string()))?;
+        }
     }
     Ok((agent, state))
 }
@@ -294,6 +330,35 @@ mod tests {
             batch_size: 4,
             learning_starts: 4,
             ..Hyperparameters::default()
+        }
+    }
+
+    /// A checkpoint state for `agent` (3 state values, branches of 5 and 4).
+    fn small_state(agent: &Agent) -> CheckpointState {
+        CheckpointState {
+            kind: "bdq".into(),
+            hyperparameters: agent.hp.clone(),
+            exploration: agent.exploration,
+            state_size: 3,
+            branch_sizes: vec![5, 4],
+            branches: vec!["hvac".into(), "lighting".into()],
+            levels: paper_levels(),
+            window_range: paper_window_range(),
+            history: 0,
+            state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
+            lights_scheduled_shutoff: true,
+            window_lockout_c: None,
+            window_lockout_heating_margin_k: None,
+            window_contact_heating_c: None,
+            window_lockout_prevailing_c: None,
+            heating_setback_c: None,
+            daylight_floor_lux: None,
+            env_steps: agent.env_steps,
+            learn_steps: agent.learn_steps,
+            episodes: 0,
+            optimizer_steps: agent.optimizer_steps(),
+            warm_started_from: None,
+            frozen: Vec::new(),
         }
     }
 
@@ -367,6 +432,38 @@ mod tests {
         let saved_moments = moments(&mut agent);
         assert!(saved_moments.iter().any(|(_, m)| m.iter().any(|x| *x != 0.0)), "Adam has moved");
         assert_eq!(moments(&mut loaded), saved_moments, "Adam's moments survive the round trip");
+    }
+
+    /// Guards resumes: every stored transition comes back in its slot, and
+    /// so do the priorities, the sum-tree's sums and the next slot to
+    /// overwrite, after the buffer has wrapped around (a resumed run
+    /// samples and overwrites as the saved one would have).
+    #[test]
+    fn the_replay_buffer_comes_back_slot_by_slot_with_its_priorities_after_wrapping() {
+        let hp = Hyperparameters { buffer_capacity: 5, learning_starts: 1_000, ..small() };
+        let mut agent = Agent::new(3, &[5, 4], Exploration::Gaussian, hp.clone()).unwrap();
+        for i in 0..8i64 {
+            agent.store(Transition {
+                state: vec![i as f32, 0.5, 0.1],
+                actions: vec![i % 5, i % 4],
+                reward: -(i as f32) / 10.0,
+                next_state: vec![i as f32 + 0.5, 0.2, 0.1],
+                terminated: i == 6,
+                horizon: 1 + (i % 3) as u32,
+            });
+        }
+        agent.replay.update(&[0, 3, 4], &[0.25, 3.0, 1.5]).unwrap();
+        let state = CheckpointState { hyperparameters: hp, episodes: 1, ..small_state(&agent) };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("checkpoint");
+        save(&path, &mut agent, &state, true).unwrap();
+        let (loaded, _) = load(&path).unwrap();
+        let slots = |agent: &Agent| agent.replay.slots().iter().collect::<Vec<_>>();
+        assert_eq!(slots(&loaded), slots(&agent), "every transition in its slot");
+        assert_eq!(slots(&loaded)[0].state[0], 5.0, "slot 0 holds the sixth transition: the buffer wrapped");
+        let (saved, restored) = (agent.replay.sampling_state(), loaded.replay.sampling_state());
+        assert_eq!(restored.next, 3, "the oldest, slot 3, is overwritten next");
+        assert_eq!(restored, saved, "priorities, sums and the next slot");
     }
 
     #[test]

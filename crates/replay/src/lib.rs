@@ -55,6 +55,26 @@ impl SumTree {
         }
     }
 
+    /// Every node, root first and leaves last: a checkpoint keeps them as
+    /// they are, since the inner sums carry the rounding of every update
+    /// and summing the leaves again would not give them back bit for bit.
+    pub fn nodes(&self) -> &[f64] {
+        &self.nodes
+    }
+
+    /// A tree of `capacity` leaves with the `nodes` that [`SumTree::nodes`] gave.
+    pub fn from_nodes(capacity: usize, nodes: Vec<f64>) -> Result<SumTree, ReplayError> {
+        let tree = SumTree::new(capacity);
+        if nodes.len() != tree.nodes.len() || nodes.iter().any(|n| !n.is_finite() || *n < 0.0) {
+            return Err(ReplayError::InvalidState(format!(
+                "{} sum-tree nodes for a buffer of {capacity} (it has {}), all finite and at least 0",
+                nodes.len(),
+                tree.nodes.len()
+            )));
+        }
+        Ok(SumTree { nodes, ..tree })
+    }
+
     /// The leaf whose cumulative range `[Σ_{k<i} p_k, Σ_{k≤i} p_k)` holds
     /// `mass` (0 ≤ mass < total). Zero-priority leaves are never returned.
     pub fn find(&self, mass: f64) -> usize {
@@ -117,6 +137,18 @@ pub enum ReplayError {
     OutOfRange { index: usize, held: usize },
     #[error("TD error {0} is not finite")]
     NonFinite(f64),
+    #[error("invalid sampling state: {0}")]
+    InvalidState(String),
+}
+
+/// What sampling depends on besides the transitions themselves: the next
+/// slot to write, the highest priority seen, and the sum-tree. A buffer
+/// restored with it samples and overwrites as the saved one would have.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SamplingState {
+    pub next: usize,
+    pub max_priority: f64,
+    pub nodes: Vec<f64>,
 }
 
 /// Where a buffer keeps what it holds: slots `0..len()`, written in order
@@ -219,6 +251,32 @@ impl<T, S: Slots<Item = T>> PrioritizedReplay<T, S> {
 
     pub fn capacity(&self) -> usize {
         self.tree.capacity()
+    }
+
+    /// What a checkpoint keeps beside the transitions.
+    pub fn sampling_state(&self) -> SamplingState {
+        SamplingState { next: self.next, max_priority: self.max_priority, nodes: self.tree.nodes().to_vec() }
+    }
+
+    /// Puts back what [`PrioritizedReplay::sampling_state`] gave, once the
+    /// transitions are back in their slots.
+    pub fn restore_sampling(&mut self, state: SamplingState) -> Result<(), ReplayError> {
+        let held = self.len();
+        let wraps = held == self.capacity();
+        if !(state.next < self.capacity() && (state.next == held % self.capacity() || wraps))
+            || !(state.max_priority.is_finite() && state.max_priority > 0.0)
+        {
+            return Err(ReplayError::InvalidState(format!(
+                "next slot {} and highest priority {} for {held} transitions in {} slots",
+                state.next,
+                state.max_priority,
+                self.capacity()
+            )));
+        }
+        self.tree = SumTree::from_nodes(self.capacity(), state.nodes)?;
+        self.next = state.next;
+        self.max_priority = state.max_priority;
+        Ok(())
     }
 
     /// Adds a transition at the highest priority seen so far, overwriting
