@@ -108,8 +108,10 @@ async fn over_long_line_is_refused_without_waiting_for_its_end() {
 async fn non_finite_values_from_energyplus_are_refused() {
     let (error, _) =
         failing_session(test_zone_spec(), Setback::office_default(), &[b"2 0 4 0 0 0 -5.0 nan 1000.0 0.0\n"]).await;
-    let SessionErrorKind::Decode(decode) = &error.kind else { panic!("{error:?}") };
-    assert_eq!(decode.kind, DecodeErrorKind::NonFinite { index: Some(1) });
+    // Named as the API transport names it: the output and what was sent.
+    let SessionErrorKind::NonFiniteOutput { output, value } = &error.kind else { panic!("{error:?}") };
+    assert_eq!((output.as_str(), value.as_str()), ("Zone Mean Air Temperature of ZONE ONE", "nan"));
+    assert_eq!(error.exchange, 0);
 }
 
 #[tokio::test]

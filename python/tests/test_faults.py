@@ -40,9 +40,15 @@ def test_energyplus_killed_mid_episode_fails_the_step_and_the_next_reset_works(t
             env.step(env.action_space.sample())
         (victim,) = energyplus_processes(env.episode_dir)
         os.kill(int(victim.split(":")[0]), signal.SIGKILL)
-        with pytest.raises(OctopusError, match="EnergyPlus"):
+        killed = time.monotonic()
+        # Seen at the next exchange (BCVTB's socket closes; the API's
+        # worker is watched while it is waited for), not at the read
+        # timeout a minute later.
+        with pytest.raises(OctopusError, match="EnergyPlus") as error:
             for _ in range(96):
                 env.step(env.action_space.sample())
+        assert time.monotonic() - killed < 5.0, error.value
+        assert "within" not in str(error.value), f"a timeout, not the death: {error.value}"
         with pytest.raises(OctopusError, match="call reset"):
             env.step(env.action_space.sample())
         env.reset()
@@ -104,7 +110,7 @@ DRIVER = textwrap.dedent(
     import signal, sys
     signal.signal(signal.SIGINT, signal.default_int_handler)
     from octopus_gym import OctopusEnv
-    env = OctopusEnv(period="january", transport="bcvtb")
+    env = OctopusEnv(period="january", transport=sys.argv[1])
     env.reset()
     print(env.workdir, flush=True)
     while True:
@@ -115,12 +121,15 @@ DRIVER = textwrap.dedent(
 
 
 @pytest.mark.parametrize("how", [signal.SIGINT, signal.SIGKILL], ids=["keyboard-interrupt", "killed"])
-# A stopped EnergyPlus process is BCVTB's case; in process there is none to stop.
-def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyplus(how):
-    """EnergyPlus is stopped first, so that it neither answers the step nor
-    notices its peer is gone: Ctrl-C must still end the step, and a killed
-    Python must still take its EnergyPlus with it."""
-    driver = subprocess.Popen([sys.executable, "-c", DRIVER], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+@pytest.mark.parametrize("transport", ["bcvtb", "api"])
+def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyplus(how, transport):
+    """EnergyPlus (over the API, its worker process) is stopped first, so
+    that it neither answers the step nor notices its peer is gone: Ctrl-C
+    must still end the step within 2 s, and a killed Python must still take
+    its EnergyPlus with it."""
+    driver = subprocess.Popen(
+        [sys.executable, "-c", DRIVER, transport], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     workdir = driver.stdout.readline().strip()
     assert workdir, driver.stderr.read()
     time.sleep(0.3)
@@ -129,8 +138,10 @@ def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyp
     os.kill(int(running[0].split(":")[0]), signal.SIGSTOP)
     time.sleep(0.2)
     driver.send_signal(how)
+    signalled = time.monotonic()
     try:
         _, stderr = driver.communicate(timeout=30)
+        ended = time.monotonic() - signalled
     finally:
         # A driver that did not end must not leave its stopped EnergyPlus
         # to the tests after this one.
@@ -140,7 +151,8 @@ def test_a_python_interrupted_or_killed_while_energyplus_hangs_leaves_no_energyp
                 os.kill(int(process.split(":")[0]), signal.SIGKILL)
     if how == signal.SIGINT:
         assert "KeyboardInterrupt" in stderr, stderr
-    assert wait_until_gone(workdir) == []
+    assert ended < 2.0, f"{transport}: Python ended {ended:.1f} s after the signal"
+    assert wait_until_gone(workdir, seconds=2.0) == []
 
 
 def test_a_wrong_action_raises_and_the_episode_goes_on():

@@ -2,3 +2,4 @@
 //! under tests/agents, in octopus-agents).
 
 mod serve;
+mod stalls;

@@ -200,6 +200,10 @@ impl<P: Policy> Controller for BuildingController<P> {
             self.policy.end_of_episode();
         }
     }
+
+    fn cancelled(&self) -> bool {
+        self.policy.cancelled()
+    }
 }
 
 #[cfg(test)]
@@ -283,7 +287,8 @@ mod tests {
         setup.roles.sensors.extend([sensor(Sensor::CoolingCoilEnergy), sensor(Sensor::FanEnergy)]);
         let index = |role| setup.roles.sensors.iter().position(|s| s.role == role).unwrap();
         // (heating, cooling, fan, lights) in joules: each alone, and all at once.
-        for joules in [[3.6e6, 0.0, 0.0, 0.0], [0.0, 7.2e6, 0.0, 0.0], [0.0, 0.0, 1.8e6, 0.0], [1.0e6, 2.0e6, 3.0e5, 9.0e5]]
+        for joules in
+            [[3.6e6, 0.0, 0.0, 0.0], [0.0, 7.2e6, 0.0, 0.0], [0.0, 0.0, 1.8e6, 0.0], [1.0e6, 2.0e6, 3.0e5, 9.0e5]]
         {
             let mut outputs = vec![0.0; setup.roles.sensors.len()];
             outputs[index(Sensor::HeatingCoilEnergy)] = joules[0];

@@ -35,6 +35,11 @@ pub trait Policy: Send {
 
     /// The run period ended (a truncation: the building goes on).
     fn end_of_episode(&mut self) {}
+
+    /// The run is to end now ([`octopus_control::Controller::cancelled`]).
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 impl<P: Policy + ?Sized> Policy for Box<P> {
@@ -43,6 +48,9 @@ impl<P: Policy + ?Sized> Policy for Box<P> {
     }
     fn end_of_episode(&mut self) {
         (**self).end_of_episode()
+    }
+    fn cancelled(&self) -> bool {
+        (**self).cancelled()
     }
 }
 

@@ -57,6 +57,14 @@ pub trait Controller: Send {
     fn finish(&mut self, end: SessionEnd) {
         let _ = end;
     }
+
+    /// Whether whoever drives the run wants it ended now (a Ctrl-C in the
+    /// Python caller). A transport that blocks while it waits for
+    /// EnergyPlus asks this as it waits, so that a stalled EnergyPlus
+    /// cannot hold the caller up to the read timeout.
+    fn cancelled(&self) -> bool {
+        false
+    }
 }
 
 impl<C: Controller + ?Sized> Controller for Box<C> {
@@ -68,6 +76,9 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     }
     fn finish(&mut self, end: SessionEnd) {
         (**self).finish(end)
+    }
+    fn cancelled(&self) -> bool {
+        (**self).cancelled()
     }
 }
 

@@ -16,7 +16,7 @@ use tokio::time::timeout;
 
 use crate::bcvtb_home::BcvtbHome;
 use crate::connection::Connection;
-use crate::session::{run_session, SessionError, SessionOptions, SessionSpec, SessionSummary};
+use crate::session::{run_session, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
 use crate::trace::Recorder;
 
 /// The command that installs EnergyPlus into the project's venv.
@@ -512,8 +512,13 @@ pub async fn run_energyplus(
         Err(source) => {
             tracing::error!(error = %error_chain(&source), "co-simulation failed; stopping EnergyPlus");
             // Give EnergyPlus a moment to exit by itself (it does after an
-            // error flag) before it is killed, so its own status is kept.
-            let status = match timeout(Duration::from_secs(2), child.wait()).await {
+            // error flag) before it is killed, so its own status is kept; a
+            // stalled one will not, and is killed at once.
+            let patience = match source.kind {
+                SessionErrorKind::Timeout(_) => Duration::ZERO,
+                _ => Duration::from_secs(2),
+            };
+            let status = match timeout(patience, child.wait()).await {
                 Ok(Ok(status)) => Some(status),
                 _ => reap(&mut child).await,
             };

@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use bytes::BytesMut;
 use octopus_bcvtb::config::{Input, OutputVariable};
-use octopus_bcvtb::{decode_line, encode, DecodeError, ErrorCode, Message, Values};
+use octopus_bcvtb::{decode_line, encode, DecodeError, DecodeErrorKind, ErrorCode, Message, Values};
 use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
 use tokio::io::{AsyncRead, AsyncWrite};
 use tokio::time::timeout;
@@ -107,10 +107,15 @@ pub enum SessionErrorKind {
     Controller(#[source] ControlError),
     #[error("the controller returned {value} for {input}; refusing to send a non-finite value")]
     NonFiniteInput { input: String, value: f64 },
+    /// Over either transport: BCVTB's text and the API's doubles alike.
+    #[error("EnergyPlus sent {value} for {output}; a controller is never given a non-finite value")]
+    NonFiniteOutput { output: String, value: String },
     #[error("EnergyPlus closed the connection before the end of the simulation")]
     ClosedBeforeEnd,
     #[error("no message from EnergyPlus within {0:?}")]
     Timeout(Duration),
+    #[error("the run was cancelled while it waited for EnergyPlus")]
+    Cancelled,
     #[error("EnergyPlus reported that it {0}")]
     Reported(ErrorCode),
     #[error("writing the trace failed")]
@@ -130,6 +135,25 @@ impl fmt::Display for SessionSummary {
             write!(f, ", {} values clamped", self.clamped)?;
         }
         Ok(())
+    }
+}
+
+/// A line refused for a NaN or infinite output names that output, as the
+/// API transport does; any other decoding error stays as it was.
+fn non_finite_output(error: &DecodeError, line: &[u8], spec: &SessionSpec) -> SessionErrorKind {
+    // Version, flag, three counts and the time come before the doubles.
+    const BEFORE_DOUBLES: usize = 6;
+    match error.kind {
+        DecodeErrorKind::NonFinite { index: Some(index) } if index < spec.outputs.len() => {
+            let output = &spec.outputs[index];
+            let value = String::from_utf8_lossy(line)
+                .split_whitespace()
+                .nth(BEFORE_DOUBLES + index)
+                .unwrap_or("a non-finite value")
+                .to_owned();
+            SessionErrorKind::NonFiniteOutput { output: format!("{} of {}", output.name, output.key), value }
+        }
+        _ => SessionErrorKind::Decode(error.clone()),
     }
 }
 
@@ -193,7 +217,7 @@ where
         let wait = if state.exchange == 0 { options.first_message_timeout } else { options.read_timeout };
         let line = read(connection, wait).await?.ok_or(SessionErrorKind::ClosedBeforeEnd)?;
         record(recorder, Direction::FromEnergyPlus, &line)?;
-        let decoded = decode_line(&line).map_err(SessionErrorKind::Decode)?;
+        let decoded = decode_line(&line).map_err(|error| non_finite_output(&error, &line, spec))?;
         if decoded.skipped > 0 {
             tracing::debug!(skipped = decoded.skipped, "skipped garbage before an EnergyPlus message");
         }

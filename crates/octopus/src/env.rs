@@ -10,7 +10,8 @@
 //! knows Python.
 
 use std::path::{Path, PathBuf};
-use std::sync::mpsc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -205,9 +206,16 @@ struct Handoff {
     rules: AgentRules,
     events: mpsc::Sender<Event>,
     replies: mpsc::Receiver<Reply>,
+    /// Set when the episode is ended from outside: a transport blocked on
+    /// a stalled EnergyPlus asks it, and ends the run at once.
+    stop: Arc<AtomicBool>,
 }
 
 impl Policy for Handoff {
+    fn cancelled(&self) -> bool {
+        self.stop.load(Ordering::Relaxed)
+    }
+
     fn act(&mut self, context: &Context<'_>) -> std::result::Result<Actuation, ControlError> {
         let mut observation = self.encoder.push(&context.observation, context.clock);
         if let Some(bounds) = &self.physical {
@@ -238,6 +246,9 @@ struct Episode {
     /// Fires when the episode must end without its EnergyPlus answering
     /// (one that hangs before it connects).
     cancel: Option<tokio::sync::oneshot::Sender<()>>,
+    /// [`Handoff::stop`], for the API's blocking exchange, which the
+    /// cancel above cannot interrupt.
+    stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     dir: PathBuf,
     /// The time stamp of the run period's last exchange, seconds.
@@ -258,6 +269,7 @@ impl Episode {
         while !thread.is_finished() && std::time::Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(5));
         }
+        self.stop.store(true, Ordering::Relaxed);
         if let Some(cancel) = self.cancel.take() {
             let _ = cancel.send(());
         }
@@ -452,13 +464,21 @@ impl Env {
         let (event_sender, events) = mpsc::channel();
         let (replies, reply_receiver) = mpsc::channel();
         let (cancel, cancelled) = tokio::sync::oneshot::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let stop_asked = stop.clone();
         let model_name = self.model.name.clone();
         let keep_output = self.keep_output;
         let thread = std::thread::Builder::new()
             .name("octopus-env".into())
             .spawn(move || {
-                let handoff =
-                    Handoff { encoder, physical, rules, events: event_sender.clone(), replies: reply_receiver };
+                let handoff = Handoff {
+                    encoder,
+                    physical,
+                    rules,
+                    events: event_sender.clone(),
+                    replies: reply_receiver,
+                    stop: stop_asked,
+                };
                 let result = runtime().and_then(|runtime| {
                     runtime.block_on(async move {
                         tokio::select! {
@@ -474,6 +494,7 @@ impl Env {
             replies,
             events,
             cancel: Some(cancel),
+            stop,
             thread: Some(thread),
             dir,
             end_time: f64::INFINITY,
@@ -570,6 +591,9 @@ impl Env {
                 Ok(ended) => return Ok(ended),
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     if interrupted() {
+                        // No grace for a step that may be hung: the
+                        // transport ends the run as soon as it asks.
+                        episode.stop.store(true, Ordering::Relaxed);
                         self.ended = true;
                         self.end_episode();
                         return Err(EnvError::Interrupted);

@@ -91,6 +91,10 @@ pub enum Fault {
 /// How long a worker may take to exit once its run ended or was stopped.
 const EXIT_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// How long a worker told to stop may take to finish its step and exit
+/// before it is killed: a run that failed has nothing left to save.
+const STOP_TIMEOUT: Duration = Duration::from_secs(1);
+
 /// Runs EnergyPlus on `plan` in a worker process with `controller`
 /// deciding, to the end of the run period. Blocks. The worker inherits this
 /// thread's CPUs (pin the thread to pin both) unless `plan.worker_cpu` says
@@ -203,10 +207,17 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
             Err(RunError::WorkerDied { status, reason, errors: severe_and_fatal(&dir) })
         }
         Err(Ended::Session(kind)) => {
-            // The controller failed or the worker stalled: stop the run
-            // (EnergyPlus finishes its current step), else kill it.
-            worker.stop();
-            let status = wait_or_kill(&mut child);
+            // A stalled worker cannot hear a stop, and a cancelled run has
+            // no time to wait for one: the worker is killed at once.
+            // Otherwise (the controller failed, an output was not a number)
+            // the run is stopped (EnergyPlus finishes its current step),
+            // and killed if it does not end soon.
+            let status = if matches!(kind, SessionErrorKind::Timeout(_) | SessionErrorKind::Cancelled) {
+                kill(&mut child)
+            } else {
+                worker.stop();
+                wait_or_kill_after(&mut child, STOP_TIMEOUT)
+            };
             controller.finish(SessionEnd::Failed);
             Err(RunError::Session { source: fail(kind), status, errors: severe_and_fatal(&dir) })
         }
@@ -219,17 +230,23 @@ fn path_arg(path: &Path) -> String {
 
 /// Waits for the worker, killing it past [`EXIT_TIMEOUT`].
 fn wait_or_kill(child: &mut Child) -> Option<ExitStatus> {
-    let deadline = Instant::now() + EXIT_TIMEOUT;
+    wait_or_kill_after(child, EXIT_TIMEOUT)
+}
+
+fn wait_or_kill_after(child: &mut Child, patience: Duration) -> Option<ExitStatus> {
+    let deadline = Instant::now() + patience;
     loop {
         match child.try_wait() {
             Ok(Some(status)) => return Some(status),
             Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(1)),
-            _ => {
-                let _ = child.kill();
-                return child.wait().ok();
-            }
+            _ => return kill(child),
         }
     }
+}
+
+fn kill(child: &mut Child) -> Option<ExitStatus> {
+    let _ = child.kill();
+    child.wait().ok()
 }
 
 /// What a worker needs of the command that starts it: the shared page as
@@ -280,15 +297,26 @@ enum Ended {
 }
 
 impl Worker<'_> {
-    /// The next frame, within `wait`.
-    fn next(&mut self, wait: Duration) -> Result<FromWorker, Ended> {
+    /// The next frame, within `wait`, unless `cancelled` says to stop first.
+    fn next(&mut self, wait: Duration, cancelled: &dyn Fn() -> bool) -> Result<FromWorker, Ended> {
         let child = &mut *self.child;
-        let gone = || match child.try_wait() {
-            Ok(Some(status)) => Some(format!("it exited ({status})")),
-            Ok(None) => None,
-            Err(error) => Some(format!("cannot tell whether it runs: {error}")),
+        let mut was_cancelled = false;
+        let gone = || {
+            if cancelled() {
+                was_cancelled = true;
+                return Some("the run was cancelled".to_owned());
+            }
+            match child.try_wait() {
+                Ok(Some(status)) => Some(format!("it exited ({status})")),
+                Ok(None) => None,
+                Err(error) => Some(format!("cannot tell whether it runs: {error}")),
+            }
         };
-        match self.shared.wait_frame(self.handoff, Instant::now() + wait, gone) {
+        let waited = self.shared.wait_frame(self.handoff, Instant::now() + wait, gone);
+        if was_cancelled {
+            return Err(Ended::Session(SessionErrorKind::Cancelled));
+        }
+        match waited {
             Ok(frame) => {
                 if let FromWorker::Step { .. } = frame {
                     self.shared.outputs(&mut self.outputs);
@@ -347,12 +375,19 @@ impl<'a> Loop<'a> {
     ) -> Result<Finish, Ended> {
         loop {
             let wait = if self.exchanges == 0 { options.first_message_timeout } else { options.read_timeout };
-            let time = match worker.next(wait)? {
+            let time = match worker.next(wait, &|| controller.cancelled())? {
                 FromWorker::Finished { code, clean } => return Ok(Finish { code, clean }),
                 FromWorker::Step { time } => time,
             };
             self.first.get_or_insert_with(Instant::now);
             self.time = Some(time);
+            if let Some((index, &value)) = worker.outputs.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                let output = &self.plan.spec.outputs[index];
+                return Err(Ended::Session(SessionErrorKind::NonFiniteOutput {
+                    output: format!("{} of {}", output.name, output.key),
+                    value: value.to_string(),
+                }));
+            }
             let step = Step { time, index: self.exchanges, outputs: &worker.outputs };
             controller.decide(&step, &mut self.inputs).map_err(|e| Ended::Session(SessionErrorKind::Controller(e)))?;
             self.clamped +=

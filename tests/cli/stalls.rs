@@ -1,0 +1,128 @@
+//! What `octopus run` does when EnergyPlus stops answering, over both
+//! transports: a stalled EnergyPlus or API worker ends the run within its
+//! read timeout, an interrupt ends it at once, and nothing is left running.
+//! These run the real binary and the real EnergyPlus.
+
+use std::io::Read;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// `octopus run` of the office's whole year into `dir`, with `extra` flags.
+fn run(dir: &Path, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_octopus"))
+        .args(["run", "--period", "1/1-12/31", "--out", dir.to_str().unwrap()])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("octopus starts")
+}
+
+/// The processes whose command line names `dir` (EnergyPlus, the worker).
+fn running_in(dir: &Path) -> Vec<String> {
+    let output = Command::new("pgrep").args(["-a", "-f", dir.to_str().unwrap()]).output().unwrap();
+    String::from_utf8_lossy(&output.stdout).lines().map(str::to_owned).collect()
+}
+
+/// Waits until `name` runs in `dir`, then four seconds more, well into a
+/// year's run period (EnergyPlus's sizing and warm-up take about one on a
+/// quiet machine); its pid.
+fn once_running(dir: &Path, name: &str) -> String {
+    let started = Instant::now();
+    loop {
+        if let Some(line) = running_in(dir).into_iter().find(|line| line.contains(name)) {
+            std::thread::sleep(Duration::from_secs(4));
+            return line.split_whitespace().next().unwrap().to_owned();
+        }
+        assert!(started.elapsed() < Duration::from_secs(60), "no {name} in {} within 60 s", dir.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn signal(pid: &str, signal: &str) {
+    assert!(Command::new("kill").args([signal, pid]).status().unwrap().success(), "kill {signal} {pid}");
+}
+
+/// Waits for `child` to exit, at most `limit`: how long it took and what it printed on stderr.
+fn exit_within(child: &mut Child, limit: Duration) -> (std::process::ExitStatus, Duration, String) {
+    let started = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut stderr = String::new();
+            child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
+            return (status, started.elapsed(), stderr);
+        }
+        if started.elapsed() > limit {
+            child.kill().unwrap();
+            panic!("octopus did not end within {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// The process a stall stops for each transport: EnergyPlus itself over
+/// BCVTB, the worker that runs it over the API.
+const STALLED: [(&str, &str); 2] = [("bcvtb", "energyplus"), ("api", "octopus-energyplus-worker")];
+
+#[test]
+fn a_stalled_energyplus_or_worker_ends_the_run_within_the_read_timeout_and_is_killed() {
+    for (transport, process) in STALLED {
+        let scratch = tempfile::tempdir().unwrap();
+        let dir = scratch.path().join("stalled");
+        let mut octopus = run(
+            &dir,
+            &["--transport", transport, "--read-timeout", "5", "--first-message-timeout", "5", "--pin", "off"],
+        );
+        let pid = once_running(&dir, process);
+        signal(&pid, "-STOP");
+        let (status, took, stderr) = exit_within(&mut octopus, Duration::from_secs(30));
+        assert!(!status.success(), "{transport}: {stderr}");
+        assert!(took < Duration::from_secs(7), "{transport}: the stall ended the run after {took:?}");
+        assert!(stderr.contains("no message from EnergyPlus within 5s"), "{transport}: {stderr}");
+        assert!(stderr.contains("at exchange ") && stderr.contains("(t = "), "{transport}: names where: {stderr}");
+        let left = running_in(&dir);
+        assert!(left.is_empty(), "{transport}: left running: {left:?}");
+    }
+}
+
+#[test]
+fn an_interrupt_during_a_stalled_step_ends_octopus_at_once_and_leaves_nothing_running() {
+    for (transport, process) in STALLED {
+        for interrupt in ["-INT", "-TERM"] {
+            let scratch = tempfile::tempdir().unwrap();
+            let dir = scratch.path().join("interrupted");
+            let mut octopus = run(&dir, &["--transport", transport, "--pin", "off"]);
+            let pid = once_running(&dir, process);
+            signal(&pid, "-STOP");
+            signal(&octopus.id().to_string(), interrupt);
+            let (status, took, _) = exit_within(&mut octopus, Duration::from_secs(30));
+            assert!(!status.success(), "{transport} {interrupt}");
+            assert!(took < Duration::from_secs(2), "{transport} {interrupt}: octopus ended after {took:?}");
+            // The stopped child goes with its parent (its death signal is SIGKILL, which a stop does not hold up).
+            let started = Instant::now();
+            while !running_in(&dir).is_empty() && started.elapsed() < Duration::from_secs(2) {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let left = running_in(&dir);
+            assert!(left.is_empty(), "{transport} {interrupt}: left running: {left:?}");
+        }
+    }
+}
+
+#[test]
+fn transport_auto_chooses_the_api_where_the_energyplus_found_ships_it() {
+    let scratch = tempfile::tempdir().unwrap();
+    for (choice, expected) in [("auto", "api"), ("bcvtb", "bcvtb"), ("api", "api")] {
+        let dir = scratch.path().join(choice);
+        let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+            .args(["run", "--period", "1/9-1/9", "--json", "--transport", choice, "--out", dir.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(output.status.success(), "{choice}: {}", String::from_utf8_lossy(&output.stderr));
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        let json: serde_json::Value = serde_json::from_str(stdout.lines().last().unwrap()).unwrap();
+        assert_eq!(json["timing"]["transport"], expected, "--transport {choice}");
+        assert_eq!(json["steps"], 96, "--transport {choice}");
+    }
+}
