@@ -142,7 +142,8 @@ case "${1:-}" in
       for run in "$seed_runs/$city-bdq"-seed{4,5,6,7}; do agents+=("last:$run/checkpoint"); done
       for entry in "${agents[@]}"; do
         source=${entry%%:*} checkpoint=${entry#*:}
-        [ -f "$checkpoint/state.json" ] || { echo "branches: no agent in $checkpoint" >&2; exit 1; }
+        # A seed not trained that far yet is measured by a later call.
+        [ -f "$checkpoint/state.json" ] || { echo "branches: no agent in $checkpoint yet" >&2; continue; }
         case "$checkpoint" in
           */snapshots/*) name=$(basename "$(dirname "$(dirname "$checkpoint")")") ;;
           */checkpoint) name=$(basename "$(dirname "$checkpoint")") ;;

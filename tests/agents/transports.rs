@@ -15,9 +15,12 @@ use crate::shipped::{agents, octopus, repo};
 /// (the reward's sums) adds a few units in the last place.
 const TEXT_ROUNDING: f64 = 1e-13;
 
+/// steps.csv's rows, each value by its column's name.
+type Steps = Vec<std::collections::BTreeMap<String, String>>;
+
 /// `run` (or `eval`, for an agent) over Chicago's January on `transport`:
 /// the JSON summary and the steps.csv rows.
-fn month(args: &[&str], transport: &str, out: &Path) -> (serde_json::Value, Vec<Vec<String>>) {
+fn month(args: &[&str], transport: &str, out: &Path) -> (serde_json::Value, Steps) {
     let output = Command::new(octopus())
         .current_dir(repo())
         .args(args)
@@ -31,8 +34,8 @@ fn month(args: &[&str], transport: &str, out: &Path) -> (serde_json::Value, Vec<
     assert_eq!(json["timing"]["transport"], transport, "the summary says which transport ran");
     let rows = csv::Reader::from_path(out.join("steps.csv"))
         .expect("steps.csv")
-        .into_records()
-        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
+        .deserialize()
+        .map(|row| row.expect("a steps.csv row"))
         .collect();
     (json, rows)
 }
@@ -47,8 +50,14 @@ fn assert_same_building(what: &str, scratch: &Path, args: &[&str]) {
     assert_eq!(api["steps"], 2976, "{what}: January's 31 days of 15-minute steps");
     assert_eq!(api["exchanges"], bcvtb["exchanges"], "{what}: the exchange after the last step too");
     assert_eq!(api_rows.len(), bcvtb_rows.len());
+    // Paired by name: a transport that wrote its columns in another order
+    // (or another set of them) fails here, not as a value off by far.
+    let columns = |rows: &Steps| rows[0].keys().cloned().collect::<Vec<_>>();
+    assert_eq!(columns(&api_rows), columns(&bcvtb_rows), "{what}: the same columns");
+    assert!(columns(&api_rows).len() > 10, "{what}: {:?}", columns(&api_rows));
     for (step, (a, b)) in api_rows.iter().zip(&bcvtb_rows).enumerate() {
-        for (column, (x, y)) in a.iter().zip(b).enumerate() {
+        for (column, x) in a {
+            let y = &b[column];
             match (x.parse::<f64>(), y.parse::<f64>()) {
                 (Ok(x), Ok(y)) => {
                     assert!(relative(x, y) <= TEXT_ROUNDING, "{what}: step {step}, column {column}: {x} against {y}")
@@ -64,6 +73,9 @@ fn assert_same_building(what: &str, scratch: &Path, args: &[&str]) {
         &["energy_kwh"][..],
         &["hvac_kwh"],
         &["lights_kwh"],
+        &["heating_kwh"],
+        &["cooling_kwh"],
+        &["fans_kwh"],
         &["pmv", "mean"],
         &["pmv", "violation_rate"],
         &["illuminance", "mean"],

@@ -341,6 +341,9 @@ mod tests {
         let table = table(&info(dir.path()), &summary(), &session());
         assert!(table.starts_with("octopus run: office | Chicago, IL | 1/9-1/9 2017 | rule-based\n  steps 3 (2 occupied), 0.25 s co-simulated\n"), "{table}");
         assert!(table.contains("  PMV          mean    -0.25      std    0.12   violation  50.0 %\n"), "{table}");
-        assert!(table.contains("  energy       1.5 kWh (HVAC 1.2: heating 1.0, cooling 0.1, fans 0.1; lights 0.2)\n"), "{table}");
+        assert!(
+            table.contains("  energy       1.5 kWh (HVAC 1.2: heating 1.0, cooling 0.1, fans 0.1; lights 0.2)\n"),
+            "{table}"
+        );
     }
 }

@@ -14,13 +14,16 @@
 //!   sorts it: `main-CITY-PERIOD` is the main table, `heldout-…` its twin on
 //!   weather no agent trained on, `ablation-LABEL`, `rho-LABEL` and
 //!   `settings-LABEL` the sweeps' tables;
-//! - `seeds.csv`: every seed's last agent on the main cases.
+//! - `seeds.csv`: every seed's last agent on the main cases;
+//! - `budget.csv` and `branches.csv` (optional): the January question's
+//!   budget curve and branch swap ([`january`]).
 //!
 //! The template is Markdown with `{{block}}` placeholders ([`BLOCKS`]), each
 //! replaced by a generated table or line; everything else is the
 //! experimenter's prose.
 
 mod figures;
+pub mod january;
 pub mod seeds;
 mod tables;
 
@@ -70,6 +73,13 @@ pub struct RunSummary {
     pub energy_kwh: f64,
     pub hvac_kwh: f64,
     pub lights_kwh: f64,
+    /// HVAC by part; None in summaries written before it was measured.
+    #[serde(default)]
+    pub heating_kwh: Option<f64>,
+    #[serde(default)]
+    pub cooling_kwh: Option<f64>,
+    #[serde(default)]
+    pub fans_kwh: Option<f64>,
     pub pmv: Comfort,
     pub illuminance: Comfort,
     pub co2: Comfort,
@@ -178,6 +188,8 @@ pub struct Data {
     pub rho: Vec<Comparison>,
     pub settings: Vec<Comparison>,
     pub seeds: Vec<SeedRow>,
+    pub budget: Vec<january::BudgetRow>,
+    pub branches: Vec<january::BranchRow>,
 }
 
 /// The fraction of a baseline's energy that a controller using `ours`
@@ -261,6 +273,8 @@ pub fn read_data(folder: &Path) -> Result<Data> {
         bail!("{}: no main comparisons (comparisons/main-CITY-PERIOD)", folder.display());
     }
     data.seeds = seeds::read_seeds(&folder.join("seeds.csv"))?;
+    data.budget = january::read_optional(&folder.join("budget.csv"))?;
+    data.branches = january::read_optional(&folder.join("branches.csv"))?;
     Ok(data)
 }
 
@@ -366,7 +380,7 @@ fn column(headers: &csv::StringRecord, wanted: &str, path: &Path) -> Result<usiz
 }
 
 /// The template's placeholders and what each becomes.
-pub const BLOCKS: [(&str, &str); 16] = [
+pub const BLOCKS: [(&str, &str); 20] = [
     ("seeds-table", "the main table over seeds: the last agents' savings with 95 % intervals beside the choice"),
     ("last-vs-rule-based", "the last agents' mean saving against rule-based with its interval"),
     ("last-vs-setback", "the same against the setback"),
@@ -383,6 +397,10 @@ pub const BLOCKS: [(&str, &str); 16] = [
     ("rho", "the reward-weight rows"),
     ("selection", "how select chose each agent"),
     ("training", "the main runs: seeds, episodes and wall time"),
+    ("energy-breakdown", "the main cases' energy by end use, and BDQ's difference to DDQN-HVAC in each"),
+    ("branch-swap", "what handing each BDQ branch to the rule book changes in its energy"),
+    ("budget-table", "BDQ against DDQN-HVAC at 80, 160 and 240 episodes, with intervals"),
+    ("budget-verdict", "the committed budget rule applied to the curve"),
 ];
 
 /// The template with every `{{block}}` replaced; an unknown or unclosed
@@ -451,6 +469,10 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "rho" => tables::block(|t| tables::subsystem_table(t, &data.rho)),
         "selection" => tables::block(|t| tables::selection_table(t, &data.selection)),
         "training" => tables::block(|t| tables::training_table(t, &data.training)),
+        "energy-breakdown" => tables::block(|t| january::breakdown_table(t, &data.main)),
+        "branch-swap" => tables::block(|t| january::branch_table(t, &data.branches, &data.seeds)),
+        "budget-table" => tables::block(|t| january::budget_table(t, &january::budget_curve(&data.budget))),
+        "budget-verdict" => january::budget_verdict(&january::budget_curve(&data.budget)),
         other => bail!(
             "no block {{{{{other}}}}}; the blocks are {}",
             BLOCKS.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(", ")

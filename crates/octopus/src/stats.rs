@@ -221,12 +221,18 @@ mod tests {
     }
 
     #[test]
-    fn the_same_seed_gives_the_same_interval() {
-        let ours = [70.0, 90.0, 80.0];
-        let baseline = [95.0, 105.0];
+    fn the_same_seed_gives_the_same_interval_and_another_seed_another() {
+        // The same numbers from the same seed (the README is written again
+        // byte for byte), and the seed really drives the draws: a bootstrap
+        // that ignored it, or drew from entropy, fails one of the two.
+        let ours = [70.0, 90.0, 80.0, 65.0, 85.0];
+        let baseline = [95.0, 105.0, 99.0];
         let a = stratified_bootstrap(&[&ours, &baseline], mean_saving_over_cases, 500, 3);
-        let b = stratified_bootstrap(&[&ours, &baseline], mean_saving_over_cases, 500, 3);
-        assert_eq!(a, b);
+        let again = stratified_bootstrap(&[&ours, &baseline], mean_saving_over_cases, 500, 3);
+        assert_eq!(a, again);
+        let other = stratified_bootstrap(&[&ours, &baseline], mean_saving_over_cases, 500, 4);
+        assert_eq!(a.point, other.point, "the point estimate does not resample");
+        assert!((a.low, a.high) != (other.low, other.high), "seeds 3 and 4 drew the same resamples: {a:?}");
     }
 
     #[test]

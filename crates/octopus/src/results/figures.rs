@@ -21,6 +21,12 @@ pub fn draw_figures(data: &Data, out: &Path) -> Result<Vec<PathBuf>> {
     let path = out.join("seeds.png");
     seed_points(data, &path)?;
     figures.push(path);
+    let curve = super::january::budget_curve(&data.budget);
+    if !curve.is_empty() {
+        let path = out.join("budget.png");
+        budget(&curve, &path)?;
+        figures.push(path);
+    }
     for comparison in &data.main {
         let path = out.join(format!("daily-energy-{}.png", comparison.name));
         daily(comparison, &path)?;
@@ -77,6 +83,43 @@ fn convergence(data: &Data, city: &str, path: &Path) -> Result<()> {
         ),
         x: ("episode", 0.0..x_max),
         y: ("total reward", y_min..y_max.max(y_min + 1.0)),
+        legend: SeriesLabelPosition::LowerRight,
+    };
+    band_chart(&axes, &lines, path)
+}
+
+/// BDQ's saving against DDQN-HVAC by training budget: the Januarys' and
+/// the Julys' means over seeds with their 95 % bands, beside the paper's
+/// one run.
+fn budget(curve: &[super::january::BudgetPoint], path: &Path) -> Result<()> {
+    let percent = |i: &crate::stats::Interval, x: u64| (x as f64, 100.0 * i.point, 100.0 * i.low, 100.0 * i.high);
+    let flat = |y: f64| {
+        vec![
+            (0.0, 100.0 * y, 100.0 * y, 100.0 * y),
+            (super::january::BUDGET_MAX as f64, 100.0 * y, 100.0 * y, 100.0 * y),
+        ]
+    };
+    let [(_, _, paper_january), (_, _, paper_july), _] = super::paper::SAVINGS;
+    let lines = vec![
+        Band {
+            label: "January mean, 4 seeds".into(),
+            points: curve.iter().map(|p| percent(&p.january, p.episodes)).collect(),
+        },
+        Band {
+            label: "July mean, 4 seeds".into(),
+            points: curve.iter().map(|p| percent(&p.july, p.episodes)).collect(),
+        },
+        Band { label: "paper, January (one run)".into(), points: flat(paper_january) },
+        Band { label: "paper, July (one run)".into(), points: flat(paper_july) },
+    ];
+    let (y_min, y_max) = lines
+        .iter()
+        .flat_map(|l| l.points.iter())
+        .fold((0.0f64, 0.0f64), |(lo, hi), &(_, _, l, h)| (lo.min(l), hi.max(h)));
+    let axes = Axes {
+        title: "BDQ's energy saving against DDQN-HVAC by training budget (95 % interval over seeds)".into(),
+        x: ("training episodes", 0.0..super::january::BUDGET_MAX as f64),
+        y: ("saved, %", (y_min - 2.0)..(y_max + 2.0)),
         legend: SeriesLabelPosition::LowerRight,
     };
     band_chart(&axes, &lines, path)

@@ -457,6 +457,24 @@ mod tests {
     }
 
     #[test]
+    fn a_mean_saving_above_the_target_with_a_lower_bound_at_or_below_zero_misses_it() {
+        // BDQ's seeds average 10 % below DDQN-HVAC's, but one of them is
+        // 20 % above: the interval reaches below 0.
+        let mut case = case();
+        case.bdq = vec![
+            row("bdq", 0, 1100.0, 0.01),
+            row("bdq", 1, 1100.0, 0.01),
+            row("bdq", 2, 1100.0, 0.01),
+            row("bdq", 3, 1920.0, 0.01),
+        ];
+        let interval = saving(&[&case], Baseline::DdqnHvac, |_| true).unwrap();
+        assert!(interval.point >= TARGET_VS_DDQN && interval.low <= 0.0, "{interval:?}");
+        let verdict = target(&[case]);
+        assert!(verdict.starts_with("energy **missed** (+"), "{verdict}");
+        assert!(verdict.contains(", lower bound not above 0)"), "{verdict}");
+    }
+
+    #[test]
     fn improvement_is_the_share_of_seed_pairs_where_bdq_uses_less() {
         let case = case();
         // 1500 beats both 1600s, 1700 neither.
