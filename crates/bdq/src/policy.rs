@@ -6,8 +6,8 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use octopus_building::{
-    ActionConfig, ActionSpace, Actuation, AgentRules, Branch, Context, HourlyTemperature, Policy, RoleMap, StateEncoder,
-    StateError, StateItem,
+    ActionConfig, ActionSpace, Actuation, AgentRules, Branch, Context, HourlyTemperature, Policy, RoleMap,
+    StateEncoder, StateError, StateItem,
 };
 use octopus_control::ControlError;
 use rand::SeedableRng;
