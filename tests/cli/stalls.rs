@@ -1,7 +1,8 @@
-//! What `octopus run` does when EnergyPlus stops answering, over both
-//! transports: a stalled EnergyPlus or API worker ends the run within its
-//! read timeout, an interrupt ends it at once, and nothing is left running.
-//! These run the real binary and the real EnergyPlus.
+//! What `octopus run` does when EnergyPlus stops answering or answers what
+//! it cannot mean, over both transports: a stalled EnergyPlus or API worker
+//! ends the run within its read timeout, an interrupt ends it at once, a
+//! NaN is refused before any controller sees it, and nothing is left
+//! running. These run the real binary and the real EnergyPlus.
 
 use std::io::Read;
 use std::path::Path;
@@ -125,4 +126,27 @@ fn transport_auto_chooses_the_api_where_the_energyplus_found_ships_it() {
         assert_eq!(json["timing"]["transport"], expected, "--transport {choice}");
         assert_eq!(json["steps"], 96, "--transport {choice}");
     }
+}
+
+#[test]
+fn a_nan_output_through_the_api_ends_the_run_naming_the_output_as_bcvtb_does() {
+    let scratch = tempfile::tempdir().unwrap();
+    let dir = scratch.path().join("nan");
+    // The worker's test fault: NaN as the first output (the outdoor
+    // temperature) at exchange 40. BCVTB's side of it is tests/sessions.rs.
+    let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+        .args(["run", "--period", "1/9-1/9", "--transport", "api", "--out", dir.to_str().unwrap()])
+        .env("OCTOPUS_INJECT_FAULT", "nan@40")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains(
+            "at exchange 40 (t = 36000 s): EnergyPlus sent NaN for Site Outdoor Air Drybulb Temperature of \
+             Environment; a controller is never given a non-finite value"
+        ),
+        "{stderr}"
+    );
+    assert!(running_in(&dir).is_empty());
 }

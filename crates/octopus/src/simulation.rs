@@ -723,9 +723,13 @@ impl Drop for PinnedThread {
 fn injected_fault() -> Result<Option<octopus_cosim::api::Fault>> {
     let Some(value) = std::env::var_os("OCTOPUS_INJECT_FAULT") else { return Ok(None) };
     let value = value.to_string_lossy();
-    let at = value.strip_prefix("abort@").and_then(|n| n.parse().ok());
-    let at_exchange = at.with_context(|| format!("OCTOPUS_INJECT_FAULT={value:?}: expected abort@EXCHANGE"))?;
-    Ok(Some(octopus_cosim::api::Fault::Abort { at_exchange }))
+    let at = |prefix: &str| value.strip_prefix(prefix).and_then(|n| n.parse().ok());
+    let fault = match (at("abort@"), at("nan@")) {
+        (Some(at_exchange), _) => octopus_cosim::api::Fault::Abort { at_exchange },
+        (_, Some(at_exchange)) => octopus_cosim::api::Fault::NonFinite { at_exchange },
+        _ => bail!("OCTOPUS_INJECT_FAULT={value:?}: expected abort@EXCHANGE or nan@EXCHANGE"),
+    };
+    Ok(Some(fault))
 }
 
 /// Makes the model's controllable copy, spawns EnergyPlus on it and runs the

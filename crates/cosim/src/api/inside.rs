@@ -268,6 +268,12 @@ impl<'a> Run<'a> {
                     // The tests' crash of EnergyPlus: this process ends here.
                     std::process::abort();
                 }
+                if self.config.nan_at == Some(self.exchanges) {
+                    // The tests' EnergyPlus that reports a value it cannot have.
+                    if let Some(first) = outputs.first_mut() {
+                        *first = f64::NAN;
+                    }
+                }
                 let exchanged = self.exchange(&outputs);
                 self.outputs = outputs;
                 exchanged?;

@@ -86,6 +86,8 @@ pub struct ApiPlan {
 pub enum Fault {
     /// `abort()` inside EnergyPlus's call stack, as a crash of EnergyPlus would.
     Abort { at_exchange: u64 },
+    /// NaN as the first output, as a broken model's variable would report.
+    NonFinite { at_exchange: u64 },
 }
 
 /// How long a worker may take to exit once its run ended or was stopped.
@@ -146,7 +148,14 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
             .map(|(output, reporting)| (output.key.clone(), output.name.clone(), *reporting))
             .collect(),
         inputs,
-        abort_at: plan.fault.map(|Fault::Abort { at_exchange }| at_exchange),
+        abort_at: match plan.fault {
+            Some(Fault::Abort { at_exchange }) => Some(at_exchange),
+            _ => None,
+        },
+        nan_at: match plan.fault {
+            Some(Fault::NonFinite { at_exchange }) => Some(at_exchange),
+            _ => None,
+        },
         handoff: plan.handoff,
     };
     let (shared, shared_fd) = Shared::create(plan.spec.outputs.len(), plan.spec.inputs.len())

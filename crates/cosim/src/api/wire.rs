@@ -22,6 +22,8 @@ pub struct WorkerConfig {
     pub inputs: Vec<String>,
     /// Abort inside EnergyPlus at this exchange (tests).
     pub abort_at: Option<u64>,
+    /// Send NaN as the first output at this exchange (tests).
+    pub nan_at: Option<u64>,
     /// How the worker waits for the parent's answers.
     pub handoff: Handoff,
 }
@@ -45,6 +47,9 @@ impl WorkerConfig {
         if let Some(at) = self.abort_at {
             args.extend(["--abort-at".into(), at.to_string()]);
         }
+        if let Some(at) = self.nan_at {
+            args.extend(["--nan-at".into(), at.to_string()]);
+        }
         if let Handoff::Spin(spin) = self.handoff {
             args.extend(["--spin-ns".into(), spin.as_nanos().to_string()]);
         }
@@ -63,6 +68,7 @@ impl WorkerConfig {
             outputs: Vec::new(),
             inputs: Vec::new(),
             abort_at: None,
+            nan_at: None,
             handoff: Handoff::Sleep,
         };
         loop {
@@ -83,6 +89,9 @@ impl WorkerConfig {
                 "--input" => config.inputs.push(next("the schedule")?),
                 "--abort-at" => {
                     config.abort_at = Some(next("the exchange")?.parse().map_err(|e| format!("--abort-at: {e}"))?)
+                }
+                "--nan-at" => {
+                    config.nan_at = Some(next("the exchange")?.parse().map_err(|e| format!("--nan-at: {e}"))?)
                 }
                 "--spin-ns" => {
                     let nanos = next("the spin")?.parse().map_err(|e| format!("--spin-ns: {e}"))?;
@@ -113,10 +122,11 @@ mod tests {
             ],
             inputs: vec!["HtgSP".into(), "Slat Angle".into()],
             abort_at: Some(50),
+            nan_at: Some(7),
             handoff: Handoff::Spin(Duration::from_micros(2500)),
         };
         assert_eq!(WorkerConfig::from_args(config.to_args()).unwrap(), config);
-        let sleeping = WorkerConfig { handoff: Handoff::Sleep, abort_at: None, ..config };
+        let sleeping = WorkerConfig { handoff: Handoff::Sleep, abort_at: None, nan_at: None, ..config };
         assert_eq!(WorkerConfig::from_args(sleeping.to_args()).unwrap(), sleeping);
         assert!(WorkerConfig::from_args(["--frob".to_owned()]).unwrap_err().contains("--frob"));
     }
