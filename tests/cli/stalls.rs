@@ -10,7 +10,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// `octopus run` of the office's whole year into `dir`, with `extra` flags.
-fn run(dir: &Path, extra: &[&str]) -> Child {
+pub(crate) fn run(dir: &Path, extra: &[&str]) -> Child {
     Command::new(env!("CARGO_BIN_EXE_octopus"))
         .args(["run", "--period", "1/1-12/31", "--out", dir.to_str().unwrap()])
         .args(extra)
@@ -21,7 +21,7 @@ fn run(dir: &Path, extra: &[&str]) -> Child {
 }
 
 /// The processes whose command line names `dir` (EnergyPlus, the worker).
-fn running_in(dir: &Path) -> Vec<String> {
+pub(crate) fn running_in(dir: &Path) -> Vec<String> {
     let output = Command::new("pgrep").args(["-a", "-f", dir.to_str().unwrap()]).output().unwrap();
     String::from_utf8_lossy(&output.stdout).lines().map(str::to_owned).collect()
 }
@@ -29,7 +29,7 @@ fn running_in(dir: &Path) -> Vec<String> {
 /// Waits until `name` runs in `dir`, then four seconds more, well into a
 /// year's run period (EnergyPlus's sizing and warm-up take about one on a
 /// quiet machine); its pid.
-fn once_running(dir: &Path, name: &str) -> String {
+pub(crate) fn once_running(dir: &Path, name: &str) -> String {
     let started = Instant::now();
     loop {
         if let Some(line) = running_in(dir).into_iter().find(|line| line.contains(name)) {
