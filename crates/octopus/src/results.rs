@@ -470,7 +470,7 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "selection" => tables::block(|t| tables::selection_table(t, &data.selection)),
         "training" => tables::block(|t| tables::training_table(t, &data.training)),
         "energy-breakdown" => tables::block(|t| january::breakdown_table(t, &data.main)),
-        "branch-swap" => tables::block(|t| january::branch_table(t, &data.branches, &data.seeds)),
+        "branch-swap" => tables::block(|t| january::branch_table(t, &data.branches, &data.seeds, &data.main)),
         "budget-table" => tables::block(|t| january::budget_table(t, &january::budget_curve(&data.budget))),
         "budget-verdict" => january::budget_verdict(&january::budget_curve(&data.budget)),
         other => bail!(

@@ -110,6 +110,8 @@ pub fn breakdown_table(text: &mut String, main: &[Comparison]) {
     let cell = |parts: [Option<f64>; 4], signed: bool| {
         parts
             .map(|x| match x {
+                // Half a kWh either way is no difference, not "-0".
+                Some(x) if signed && x.abs() < 0.5 => "0".to_owned(),
                 Some(x) if signed => format!("{x:+.0}"),
                 Some(x) => format!("{x:.0}"),
                 None => "–".to_owned(),
@@ -139,10 +141,11 @@ pub const RULED: [(&str, &str); 4] =
 
 /// What handing a branch to the rule book changes in BDQ's energy, per
 /// case: for the shipped agent, and for the seeds' last agents the mean
-/// change with its 95 % interval over seeds. DDQN-HVAC's energy (the
-/// main table's last agents) stands beside it, so that the gap a branch
-/// would explain can be read off.
-pub fn branch_table(text: &mut String, rows: &[BranchRow], seeds: &[SeedRow]) {
+/// change with its 95 % interval over seeds. DDQN-HVAC's energy stands
+/// beside it (the shipped agent's beside the shipped BDQ, from the main
+/// comparisons; the last agents' mean beside the last agents), so that
+/// the gap a branch would explain can be read off.
+pub fn branch_table(text: &mut String, rows: &[BranchRow], seeds: &[SeedRow], main: &[Comparison]) {
     if rows.is_empty() {
         let _ = writeln!(text, "*Not measured yet: `scripts/budget.sh branches` writes `data/branches.csv`.*");
         return;
@@ -151,16 +154,24 @@ pub fn branch_table(text: &mut String, rows: &[BranchRow], seeds: &[SeedRow]) {
     for (_, label) in RULED {
         let _ = write!(text, " {label} → rule book |");
     }
-    let _ = writeln!(text, " DDQN-HVAC kWh (last agents) | BDQ − DDQN-HVAC |");
+    let _ = writeln!(text, " DDQN-HVAC kWh | BDQ − DDQN-HVAC |");
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
     for (city, period) in cases(rows) {
-        let ddqn: Vec<f64> = seeds
+        let last_ddqn: Vec<f64> = seeds
             .iter()
             .filter(|r| r.city == city && r.period == period && super::seeds::is_main_run(&r.run, &city, "ddqn-hvac"))
             .map(|r| r.energy_kwh)
             .collect();
-        let ddqn_mean = (!ddqn.is_empty()).then(|| mean(&ddqn));
+        let shipped_ddqn = main
+            .iter()
+            .find(|c| c.name == format!("main-{city}-{period}"))
+            .and_then(|c| c.get("ddqn-hvac"))
+            .map(|run| run.summary.energy_kwh);
         for source in ["shipped", "last"] {
+            let ddqn_mean = match source {
+                "shipped" => shipped_ddqn,
+                _ => (!last_ddqn.is_empty()).then(|| mean(&last_ddqn)),
+            };
             let own = of(rows, &city, &period, source, "none");
             if own.is_empty() {
                 continue;
@@ -299,13 +310,19 @@ pub fn budget_curve(rows: &[BudgetRow]) -> Vec<BudgetPoint> {
 /// The table at the budgets the issue names (80, 160, 240), each row
 /// there only once measured, with the paper's one run beside them.
 pub fn budget_table(text: &mut String, points: &[BudgetPoint]) {
+    let mut shown = vec![80, 160, BUDGET_MAX];
+    // The furthest budget measured so far, while the runs go on.
+    if let Some(last) = points.last().filter(|p| !shown.contains(&p.episodes)) {
+        shown.push(last.episodes);
+        shown.sort_unstable();
+    }
     let _ = writeln!(
         text,
         "| episodes | Chicago January | Merced January | **January mean** | Chicago July | Merced July | July mean | \
          four-case mean | PMV viol. BDQ / DDQN-HVAC, Januarys |"
     );
     let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
-    for budget in [80, 160, BUDGET_MAX] {
+    for budget in shown {
         match points.iter().find(|p| p.episodes == budget) {
             Some(p) => {
                 let _ = writeln!(
@@ -462,6 +479,12 @@ mod tests {
         let lines: Vec<&str> = table.lines().collect();
         assert!(lines[2].starts_with("| 80 | -10.0 % [-10.1, -9.8] |"), "{}", lines[2]);
         assert_eq!(lines[3], "| 160 | *not measured yet* | | | | | | | |");
+        // While the runs go on, the furthest budget measured is shown too.
+        let mut rows = budget(80, 1100.0, 800.0);
+        rows.extend(budget(100, 1000.0, 800.0));
+        let table = super::super::tables::block(|t| budget_table(t, &budget_curve(&rows)));
+        let budgets: Vec<&str> = table.lines().skip(2).map(|l| l.split(" | ").next().unwrap()).collect();
+        assert_eq!(budgets, ["| 80", "| 100", "| 160", "| 240", "| *paper (one run, Chicago)*"]);
         assert!(lines[5].starts_with("| *paper (one run, Chicago)* | *+3.9 %* |"), "{}", lines[5]);
     }
 
@@ -512,6 +535,11 @@ mod tests {
             lines[3],
             "| Merced January | – / – / – / 220 | – | 1300 / 2 / 70 / 220 | 1350 / 3 / 73 / 219 | +50 / +1 / +3 / -1 |"
         );
+        // Half a kWh either way shows as no difference.
+        let mut close = comparison("main-chicago-july", None);
+        close.controllers[2] = named("bdq", summary(Some(1300.3), 2.0, 70.0, 219.8));
+        let table = super::super::tables::block(|t| breakdown_table(t, &[close]));
+        assert!(table.ends_with("| 0 / 0 / 0 / 0 |"), "{table}");
     }
 
     fn branch(run: &str, source: &str, ruled: &str, energy_kwh: f64) -> BranchRow {
@@ -557,9 +585,17 @@ mod tests {
             illuminance_violation: 0.0,
             co2_violation: 0.0,
         };
-        let table = super::super::tables::block(|t| branch_table(t, &rows, &[ddqn]));
+        let main = Comparison {
+            name: "main-chicago-january".into(),
+            controllers: vec![super::super::ControllerRun {
+                name: "ddqn-hvac".into(),
+                ..summary(Some(1300.0), 2.0, 70.0, 222.0)
+            }],
+        };
+        let table = super::super::tables::block(|t| branch_table(t, &rows, &[ddqn], &[main]));
         let lines: Vec<&str> = table.lines().collect();
-        assert_eq!(lines[2], "| Chicago January | shipped | 1645.0 (1345.0) | – | – | -45.0 | – | 1600.0 | +45.0 |");
+        // The shipped BDQ beside the shipped DDQN-HVAC (1594 kWh), the last agents beside the last ones.
+        assert_eq!(lines[2], "| Chicago January | shipped | 1645.0 (1345.0) | – | – | -45.0 | – | 1594.0 | +51.0 |");
         // Mean of +2 and +4, paired by run, not the difference of means of unpaired rows.
         assert!(
             lines[3].starts_with("| Chicago January | last, 2 seeds | 1655.0 (1355.0) | +3.0 [+2.0, +4.0] | – |"),

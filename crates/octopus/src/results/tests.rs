@@ -316,10 +316,10 @@ fn a_marked_region_gets_its_block_and_the_rest_stays() {
     assert!(error.contains("the region target has no <!-- /report -->"), "{error}");
 }
 
-/// Guards the report against drift: the committed results README, and the
-/// top-level README's result at a glance, are what `octopus report` writes
-/// from the committed data and template (`scripts/experiments.sh report`
-/// re-makes them).
+/// Guards the report against drift: the committed results README, the
+/// top-level README's result at a glance and the January question's page
+/// are what `octopus report` writes from the committed data and template
+/// (`scripts/experiments.sh report` re-makes them).
 #[test]
 fn the_committed_readmes_are_what_report_writes_from_the_committed_data() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
@@ -333,4 +333,9 @@ fn the_committed_readmes_are_what_report_writes_from_the_committed_data() {
     let top = std::fs::read_to_string(root.join("README.md")).unwrap();
     assert!(update_regions(&data, &top).unwrap() == top, "README.md's result at a glance is not the committed data's");
     assert!(top.contains("<!-- report: seeds-table -->"), "README.md shows the main table over seeds");
+    let january = std::fs::read_to_string(results.join("january.md")).unwrap();
+    assert!(update_regions(&data, &january).unwrap() == january, "january.md's tables are not the committed data's");
+    for block in ["energy-breakdown", "branch-swap", "budget-table", "budget-verdict"] {
+        assert!(january.contains(&format!("<!-- report: {block} -->")), "january.md shows {block}");
+    }
 }
