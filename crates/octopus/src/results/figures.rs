@@ -69,7 +69,7 @@ fn convergence(data: &Data, city: &str, path: &Path) -> Result<()> {
                     (episode as f64, interval.point, interval.low, interval.high)
                 })
                 .collect();
-            lines.push(Band { label: format!("{agent} · {period} ({} seeds)", runs.len()), points });
+            lines.push(Band { label: format!("{agent} · {period} ({} seeds)", runs.len()), points, markers: false });
         }
     }
     let (x_max, y_min, y_max) = lines
@@ -104,13 +104,15 @@ fn budget(curve: &[super::january::BudgetPoint], path: &Path) -> Result<()> {
         Band {
             label: "January mean, 4 seeds".into(),
             points: curve.iter().map(|p| percent(&p.january, p.episodes)).collect(),
+            markers: true,
         },
         Band {
             label: "July mean, 4 seeds".into(),
             points: curve.iter().map(|p| percent(&p.july, p.episodes)).collect(),
+            markers: true,
         },
-        Band { label: "paper, January (one run)".into(), points: flat(paper_january) },
-        Band { label: "paper, July (one run)".into(), points: flat(paper_july) },
+        Band { label: "paper, January (one run)".into(), points: flat(paper_january), markers: false },
+        Band { label: "paper, July (one run)".into(), points: flat(paper_july), markers: false },
     ];
     let (y_min, y_max) = lines
         .iter()
@@ -129,6 +131,10 @@ fn budget(curve: &[super::january::BudgetPoint], path: &Path) -> Result<()> {
 struct Band {
     label: String,
     points: Vec<(f64, f64, f64, f64)>,
+    /// Each point drawn with its interval as a bar, for lines of a few
+    /// measured points (a band between two points says little, and one
+    /// point has none).
+    markers: bool,
 }
 
 fn band_chart(axes: &Axes, lines: &[Band], path: &Path) -> Result<()> {
@@ -166,6 +172,14 @@ fn band_chart(axes: &Axes, lines: &[Band], path: &Path) -> Result<()> {
             .map_err(plot_error(path))?
             .label(line.label.as_str())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+        if line.markers {
+            for &(x, y, low, high) in &line.points {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(vec![(x, low), (x, high)], color.stroke_width(2))))
+                    .map_err(plot_error(path))?;
+                chart.draw_series(std::iter::once(Circle::new((x, y), 4, color.filled()))).map_err(plot_error(path))?;
+            }
+        }
     }
     chart
         .configure_series_labels()
@@ -336,6 +350,7 @@ fn line_chart(axes: &Axes, lines: &[(String, Vec<(f64, f64)>)], path: &Path) -> 
         .map(|(label, points)| Band {
             label: label.clone(),
             points: points.iter().map(|&(x, y)| (x, y, y, y)).collect(),
+            markers: false,
         })
         .collect();
     band_chart(axes, &lines, path)
