@@ -2,10 +2,12 @@
 //! printed, and a client that never speaks or stalls ends it in time. These
 //! run the real binary (and, for the printed command, the real EnergyPlus).
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::net::TcpStream;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use crate::exit_within;
 
 fn serve(dir: &std::path::Path, extra: &[&str]) -> (Child, std::sync::mpsc::Receiver<String>) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_octopus"))
@@ -39,23 +41,6 @@ fn printed(lines: &std::sync::mpsc::Receiver<String>, pick: impl Fn(&str) -> Opt
 
 fn port(lines: &std::sync::mpsc::Receiver<String>) -> u16 {
     printed(lines, |line| line.strip_prefix("octopus: port ").map(str::to_owned)).parse().unwrap()
-}
-
-/// Waits for `child` to exit, at most `limit`.
-fn exit_within(child: &mut Child, limit: Duration) -> (std::process::ExitStatus, Duration, String) {
-    let started = Instant::now();
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            let mut stderr = String::new();
-            child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
-            return (status, started.elapsed(), stderr);
-        }
-        if started.elapsed() > limit {
-            child.kill().unwrap();
-            panic!("serve did not end within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 #[test]

@@ -4,10 +4,11 @@
 //! NaN is refused before any controller sees it, and nothing is left
 //! running. These run the real binary and the real EnergyPlus.
 
-use std::io::Read;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use crate::exit_within;
 
 /// `octopus run` of the office's whole year into `dir`, with `extra` flags.
 pub(crate) fn run(dir: &Path, extra: &[&str]) -> Child {
@@ -43,23 +44,6 @@ pub(crate) fn once_running(dir: &Path, name: &str) -> String {
 
 fn signal(pid: &str, signal: &str) {
     assert!(Command::new("kill").args([signal, pid]).status().unwrap().success(), "kill {signal} {pid}");
-}
-
-/// Waits for `child` to exit, at most `limit`: how long it took and what it printed on stderr.
-fn exit_within(child: &mut Child, limit: Duration) -> (std::process::ExitStatus, Duration, String) {
-    let started = Instant::now();
-    loop {
-        if let Some(status) = child.try_wait().unwrap() {
-            let mut stderr = String::new();
-            child.stderr.take().unwrap().read_to_string(&mut stderr).unwrap();
-            return (status, started.elapsed(), stderr);
-        }
-        if started.elapsed() > limit {
-            child.kill().unwrap();
-            panic!("octopus did not end within {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
 }
 
 /// The process a stall stops for each transport: EnergyPlus itself over

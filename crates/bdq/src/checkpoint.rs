@@ -378,31 +378,7 @@ mod tests {
         let probes: Vec<Vec<f32>> = (0..8).map(|i| vec![i as f32 / 8.0, 1.0 - i as f32 / 8.0, 0.5]).collect();
         let before: Vec<Vec<usize>> = probes.iter().map(|p| agent.greedy(p)).collect();
         let q_before = agent.q_values(&probes[3]);
-        let state = CheckpointState {
-            kind: "bdq".into(),
-            hyperparameters: agent.hp.clone(),
-            exploration: agent.exploration,
-            state_size: 3,
-            branch_sizes: vec![5, 4],
-            branches: vec!["hvac".into(), "lighting".into()],
-            levels: paper_levels(),
-            window_range: paper_window_range(),
-            history: 0,
-            state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
-            lights_scheduled_shutoff: true,
-            window_lockout_c: None,
-            window_lockout_heating_margin_k: None,
-            window_contact_heating_c: None,
-            window_lockout_prevailing_c: None,
-            heating_setback_c: None,
-            daylight_floor_lux: None,
-            env_steps: agent.env_steps,
-            learn_steps: agent.learn_steps,
-            episodes: 2,
-            optimizer_steps: agent.optimizer_steps(),
-            warm_started_from: None,
-            frozen: Vec::new(),
-        };
+        let state = CheckpointState { episodes: 2, ..small_state(&agent) };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("checkpoint");
         save(&path, &mut agent, &state, true).unwrap();

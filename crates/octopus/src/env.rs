@@ -264,8 +264,11 @@ impl Episode {
         let Some(thread) = self.thread.take() else { return };
         // An EnergyPlus that is simulating sends its next exchange within
         // milliseconds, the handoff answers it with the stop, and the runner
-        // kills and reaps EnergyPlus; one that never does is cancelled.
-        let deadline = std::time::Instant::now() + Duration::from_secs(2);
+        // kills and reaps EnergyPlus; one that never does is cancelled. An
+        // interrupted episode (the stop already asked) gets no grace: its
+        // step may be hung.
+        let grace = if self.stop.load(Ordering::Relaxed) { Duration::ZERO } else { Duration::from_secs(2) };
+        let deadline = std::time::Instant::now() + grace;
         while !thread.is_finished() && std::time::Instant::now() < deadline {
             std::thread::sleep(Duration::from_millis(5));
         }
