@@ -245,7 +245,11 @@ fn the_committed_data_reads() {
 /// The project's estimators against rliable's on the committed seeds
 /// (`scripts/check-stats.sh` writes `rliable.csv` from the same data): the
 /// same point estimates, and intervals within what two bootstraps of
-/// different random draws differ by.
+/// different random draws differ by, for every number of the seeds table:
+/// the savings against rule-based, the setback and DDQN-HVAC (both agents
+/// resampled) per case and over cases, the IQMs and P(improvement). The
+/// tolerance is tight enough that 90 % intervals, or a bootstrap that left
+/// DDQN-HVAC's seeds alone, fail it.
 #[test]
 fn the_estimators_agree_with_rliable_on_the_committed_seeds() {
     use crate::stats::{
@@ -265,8 +269,41 @@ fn the_estimators_agree_with_rliable_on_the_committed_seeds() {
     }
     let rows: Vec<Row> =
         csv::Reader::from_path(folder.join("rliable.csv")).unwrap().deserialize().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 5);
+    assert_eq!(rows.len(), 20);
+    let every: Vec<&seeds::CaseSeeds> = cases.iter().collect();
     for row in rows {
+        let what = |ours: &crate::stats::Interval| {
+            format!(
+                "{} of {}: ours {ours:?}, rliable {} [{}, {}]",
+                row.statistic, row.agent, row.point, row.low, row.high
+            )
+        };
+        let baseline = |name: &str| match name {
+            "saving_vs_rule_based" => seeds::Baseline::RuleBased,
+            "saving_vs_setback" => seeds::Baseline::Setback,
+            "saving_vs_ddqn_hvac" => seeds::Baseline::DdqnHvac,
+            other => panic!("{other}"),
+        };
+        let through_seeds = match row.statistic.split_once('@') {
+            Some((name, case)) => {
+                let (city, period) = case.split_once('-').unwrap();
+                let label = format!("{} {}", seeds::capitalised(city), seeds::capitalised(period));
+                let case = cases.iter().find(|c| c.label == label).unwrap_or_else(|| panic!("no case {label}"));
+                Some(seeds::saving(&[case], baseline(name), |_| true).unwrap())
+            }
+            None => match row.statistic.as_str() {
+                "mean_saving_vs_setback" => seeds::saving(&every, seeds::Baseline::Setback, |_| true),
+                "iqm_saving_vs_setback" => Some(seeds::interquartile(&every, seeds::Baseline::Setback)),
+                "mean_saving_vs_ddqn_hvac" => seeds::saving(&every, seeds::Baseline::DdqnHvac, |_| true),
+                _ => None,
+            },
+        };
+        if let Some(ours) = through_seeds {
+            assert!((ours.point - row.point).abs() < 1e-6, "{}", what(&ours));
+            assert!((ours.low - row.low).abs() < SAVING_TOLERANCE, "{}", what(&ours));
+            assert!((ours.high - row.high).abs() < SAVING_TOLERANCE, "{}", what(&ours));
+            continue;
+        }
         let strata: Vec<Vec<f64>> = if row.statistic == "probability_of_improvement" {
             cases
                 .iter()
@@ -291,16 +328,17 @@ fn the_estimators_agree_with_rliable_on_the_committed_seeds() {
         };
         let borrowed: Vec<&[f64]> = strata.iter().map(Vec::as_slice).collect();
         let ours = stratified_bootstrap(&borrowed, statistic, BOOTSTRAP_REPS, BOOTSTRAP_SEED);
-        let what = format!(
-            "{} of {}: ours {ours:?}, rliable {} [{}, {}]",
-            row.statistic, row.agent, row.point, row.low, row.high
-        );
-        assert!((ours.point - row.point).abs() < 1e-6, "{what}");
-        // A probability over 4–8 seeds per case moves in steps of 1/64 or more.
-        let tolerance = if row.statistic == "probability_of_improvement" { 0.04 } else { 0.004 };
-        assert!((ours.low - row.low).abs() < tolerance && (ours.high - row.high).abs() < tolerance, "{what}");
+        assert!((ours.point - row.point).abs() < 1e-6, "{}", what(&ours));
+        // A probability over 8 seeds per case moves in steps of 1/256.
+        let tolerance = if row.statistic == "probability_of_improvement" { 0.008 } else { SAVING_TOLERANCE };
+        assert!((ours.low - row.low).abs() < tolerance && (ours.high - row.high).abs() < tolerance, "{}", what(&ours));
     }
 }
+
+/// How far a 95 % bound of ours may lie from rliable's: two bootstraps of
+/// 10,000 and 50,000 resamples differ by a few 1e-4 here; 90 % bounds lie
+/// about 0.3 points (0.003) inside.
+const SAVING_TOLERANCE: f64 = 0.0015;
 
 #[test]
 fn a_marked_region_gets_its_block_and_the_rest_stays() {
