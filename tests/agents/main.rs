@@ -4,5 +4,6 @@
 
 mod compose;
 mod ensemble;
+mod fallback;
 mod shipped;
 mod transports;

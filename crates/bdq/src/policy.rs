@@ -106,6 +106,20 @@ pub struct AgentPolicy {
     ensemble: Vec<Agent>,
 }
 
+/// Refuses a network's output that holds a NaN or an infinity (a damaged
+/// checkpoint, a diverged training): the step fails, and the run's
+/// fallback, where there is one, answers it.
+fn finite_values(values: &[f32]) -> Result<(), ControlError> {
+    match values.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(at) => Err(ControlError::new(format!(
+            "the agent's network gave {} for action value {at} of {}; its checkpoint may be damaged",
+            values[at],
+            values.len()
+        ))),
+    }
+}
+
 impl std::fmt::Debug for AgentPolicy {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("AgentPolicy")
@@ -366,12 +380,21 @@ impl Policy for AgentPolicy {
                         *total += value;
                     }
                 }
+                finite_values(&sum)?;
                 best_per_branch(&sum, &agent.branch_sizes)
+            }
+            // What `greedy` does, with the values looked at first: a NaN
+            // never wins a comparison, so a broken network would otherwise
+            // act on its first levels without a word.
+            (Learner::InTurn, false) => {
+                let agent = agent.expect("the agent is here in turn");
+                let advantages = agent.advantages(&state);
+                finite_values(&advantages)?;
+                best_per_branch(&advantages, &agent.branch_sizes)
             }
             (Learner::Beside(beside), true) => beside.actor.explore(&state, &mut self.rng),
             (Learner::Beside(beside), false) => beside.actor.greedy(&state),
             (Learner::InTurn, true) => agent.expect("the agent is here in turn").explore(&state, &mut self.rng),
-            (Learner::InTurn, false) => agent.expect("the agent is here in turn").greedy(&state),
         };
         // The transition keeps each branch's own choice, not what the rules
         // made of it: outside office hours the lighting branch changes

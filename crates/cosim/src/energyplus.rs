@@ -551,7 +551,7 @@ async fn run_accepted(
 }
 
 /// An error and its causes on one line, for logs.
-fn error_chain(error: &dyn std::error::Error) -> String {
+pub fn error_chain(error: &dyn std::error::Error) -> String {
     let mut text = error.to_string();
     let mut source = error.source();
     while let Some(cause) = source {

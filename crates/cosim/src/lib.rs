@@ -22,5 +22,5 @@ pub mod replay;
 pub mod session;
 pub mod trace;
 
-pub use energyplus::{EnergyPlus, ModelInput, RunError, RunPlan, RunReport, Version, Wiring};
+pub use energyplus::{error_chain, EnergyPlus, ModelInput, RunError, RunPlan, RunReport, Version, Wiring};
 pub use session::{InputSpec, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};

@@ -31,7 +31,10 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
     let (weather, _) = config::weather(&weather, &config::project_root());
     let forecast = HourlyTemperature(weather_file(&weather)?.dry_bulb());
     let (policy, label) = policy(&controller, &model, Some(&forecast))?;
-    let mut controller = BuildingController::new(building_setup(&model, &config, &period)?, policy);
+    // `--fallback` as `run` takes it: a failing step answered by the rule
+    // book, or (none) the end of the replay.
+    let mut controller =
+        config.with_fallback(BuildingController::new(building_setup(&model, &config, &period)?, policy));
     let spec = model.session_spec();
     controller.start(&spec.layout()).context("the controller does not fit the model")?;
     let options = session_options(config.timeouts.first_message_s, config.timeouts.read_s)?;
@@ -74,7 +77,13 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
                     format!("the controller answered\n  {got}\nwhere the recording has\n  {expected}")
                 }
                 Divergence::Closed { expected, .. } => {
-                    format!("the session ended where the recording has\n  {expected}")
+                    // Why it ended, when the session knows (a controller
+                    // that failed under `--fallback none`).
+                    let why = match &outcome {
+                        Err(error) => format!(" ({})", octopus_cosim::error_chain(error)),
+                        Ok(_) => String::new(),
+                    };
+                    format!("the session ended{why} where the recording has\n  {expected}")
                 }
             };
             bail!(
