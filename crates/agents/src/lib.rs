@@ -52,12 +52,7 @@ fn load_greedy(
     if !rule_branches.is_empty() {
         let branches = rule_branches
             .iter()
-            .map(|name| {
-                Branch::parse(name).with_context(|| {
-                    let known: Vec<&str> = Branch::ALL.iter().map(|branch| branch.name()).collect();
-                    format!("--rule-branch: unknown branch {name:?} (known: {})", known.join(", "))
-                })
-            })
+            .map(|name| octopus::config::branch(name).context("--rule-branch"))
             .collect::<Result<Vec<Branch>>>()?;
         policy.rule_branches(&branches).map_err(|why| anyhow::anyhow!("--rule-branch: {why}"))?;
         label.push_str(&format!(", {} by the rule book", rule_branches.join(" and ")));

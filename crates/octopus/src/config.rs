@@ -10,8 +10,8 @@ use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
 use octopus_building::StateItem;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, AgentRules, ComfortRanges, DaylightDimming, Input, RewardConfig,
-    RoleMap, Sensor, SensorWire, WindowGuard, WindowLockout,
+    ActionConfig, Actuation, Actuator, ActuatorWire, AgentRules, Branch, ComfortRanges, DaylightDimming, Input,
+    RewardConfig, RoleMap, Sensor, SensorWire, WindowGuard, WindowLockout,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::Deserialize;
@@ -773,7 +773,6 @@ pub fn session_options(first_message_s: Option<f64>, read_s: Option<f64>) -> Res
 /// blind, window), over the paper's ranges but the window's, which runs
 /// over `window_range`.
 pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64; 2]) -> Result<ActionConfig> {
-    let names = ["hvac", "lighting", "blind", "window"];
     ensure!(levels.iter().all(|&n| n >= 2), "[training] levels must be at least 2 per branch, not {levels:?}");
     let [low, high] = window_range;
     ensure!(
@@ -787,14 +786,21 @@ pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64
     config.lighting.count = lighting;
     config.blind.count = blind;
     config.window.count = window;
-    for branch in branches {
-        let index = names
-            .iter()
-            .position(|n| n == branch)
-            .with_context(|| format!("unknown branch {branch:?} (known: {})", names.join(", ")))?;
+    for name in branches {
+        let named = branch(name)?;
+        let index = Branch::ALL.iter().position(|&b| b == named).expect("every branch is in ALL");
         config.branches[index] = true;
     }
     Ok(config)
+}
+
+/// The branch called `name` (`hvac`, `lighting`, `blind`, `window`), or an
+/// error that names the known ones.
+pub fn branch(name: &str) -> Result<Branch> {
+    Branch::parse(name).with_context(|| {
+        let known: Vec<&str> = Branch::ALL.iter().map(|branch| branch.name()).collect();
+        format!("unknown branch {name:?} (known: {})", known.join(", "))
+    })
 }
 
 /// The rules an agent acts under whatever its branches choose, named as
