@@ -44,8 +44,13 @@ pub async fn command(args: TrainArgs) -> Result<()> {
         progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
     })
     .await?;
+    let fallback = match trained.fallback_steps {
+        0 => String::new(),
+        steps => format!(", {steps} answered by the rule book (the agent failed; episodes.csv's fallback_steps)"),
+    };
     println!(
-        "octopus train: {} episodes of {} ({} steps, {} learner steps) in {:.1} s; checkpoint in {}, episodes in {}",
+        "octopus train: {} episodes of {} ({} steps{fallback}, {} learner steps) in {:.1} s; checkpoint in {}, \
+         episodes in {}",
         trained.episodes,
         kind.name(),
         trained.env_steps,
@@ -76,9 +81,12 @@ pub struct Trained {
     pub episodes: u64,
     pub env_steps: u64,
     pub learn_steps: u64,
+    /// The steps of this call's episodes that the rule book answered
+    /// because the agent failed (the run's `fallback`).
+    pub fallback_steps: u64,
 }
 
-const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss";
+const EPISODE_HEADER: &str = "episode,weather,weather_seed,period,steps,total_reward,energy_kwh,hvac_kwh,lights_kwh,pmv_violation_rate,illuminance_violation_rate,co2_violation_rate,wall_s,learner_s,energyplus_s,mean_loss,fallback_steps";
 
 /// What a configuration is checked for before a run writes anything (a bad
 /// `[agent]`, rule, state layout, action space or weather variation leaves
@@ -300,6 +308,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         octopus_bdq::set_libtorch_threads(1);
         tracing::info!("one libtorch thread, beside EnergyPlus (set OMP_NUM_THREADS to choose)");
     }
+    let mut fallback_steps = 0;
     while done < episodes {
         let weather = training.weathers[(done % training.weathers.len() as u64) as usize].clone();
         let period = training.periods[(done % training.periods.len() as u64) as usize].clone();
@@ -351,7 +360,9 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             }
             match result {
                 Ok(report) => break (prepared, summary, report, started),
-                Err(error) if attempt == 1 => {
+                // The agent's own failure (with `fallback = "none"`) comes
+                // again on a fresh folder: only EnergyPlus's is retried.
+                Err(error) if attempt == 1 && !octopus::simulation::the_controller_failed(&error) => {
                     let _ = policy.take_stats();
                     bars.suspend(|| {
                         tracing::warn!("episode {done} failed; retrying it once on a fresh folder: {error:#}");
@@ -389,6 +400,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             stats.mean_loss,
         );
         append_csv(&csv_path, &row)?;
+        fallback_steps += summary.fallback_steps;
         done += 1;
         overall.set_position(done);
         overall.set_message(format!(
@@ -422,7 +434,12 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         }
     }
     overall.finish();
-    Ok(Trained { episodes: done, env_steps: policy.agent().env_steps, learn_steps: policy.agent().learn_steps })
+    Ok(Trained {
+        episodes: done,
+        env_steps: policy.agent().env_steps,
+        learn_steps: policy.agent().learn_steps,
+        fallback_steps,
+    })
 }
 
 /// Starts `agent` from the trained agent in `from` (`[training]
@@ -572,7 +589,7 @@ fn episode_row(
 ) -> String {
     let quoted = |text: &str| format!("\"{}\"", text.replace('"', "\"\""));
     format!(
-        "{episode},{},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss}",
+        "{episode},{},{},{},{},{total_reward},{},{},{},{},{},{},{wall},{learner},{energyplus},{mean_loss},{}",
         quoted(weather),
         weather_seed.map(|s| s.to_string()).unwrap_or_default(),
         quoted(period),
@@ -583,6 +600,7 @@ fn episode_row(
         summary.pmv.violation_rate,
         summary.illuminance.violation_rate,
         summary.co2.violation_rate,
+        summary.fallback_steps,
     )
 }
 
@@ -613,9 +631,19 @@ fn remove_leftover(dir: &Path) -> Result<()> {
 }
 
 /// A resumed run keeps the rows of the checkpointed episodes and drops those
-/// of episodes after it, which the run repeats.
+/// of episodes after it, which the run repeats. A run begun by an older
+/// build, whose header lacks the columns added since, gets today's header
+/// and its rows those columns empty, so that every row has every column.
 fn truncate_csv_to(path: &Path, episodes: u64) -> Result<()> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
-    let kept: Vec<&str> = text.lines().take(1 + episodes as usize).collect();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap_or(EPISODE_HEADER);
+    let missing = match EPISODE_HEADER.strip_prefix(header) {
+        Some(added) if header != EPISODE_HEADER => added.matches(',').count(),
+        _ => 0,
+    };
+    let header = if missing > 0 { EPISODE_HEADER } else { header };
+    let rows = lines.take(episodes as usize).map(|row| format!("{row}{}", ",".repeat(missing)));
+    let kept: Vec<String> = std::iter::once(header.to_owned()).chain(rows).collect();
     std::fs::write(path, kept.join("\n") + "\n").with_context(|| format!("cannot rewrite {}", path.display()))
 }

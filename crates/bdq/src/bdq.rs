@@ -720,6 +720,13 @@ impl Agent {
         self.chooser().explore(state, rng)
     }
 
+    /// [`Agent::explore`] from the greedy indices already found (from
+    /// [`Agent::advantages`], looked at first): the same draws, the same
+    /// actions.
+    pub fn explore_around<R: Rng + ?Sized>(&self, greedy: &[usize], rng: &mut R) -> Vec<usize> {
+        self.chooser().perturb(greedy, rng)
+    }
+
     /// Stores a transition and, once enough are stored, takes the learning
     /// steps the replay ratio owes ([`Agent::learn_owed`]). Returns the last
     /// step's statistics and how many steps were taken, if any.
@@ -889,7 +896,10 @@ impl Chooser<'_> {
     }
 
     fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
-        let greedy = self.greedy(state);
+        self.perturb(&self.greedy(state), rng)
+    }
+
+    fn perturb<R: Rng + ?Sized>(&self, greedy: &[usize], rng: &mut R) -> Vec<usize> {
         match self.exploration {
             Exploration::Gaussian => {
                 let sigma = self.sigma();
@@ -1010,6 +1020,18 @@ impl Actor {
 
     pub fn explore<R: Rng + ?Sized>(&self, state: &[f32], rng: &mut R) -> Vec<usize> {
         self.chooser().explore(state, rng)
+    }
+
+    pub fn advantages(&self, state: &[f32]) -> Vec<f32> {
+        self.chooser().advantages(state)
+    }
+
+    pub fn explore_around<R: Rng + ?Sized>(&self, greedy: &[usize], rng: &mut R) -> Vec<usize> {
+        self.chooser().perturb(greedy, rng)
+    }
+
+    pub fn branch_sizes(&self) -> &[i64] {
+        &self.branch_sizes
     }
 }
 

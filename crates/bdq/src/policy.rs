@@ -356,6 +356,51 @@ impl AgentPolicy {
     }
 }
 
+impl AgentPolicy {
+    /// Each branch's action index for `state`: greedy, or explored while
+    /// training. The network's values are looked at first, on every path: a
+    /// NaN never wins a comparison, so a broken network (a damaged
+    /// checkpoint, a learner that diverged) would otherwise act on its first
+    /// levels without a word.
+    fn choose(&mut self, state: &[f32]) -> Result<Vec<usize>, ControlError> {
+        let agent = self.agent.as_ref();
+        Ok(match (&self.learner, self.training) {
+            (Learner::InTurn, false) if !self.ensemble.is_empty() => {
+                let agent = agent.expect("the agent is here in turn");
+                let mut sum = agent.advantages(state);
+                for member in &self.ensemble {
+                    for (total, value) in sum.iter_mut().zip(member.advantages(state)) {
+                        *total += value;
+                    }
+                }
+                finite_values(&sum)?;
+                best_per_branch(&sum, &agent.branch_sizes)
+            }
+            (Learner::InTurn, training) => {
+                let agent = agent.expect("the agent is here in turn");
+                let advantages = agent.advantages(state);
+                finite_values(&advantages)?;
+                let greedy = best_per_branch(&advantages, &agent.branch_sizes);
+                if training {
+                    agent.explore_around(&greedy, &mut self.rng)
+                } else {
+                    greedy
+                }
+            }
+            (Learner::Beside(beside), training) => {
+                let advantages = beside.actor.advantages(state);
+                finite_values(&advantages)?;
+                let greedy = best_per_branch(&advantages, beside.actor.branch_sizes());
+                if training {
+                    beside.actor.explore_around(&greedy, &mut self.rng)
+                } else {
+                    greedy
+                }
+            }
+        })
+    }
+}
+
 impl Policy for AgentPolicy {
     fn act(&mut self, context: &Context<'_>) -> Result<Actuation, ControlError> {
         let state: Vec<f32> =
@@ -370,31 +415,18 @@ impl Policy for AgentPolicy {
                 }
             }
         }
-        let agent = self.agent.as_ref();
-        let indices = match (&self.learner, self.training) {
-            (Learner::InTurn, false) if !self.ensemble.is_empty() => {
-                let agent = agent.expect("the agent is here in turn");
-                let mut sum = agent.advantages(&state);
-                for member in &self.ensemble {
-                    for (total, value) in sum.iter_mut().zip(member.advantages(&state)) {
-                        *total += value;
-                    }
+        let indices = match self.choose(&state) {
+            Ok(indices) => indices,
+            Err(error) => {
+                // The rule book answers this step (the controller's
+                // fallback), with an action the agent did not choose: the
+                // returns still summing end here, bootstrapping from this
+                // state, as at the end of a run period.
+                while !self.pending.is_empty() {
+                    self.store_oldest_pending(&state);
                 }
-                finite_values(&sum)?;
-                best_per_branch(&sum, &agent.branch_sizes)
+                return Err(error);
             }
-            // What `greedy` does, with the values looked at first: a NaN
-            // never wins a comparison, so a broken network would otherwise
-            // act on its first levels without a word.
-            (Learner::InTurn, false) => {
-                let agent = agent.expect("the agent is here in turn");
-                let advantages = agent.advantages(&state);
-                finite_values(&advantages)?;
-                best_per_branch(&advantages, &agent.branch_sizes)
-            }
-            (Learner::Beside(beside), true) => beside.actor.explore(&state, &mut self.rng),
-            (Learner::Beside(beside), false) => beside.actor.greedy(&state),
-            (Learner::InTurn, true) => agent.expect("the agent is here in turn").explore(&state, &mut self.rng),
         };
         // The transition keeps each branch's own choice, not what the rules
         // made of it: outside office hours the lighting branch changes

@@ -162,6 +162,9 @@ pub struct Score {
     /// Criteria that are aims, not musts: they add to the distance but a
     /// miss is not counted.
     pub aims: Vec<String>,
+    /// Steps the rule book answered because the point's controller (an
+    /// agent) failed: a point scored partly on the fallback's actions.
+    pub fallback_steps: u64,
 }
 
 /// A criterion's ratio to its tolerance is met at 1 or below; NaN is not.
@@ -210,7 +213,7 @@ fn criteria_names(ranked: &[Outcome]) -> Vec<String> {
 }
 
 /// The ranked table as CSV: rank, each parameter's value, each criterion's
-/// simulated value and ratio, misses, distance, error.
+/// simulated value and ratio, misses, distance, fallback steps, error.
 pub fn table_csv(parameters: &[Parameter], ranked: &[Outcome]) -> String {
     let quote = |text: &str| format!("\"{}\"", text.replace('"', "\"\""));
     let criteria = criteria_names(ranked);
@@ -220,7 +223,7 @@ pub fn table_csv(parameters: &[Parameter], ranked: &[Outcome]) -> String {
         header.push(quote(name));
         header.push(quote(&format!("{name} ratio")));
     }
-    header.extend(["misses", "distance", "error"].map(str::to_owned));
+    header.extend(["misses", "distance", "fallback_steps", "error"].map(str::to_owned));
     let mut text = header.join(",") + "\n";
     for (rank, outcome) in ranked.iter().enumerate() {
         let mut row = vec![(rank + 1).to_string()];
@@ -231,10 +234,15 @@ pub fn table_csv(parameters: &[Parameter], ranked: &[Outcome]) -> String {
                     row.push(format!("{value}"));
                     row.push(format!("{ratio}"));
                 }
-                row.extend([score.misses().to_string(), format!("{}", score.distance()), String::new()]);
+                row.extend([
+                    score.misses().to_string(),
+                    format!("{}", score.distance()),
+                    score.fallback_steps.to_string(),
+                    String::new(),
+                ]);
             }
             Err(error) => {
-                row.extend(std::iter::repeat_n(String::new(), 2 * criteria.len() + 2));
+                row.extend(std::iter::repeat_n(String::new(), 2 * criteria.len() + 3));
                 // One line a point, whatever EnergyPlus quoted.
                 row.push(quote(&error.split_whitespace().collect::<Vec<_>>().join(" ")));
             }
@@ -266,7 +274,11 @@ pub fn table_markdown(parameters: &[Parameter], ranked: &[Outcome]) -> String {
                     let mark = if *ratio <= 1.0 { " ✓" } else { "" };
                     let _ = write!(text, " {} ({ratio:.2}){mark} |", significant(*value));
                 }
-                let _ = writeln!(text, " {} |", score.misses());
+                let fallback = match score.fallback_steps {
+                    0 => String::new(),
+                    steps => format!(" ({steps} steps by the rule book)"),
+                };
+                let _ = writeln!(text, " {}{fallback} |", score.misses());
             }
             Err(error) => {
                 let error = error.split_whitespace().collect::<Vec<_>>().join(" ").replace('|', "/");
@@ -347,6 +359,7 @@ mod tests {
         let score = Score {
             criteria: vec![("PMV".into(), 0.0, 0.5), ("energy".into(), 0.0, 2.0), ("lux".into(), 0.0, f64::NAN)],
             aims: vec!["energy".into()],
+            fallback_steps: 0,
         };
         assert_eq!(score.misses(), 1, "the aim's miss is not counted; the NaN is");
     }
@@ -354,7 +367,7 @@ mod tests {
     #[test]
     fn ranking_puts_fewest_misses_first_and_failures_last() {
         let score = |ratios: &[f64]| {
-            Ok(Score { criteria: ratios.iter().map(|&r| ("c".into(), 0.0, r)).collect(), aims: vec![] })
+            Ok(Score { criteria: ratios.iter().map(|&r| ("c".into(), 0.0, r)).collect(), ..Score::default() })
         };
         let outcomes = vec![
             Outcome { point: vec![0], result: Err("EnergyPlus failed".into()) },
@@ -373,19 +386,19 @@ mod tests {
         let ranked = vec![
             Outcome {
                 point: vec![1],
-                result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![] }),
+                result: Ok(Score { criteria: vec![("PMV mean".into(), -0.31, 0.12)], aims: vec![], fallback_steps: 3 }),
             },
             Outcome { point: vec![0], result: Err("EnergyPlus:\n   ** Fatal ** x".into()) },
         ];
         let markdown = table_markdown(&parameters, &ranked);
-        assert!(markdown.contains("| 1 | 1.0 | -0.310 (0.12) ✓ | 0 |"), "{markdown}");
+        assert!(markdown.contains("| 1 | 1.0 | -0.310 (0.12) ✓ | 0 (3 steps by the rule book) |"), "{markdown}");
         assert!(markdown.contains("| 2 | 0.5 | failed: EnergyPlus: ** Fatal ** x |"), "{markdown}");
         let csv = table_csv(&parameters, &ranked);
         assert_eq!(
             csv.lines().next().unwrap(),
-            "rank,\"clothing\",\"PMV mean\",\"PMV mean ratio\",misses,distance,error"
+            "rank,\"clothing\",\"PMV mean\",\"PMV mean ratio\",misses,distance,fallback_steps,error"
         );
-        assert_eq!(csv.lines().nth(1).unwrap(), "1,\"1.0\",-0.31,0.12,0,0.0144,");
-        assert_eq!(csv.lines().nth(2).unwrap(), "2,\"0.5\",,,,,\"EnergyPlus: ** Fatal ** x\"", "one line a point");
+        assert_eq!(csv.lines().nth(1).unwrap(), "1,\"1.0\",-0.31,0.12,0,0.0144,3,");
+        assert_eq!(csv.lines().nth(2).unwrap(), "2,\"0.5\",,,,,,\"EnergyPlus: ** Fatal ** x\"", "one line a point");
     }
 }

@@ -24,7 +24,8 @@ use crate::simulation::{simulate, Simulation};
 struct CalibrationFile {
     /// The model description whose IDF is calibrated (relative to this file).
     model: PathBuf,
-    /// The controller every point runs under (default the rule-based baseline).
+    /// The controller every point runs under (default the rule-based
+    /// baseline); an agent's checkpoint relative to this file.
     controller: Option<ControllerEntry>,
     #[serde(rename = "parameter")]
     parameters: Vec<ParameterEntry>,
@@ -139,6 +140,8 @@ pub struct Calibrated {
     pub failed: usize,
     pub best: Vec<(String, String)>,
     pub markdown: String,
+    /// Points some of whose steps the rule book answered (their agent failed).
+    pub fell_back: usize,
 }
 
 pub async fn command(args: CalibrateArgs) -> Result<()> {
@@ -153,6 +156,13 @@ pub async fn command(args: CalibrateArgs) -> Result<()> {
     })
     .await?;
     print!("{}", calibrated.markdown.lines().take(7).collect::<Vec<_>>().join("\n") + "\n");
+    if calibrated.fell_back > 0 {
+        eprintln!(
+            "octopus calibrate: the controller failed in {} of {} points, and the rule book answered those steps; \
+             ranking.csv's fallback_steps counts them (--fallback none stops such a point instead)",
+            calibrated.fell_back, calibrated.points
+        );
+    }
     println!(
         "octopus calibrate: {} points ({} failed) in {:.1} s; best: {}; ranking and best.idf in {}",
         calibrated.points,
@@ -162,6 +172,21 @@ pub async fn command(args: CalibrateArgs) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Whether the calibration file's controller is a trained agent, which
+/// the `octopus-agents` binary runs. A file that cannot be read says no:
+/// `calibrate` then reports why.
+pub fn runs_an_agent(file: &Path) -> bool {
+    #[derive(Deserialize)]
+    struct ControllerOnly {
+        controller: Option<ControllerEntry>,
+    }
+    std::fs::read_to_string(file)
+        .ok()
+        .and_then(|text| toml::from_str::<ControllerOnly>(&text).ok())
+        .and_then(|file| file.controller)
+        .is_some_and(|controller| controller.is_an_agent())
 }
 
 pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
@@ -197,7 +222,11 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         (None, false) => (spec.cases.iter().map(|c| case(base, c)).collect::<Result<Vec<_>>>()?, None),
         _ => bail!("{}: give either [[case]] targets or one [measured] data set", file.display()),
     };
-    let controller = spec.controller.clone().unwrap_or(ControllerEntry::RuleBased);
+    let mut controller = spec.controller.clone().unwrap_or(ControllerEntry::RuleBased);
+    // An agent's checkpoint, like the model, is named relative to this file.
+    if let Some(checkpoint) = controller.checkpoint_mut() {
+        *checkpoint = base.join(&*checkpoint);
+    }
 
     let energyplus = octopus_cosim::EnergyPlus::locate(None).await?;
     let idd = energyplus
@@ -286,7 +315,8 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
         .with_context(|| format!("every grid point failed; see {}", out.display()))?;
     let best_idf = octopus_calibrate::apply(&shared.idf, &parameters, &best.point, shared.idd.as_deref())?;
     write(&out.join("best.idf"), &best_idf)?;
-    Ok(Calibrated { points: ranked.len(), failed, best: values(&parameters, &best.point), markdown })
+    let fell_back = ranked.iter().filter(|o| o.result.as_ref().is_ok_and(|score| score.fallback_steps > 0)).count();
+    Ok(Calibrated { points: ranked.len(), failed, best: values(&parameters, &best.point), markdown, fell_back })
 }
 
 struct Shared {
@@ -333,6 +363,13 @@ async fn run_point(shared: &Shared, index: usize, point: &[usize]) -> Result<Sco
         )
         .await?;
         let summary = outcome.controller.summary();
+        score.fallback_steps += summary.fallback_steps;
+        // Each point's runs say what `run` would of them, the fallback's
+        // steps included, beside EnergyPlus's output.
+        let period = outcome.period_label();
+        let info = crate::report::RunInfo::of(&outcome, &shared.model.name, &period, "calibrate");
+        let json = crate::report::summary_json(&info, &summary, &outcome.session);
+        write(&outcome.dir.join("summary.json"), &(serde_json::to_string_pretty(&json)? + "\n"))?;
         for criterion in &case.criteria {
             let name = format!("{} {}", case.label, criterion.name);
             let simulated = (criterion.statistic)(&summary);

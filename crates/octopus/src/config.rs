@@ -293,7 +293,7 @@ impl ControllerEntry {
     }
 
     /// The trained agent's checkpoint folder, if an agent chooses.
-    fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
+    pub(crate) fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
         match self {
             ControllerEntry::Agent { checkpoint, .. } => Some(checkpoint),
             ControllerEntry::Holding { controller, .. }

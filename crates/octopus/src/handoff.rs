@@ -16,14 +16,16 @@ use crate::config::load_config;
 pub const AGENTS_BINARY: &str = "octopus-agents";
 
 /// Whether `command` runs a trained agent: train, eval and compare always;
-/// run and serve when their controller is one, by flag or configuration.
+/// run, replay and serve when their controller is one, by flag or
+/// configuration, and calibrate when its file's is.
 pub fn needs_agents(command: &Command) -> bool {
     match command {
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => true,
         Command::Run(args) => controller_is_an_agent(&args.common),
         Command::Replay(args) => controller_is_an_agent(&args.common),
         Command::Serve(args) => controller_is_an_agent(&args.common),
-        Command::Calibrate(_) | Command::Report(_) => false,
+        Command::Calibrate(args) => crate::calibrate::runs_an_agent(&args.file),
+        Command::Report(_) => false,
     }
 }
 
@@ -78,6 +80,14 @@ mod tests {
         std::fs::write(&agent_config, "[controller]\nkind = \"agent\"\ncheckpoint = \"ck\"\n").unwrap();
         let rule_config = scratch.path().join("rule.toml");
         std::fs::write(&rule_config, "[controller]\nkind = \"rule-based\"\n").unwrap();
+        let agent_calibration = scratch.path().join("agent-calibration.toml");
+        std::fs::write(
+            &agent_calibration,
+            "model = \"m.toml\"\ncontroller = { kind = \"agent\", checkpoint = \"ck\" }\n[[parameter]]\n",
+        )
+        .unwrap();
+        let rule_calibration = scratch.path().join("rule-calibration.toml");
+        std::fs::write(&rule_calibration, "model = \"m.toml\"\n[[parameter]]\n").unwrap();
         let agent_config = agent_config.to_str().unwrap();
         let rule_config = rule_config.to_str().unwrap();
         let cases: &[(&[&str], bool)] = &[
@@ -96,6 +106,9 @@ mod tests {
             (&["run", "--controller", "setback"], false),
             (&["serve", "--workdir", "w"], false),
             (&["report", "r", "--template", "t", "--out", "o"], false),
+            (&["calibrate", agent_calibration.to_str().unwrap(), "--out", "o"], true),
+            (&["calibrate", rule_calibration.to_str().unwrap(), "--out", "o"], false),
+            (&["calibrate", "no-such-file.toml", "--out", "o"], false),
         ];
         for (args, expected) in cases {
             let cli = Cli::try_parse_from(std::iter::once("octopus").chain(args.iter().copied()))

@@ -15,6 +15,7 @@ use octopus_cosim::trace::{read_trace, Direction};
 
 use crate::cli::ReplayArgs;
 use crate::config::{self, session_options};
+use crate::report::{self, RunInfo};
 use crate::run::{resolve, Resolved};
 use crate::simulation::{building_setup, policy, run_period, warm_up_at_fixed_values, weather_file};
 
@@ -64,8 +65,23 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
                 summary.energy_kwh,
                 took.as_secs_f64()
             );
-            if let Err(error) = outcome {
-                bail!("the session failed after every recorded answer: {error}");
+            let session = match outcome {
+                Ok(session) => session,
+                Err(error) => bail!("the session failed after every recorded answer: {error}"),
+            };
+            if args.common.json {
+                let period_label = period.label();
+                let info = RunInfo {
+                    model: &model.name,
+                    weather: &weather.display().to_string(),
+                    period: &period_label,
+                    controller: &label,
+                    mode: "replay",
+                    energyplus: None,
+                    dir: &args.trace,
+                    timing: None,
+                };
+                println!("{}", report::summary_json(&info, &summary, &session));
             }
             Ok(())
         }

@@ -646,6 +646,17 @@ fn placement(pinning: &Pinning, transport: &Transport, company: Company) -> Plac
     }
 }
 
+/// Whether `error` is the controller's own failure (its policy failed with
+/// no fallback to answer), not EnergyPlus's or the connection's: trying
+/// the episode again would fail the same way.
+pub fn the_controller_failed(error: &anyhow::Error) -> bool {
+    error.chain().any(|cause| {
+        cause
+            .downcast_ref::<octopus_cosim::SessionError>()
+            .is_some_and(|session| matches!(session.kind, octopus_cosim::SessionErrorKind::Controller(_)))
+    })
+}
+
 /// Spawns EnergyPlus on a prepared simulation and runs `controller` to the
 /// end of the run period. The controller stays the caller's, whatever happens.
 pub async fn execute<P: Policy>(
