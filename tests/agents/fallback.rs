@@ -139,8 +139,9 @@ fn serve_answers_a_nan_agent_by_the_rule_book_and_stops_with_fallback_none() {
     }
 }
 
-/// The main BDQ settings over one January day, starting from `agent`.
-fn one_day_training_config(dir: &Path, agent: &Path) -> PathBuf {
+/// The main BDQ settings over one January day, starting from `agent`, the
+/// actor catching up with the learner every `sync_steps` steps.
+fn one_day_training_config(dir: &Path, agent: &Path, sync_steps: &str) -> PathBuf {
     let main = repo().join("energyplus_models/octopus_office/experiments/main/ours-chicago.toml");
     let text = std::fs::read_to_string(main).unwrap();
     let model = repo().join("energyplus_models/octopus_office/octopus_office.toml");
@@ -148,7 +149,10 @@ fn one_day_training_config(dir: &Path, agent: &Path) -> PathBuf {
         .replace("model = \"../../octopus_office.toml\"", &format!("model = {:?}", model.to_str().unwrap()))
         .replace("periods = [\"january\", \"july\"]", "periods = [\"1/9-1/9\"]")
         .replace("keep_checkpoints = true", "keep_checkpoints = false")
-        .replace("[training]\n", &format!("[training]\nwarm_start = {:?}\n", agent.to_str().unwrap()));
+        .replace(
+            "[training]\n",
+            &format!("[training]\nwarm_start = {:?}\nlearner_sync_steps = {sync_steps}\n", agent.to_str().unwrap()),
+        );
     assert!(text.contains("1/9-1/9") && text.contains("warm_start"), "the main settings changed shape");
     let config = dir.join("train.toml");
     std::fs::write(&config, text).unwrap();
@@ -159,29 +163,35 @@ fn one_day_training_config(dir: &Path, agent: &Path) -> PathBuf {
 fn train_answers_a_nan_agent_by_the_rule_book_and_stops_with_fallback_none() {
     let scratch = tempfile::tempdir().unwrap();
     let broken = broken_agent(scratch.path());
-    let config = one_day_training_config(scratch.path(), &broken);
-    let train = |out: &Path, extra: &[&str]| {
-        let mut args = vec!["train", "--agent", "bdq", "--episodes", "1", "--quiet", "--config"];
-        args.extend_from_slice(&[config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
-        args.extend_from_slice(extra);
-        octopus_in_repo(&args)
-    };
-    let out = scratch.path().join("answered");
-    let output = train(&out, &[]);
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "train: {}", String::from_utf8_lossy(&output.stderr));
-    assert!(stdout.contains("97 answered by the rule book"), "train says so: {stdout}");
-    let mut episodes = csv::Reader::from_path(out.join("episodes.csv")).unwrap();
-    let fallback = episodes.headers().unwrap().iter().position(|name| name == "fallback_steps").unwrap();
-    let rows: Vec<csv::StringRecord> = episodes.records().map(Result::unwrap).collect();
-    assert_eq!(rows.len(), 1);
-    assert_eq!(&rows[0][fallback], "97", "episodes.csv counts every exchange the rule book answered");
+    // The learner beside EnergyPlus (the main settings) acts through an
+    // actor's copy of the network, in turn (0) through the agent's own.
+    for sync_steps in ["96", "0"] {
+        let dir = scratch.path().join(format!("sync-{sync_steps}"));
+        std::fs::create_dir(&dir).unwrap();
+        let config = one_day_training_config(&dir, &broken, sync_steps);
+        let train = |out: &Path, extra: &[&str]| {
+            let mut args = vec!["train", "--agent", "bdq", "--episodes", "1", "--quiet", "--config"];
+            args.extend_from_slice(&[config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+            args.extend_from_slice(extra);
+            octopus_in_repo(&args)
+        };
+        let out = dir.join("answered");
+        let output = train(&out, &[]);
+        let stdout = String::from_utf8_lossy(&output.stdout);
+        assert!(output.status.success(), "train ({sync_steps}): {}", String::from_utf8_lossy(&output.stderr));
+        assert!(stdout.contains("97 answered by the rule book"), "train ({sync_steps}) says so: {stdout}");
+        let mut episodes = csv::Reader::from_path(out.join("episodes.csv")).unwrap();
+        let fallback = episodes.headers().unwrap().iter().position(|name| name == "fallback_steps").unwrap();
+        let rows: Vec<csv::StringRecord> = episodes.records().map(Result::unwrap).collect();
+        assert_eq!(rows.len(), 1);
+        assert_eq!(&rows[0][fallback], "97", "episodes.csv counts every exchange the rule book answered");
 
-    let output = train(&scratch.path().join("stopped"), &["--fallback", "none"]);
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(!output.status.success(), "train --fallback none: {stderr}");
-    assert!(stderr.contains(NAN), "train --fallback none: {stderr}");
-    assert!(!stderr.contains("retrying"), "the agent's own failure is not tried again: {stderr}");
+        let output = train(&dir.join("stopped"), &["--fallback", "none"]);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "train ({sync_steps}) --fallback none: {stderr}");
+        assert!(stderr.contains(NAN), "train ({sync_steps}) --fallback none: {stderr}");
+        assert!(!stderr.contains("retrying"), "the agent's own failure is not tried again: {stderr}");
+    }
 }
 
 #[test]
