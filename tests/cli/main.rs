@@ -4,6 +4,7 @@
 mod pinning;
 mod serve;
 mod stalls;
+mod traces;
 
 use std::io::Read;
 use std::process::Child;

@@ -17,7 +17,7 @@ use tokio::time::timeout;
 use crate::bcvtb_home::BcvtbHome;
 use crate::connection::Connection;
 use crate::session::{run_session, SessionError, SessionErrorKind, SessionOptions, SessionSpec, SessionSummary};
-use crate::trace::Recorder;
+use crate::trace::{Recorder, Recording};
 
 /// The command that installs EnergyPlus into the project's venv.
 pub const SETUP_COMMAND: &str = "scripts/setup.sh";
@@ -345,8 +345,8 @@ pub struct RunPlan {
     /// warm-up happen before).
     pub connect_timeout: Duration,
     pub session: SessionOptions,
-    /// Write a trace here, with time stamps if the flag is set.
-    pub record: Option<(PathBuf, bool)>,
+    /// Write a trace of the session.
+    pub record: Option<Recording>,
 }
 
 /// The model EnergyPlus runs.
@@ -453,7 +453,7 @@ pub async fn run_energyplus(
         return Err(error);
     }
     let recorder = match &plan.record {
-        Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
+        Some(recording) => Some(new_recorder(recording, &prepared)?),
         None => None,
     };
 
@@ -562,13 +562,17 @@ pub fn error_chain(error: &dyn std::error::Error) -> String {
     text
 }
 
-fn new_recorder(path: &Path, timestamps: bool, prepared: &PreparedDir) -> Result<Recorder, RunError> {
+fn new_recorder(recording: &Recording, prepared: &PreparedDir) -> Result<Recorder, RunError> {
+    let path = &recording.path;
     let io_error = |source| RunError::Io { what: "cannot write the trace", path: path.to_owned(), source };
-    let mut recorder = Recorder::create(path, timestamps).map_err(io_error)?;
+    let mut recorder = Recorder::create(path, recording.timestamps).map_err(io_error)?;
     let inputs = prepared.variables.inputs.iter().map(Input::name).collect::<Vec<_>>().join(", ");
     let outputs =
         prepared.variables.outputs.iter().map(|o| format!("{}:{}", o.key, o.name)).collect::<Vec<_>>().join(", ");
     recorder.comment(&format!("inputs: {inputs}\noutputs: {outputs}")).map_err(io_error)?;
+    if let Some(context) = &recording.context {
+        recorder.context(context).map_err(io_error)?;
+    }
     Ok(recorder)
 }
 
@@ -649,12 +653,12 @@ pub async fn serve_prepared(
     spec: &SessionSpec,
     connect_timeout: Duration,
     options: &SessionOptions,
-    record: Option<(PathBuf, bool)>,
+    record: Option<Recording>,
     controller: &mut (dyn Controller + '_),
 ) -> Result<Served, RunError> {
     controller.start(&spec.layout()).map_err(RunError::Controller)?;
     let recorder = match &record {
-        Some((path, timestamps)) => Some(new_recorder(path, *timestamps, &prepared)?),
+        Some(recording) => Some(new_recorder(recording, &prepared)?),
         None => None,
     };
     let (stream, peer) = match timeout(connect_timeout, prepared.listener.accept()).await {

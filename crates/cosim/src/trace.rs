@@ -12,6 +12,12 @@
 //! The direction letter is followed by an optional `@seconds` (since the
 //! session was accepted) and the line itself, without its `\n`, escaped as
 //! Rust's `escape_ascii` does (so garbage bytes survive the round trip).
+//!
+//! Among the comments before the first exchanged line, one that starts
+//! with `# context: ` says what ran the session (the model, weather, period
+//! and controller), in a form that the recording program chose and reads
+//! back ([`read_context`]); this crate keeps it as text. Traces written
+//! before there was a context have none.
 
 use std::fs::File;
 use std::io::{self, BufRead, BufWriter, Write};
@@ -20,6 +26,18 @@ use std::time::Instant;
 
 /// The first line of every trace file.
 pub const TRACE_HEADER: &str = "# octopus trace v1";
+
+/// The comment that holds a trace's context.
+const CONTEXT_PREFIX: &str = "# context: ";
+
+/// A trace to write: where, with time stamps or not, and what made it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recording {
+    pub path: PathBuf,
+    pub timestamps: bool,
+    /// One line, written as the `# context: ` comment.
+    pub context: Option<String>,
+}
 
 /// Who wrote a traced line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -80,6 +98,28 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceLine>, TraceError> {
         traced.push(parse_trace_line(&line).map_err(malformed)?);
     }
     Ok(traced)
+}
+
+/// The context a trace's header holds, if it has one.
+pub fn read_context(path: &Path) -> Result<Option<String>, TraceError> {
+    let io_error = |source| TraceError::Io { path: path.to_owned(), source };
+    let reader = io::BufReader::new(File::open(path).map_err(io_error)?);
+    let mut lines = reader.lines();
+    match lines.next() {
+        Some(Ok(first)) if first == TRACE_HEADER => {}
+        Some(Err(e)) => return Err(io_error(e)),
+        _ => return Err(TraceError::NotATrace { path: path.to_owned() }),
+    }
+    for line in lines {
+        let line = line.map_err(io_error)?;
+        if !line.starts_with('#') {
+            break;
+        }
+        if let Some(context) = line.strip_prefix(CONTEXT_PREFIX) {
+            return Ok(Some(context.to_owned()));
+        }
+    }
+    Ok(None)
 }
 
 fn parse_trace_line(line: &str) -> Result<TraceLine, String> {
@@ -148,6 +188,12 @@ impl Recorder {
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Adds the `# context: ` comment; `context` is one line.
+    pub fn context(&mut self, context: &str) -> io::Result<()> {
+        debug_assert!(!context.contains('\n'), "a trace's context is one line");
+        writeln!(self.out, "{CONTEXT_PREFIX}{}", context.replace('\n', " "))
     }
 
     /// Adds a `# ` comment line (layouts, provenance).
@@ -252,6 +298,26 @@ mod tests {
                     "seconds to the microsecond: {stamp}"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_context_is_read_back_from_the_header_and_old_traces_have_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("session.trace");
+        let cases: [(Option<&str>, &str); 2] = [(Some("{\"model\": \"office\"}"), "with"), (None, "without")];
+        for (context, label) in cases {
+            let mut recorder = Recorder::create(&path, false).unwrap();
+            recorder.comment("inputs: a\noutputs: b").unwrap();
+            if let Some(context) = context {
+                recorder.context(context).unwrap();
+            }
+            recorder.record(Direction::FromEnergyPlus, b"2 0 1 0 0 0e+00 1e+00 ").unwrap();
+            // A comment among the exchanged lines is not the header's.
+            recorder.comment("context: not this one").unwrap();
+            recorder.finish().unwrap();
+            assert_eq!(read_context(&path).unwrap().as_deref(), context, "{label}");
+            assert_eq!(read_trace(&path).unwrap().len(), 1, "{label}: the context is no exchanged line");
         }
     }
 

@@ -287,8 +287,11 @@ pub struct RunArgs {
 pub struct ReplayArgs {
     /// A trace recorded by `run --record` (or `serve --record`).
     pub trace: PathBuf,
-    /// The controller and the building as the recording ran them: the same
-    /// arguments as `run`'s.
+    /// The same arguments as `run`'s. A trace says what recorded it (model,
+    /// weather, period, controller, settings) and replays so without them:
+    /// `--config` replaces those settings, and each other flag overrides
+    /// its part. A trace from before there was a context needs the flags
+    /// it was run with.
     #[command(flatten)]
     pub common: Common,
     /// The weather the recording ran on (for the one-hour-ahead state item).

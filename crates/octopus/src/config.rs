@@ -14,7 +14,7 @@ use octopus_building::{
     RewardConfig, RoleMap, Sensor, SensorWire, WindowGuard, WindowLockout,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// The bundled default building, relative to the checkout.
 pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
@@ -190,7 +190,7 @@ pub struct ConfigFile {
 }
 
 /// `fallback`, `--fallback`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize, clap::ValueEnum)]
 #[serde(rename_all = "kebab-case")]
 pub enum FallbackChoice {
     #[default]
@@ -219,7 +219,7 @@ impl ConfigFile {
 }
 
 /// `[controller]`: which policy drives the building.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum ControllerEntry {
     /// The paper's rule-based baseline.
@@ -334,7 +334,7 @@ pub fn fixed_actuation(values: &BTreeMap<String, f64>) -> Result<Actuation> {
 }
 
 /// `[reward]`: the comfort ranges and the reward's weights and scales.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RewardEntry {
     pub weights: Option<[f64; 4]>,

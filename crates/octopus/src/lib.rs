@@ -21,6 +21,7 @@ pub mod run;
 pub mod serve;
 pub mod simulation;
 pub mod stats;
+pub mod trace_context;
 
 use anyhow::{bail, Result};
 

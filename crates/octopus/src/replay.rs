@@ -3,7 +3,14 @@
 //! build from the same arguments (model, configuration, controller and the
 //! rules beside it, period, weather), and it talks to the same session loop
 //! over an in-memory pipe; every answer must equal the recorded one.
+//!
+//! A trace that carries its context (every one `--record` writes now) is
+//! replayed as it was recorded with no flags; `--config` replaces the
+//! recorded settings and each other flag overrides its part, and a mismatch
+//! names the overrides, and any change of the calendar or the model, that
+//! may explain it. Older traces replay with the flags they were run with.
 
+use std::path::Path;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
@@ -14,14 +21,25 @@ use octopus_cosim::session::run_session;
 use octopus_cosim::trace::{read_trace, Direction};
 
 use crate::cli::ReplayArgs;
-use crate::config::{self, session_options};
+use crate::config::{self, session_options, Model, Period};
 use crate::report::{self, RunInfo};
-use crate::run::{resolve, Resolved};
+use crate::run::{resolve_over, Resolved};
 use crate::simulation::{building_setup, policy, run_period, warm_up_at_fixed_values, weather_file};
+use crate::trace_context::{model_hash, TraceContext};
 
 pub async fn command(args: ReplayArgs) -> Result<()> {
     let trace = read_trace(&args.trace)?;
-    let Resolved { config, mut model, controller } = resolve(&args.common)?;
+    let context = TraceContext::read(&args.trace)?;
+    let overridden = overrides(&args);
+    let base = context.as_ref().map(TraceContext::config).unwrap_or_default();
+    let Resolved { config, mut model, model_path, controller } = resolve_over(&args.common, base)?;
+    if let Some(context) = &context {
+        let overridden = match overridden.as_slice() {
+            [] => String::new(),
+            flags => format!("; overridden by {}", flags.join(", ")),
+        };
+        eprintln!("octopus replay: as recorded: {}{overridden}", context.summary());
+    }
     // As `run` does it: a fixed controller's values are also the warm-up's,
     // so the first step is measured with them in effect.
     warm_up_at_fixed_values(&mut model, &controller)?;
@@ -31,6 +49,10 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
     let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
     let (weather, _) = config::weather(&weather, &config::project_root());
     let forecast = HourlyTemperature(weather_file(&weather)?.dry_bulb());
+    let changes = match &context {
+        Some(context) => changes_from(context, &args, &overridden, &period, &model_path, &model)?,
+        None => Vec::new(),
+    };
     let (policy, label) = policy(&controller, &model, Some(&forecast))?;
     // `--fallback` as `run` takes it: a failing step answered by the rule
     // book, or (none) the end of the replay.
@@ -102,14 +124,85 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
                     format!("the session ended{why} where the recording has\n  {expected}")
                 }
             };
+            let changes: String = changes.iter().map(|change| format!("\n{change}")).collect();
             bail!(
-                "{} ({label}) differs from the recording {step}: {answer}\n(replayed {exchanges} recorded lines from \
-                 EnergyPlus in {:.3} s)",
+                "{} ({label}) differs from the recording {step}: {answer}{changes}\n(replayed {exchanges} recorded \
+                 lines from EnergyPlus in {:.3} s)",
                 args.trace.display(),
                 took.as_secs_f64()
             )
         }
     }
+}
+
+/// The flags given that override part of a recording's context.
+fn overrides(args: &ReplayArgs) -> Vec<&'static str> {
+    let common = &args.common;
+    [
+        ("--config", common.config.is_some()),
+        ("--model", common.model.is_some()),
+        ("--period", common.period.is_some()),
+        ("--weather", args.weather.is_some()),
+        ("--controller", common.controller.is_some()),
+        ("--checkpoint", common.checkpoint.is_some()),
+        ("--set", !common.set.is_empty()),
+        ("--window-lockout", common.window_lockout.is_some()),
+        ("--window-lockout-margin", common.window_lockout_margin.is_some()),
+        ("--window-contact", common.window_contact.is_some()),
+        ("--window-lockout-season", common.window_lockout_season.is_some()),
+        ("--heating-setback", common.heating_setback.is_some()),
+        ("--daylight-dimming", common.daylight_dimming.is_some()),
+        ("--fallback", common.exchange.fallback.is_some()),
+    ]
+    .into_iter()
+    .filter_map(|(flag, given)| given.then_some(flag))
+    .collect()
+}
+
+/// What differs from the recording's context, each a line for a mismatch
+/// message: the overrides, the calendar, the model.
+fn changes_from(
+    context: &TraceContext,
+    args: &ReplayArgs,
+    overridden: &[&str],
+    period: &Period,
+    model_path: &Path,
+    model: &Model,
+) -> Result<Vec<String>> {
+    let mut changes = Vec::new();
+    if !overridden.is_empty() {
+        changes.push(format!("overridden: {} (the recording ran {})", overridden.join(", "), context.summary()));
+    }
+    let recorded = config::parse_period(&context.period)?;
+    if (recorded.begin, recorded.end) != (period.begin, period.end) {
+        let by = if args.common.period.is_some() { "--period" } else { "--config" };
+        changes.push(format!(
+            "the calendar: the recording ran {} {}, and {by} replays {}",
+            context.period,
+            context.year,
+            period.label()
+        ));
+    } else if context.year != config::CALENDAR_YEAR {
+        changes.push(format!(
+            "the calendar: the recording ran in {}'s, this build replays in {}'s",
+            context.year,
+            config::CALENDAR_YEAR
+        ));
+    }
+    let hash = model_hash(model_path, model)?;
+    if hash != context.model_sha256 {
+        let by = match (args.common.model.is_some(), args.common.config.is_some()) {
+            (true, _) => format!("--model {} is not the recorded model", model_path.display()),
+            (false, true) => format!("--config's model {} is not the recorded model", model_path.display()),
+            (false, false) => format!("the model {} changed since the recording", model_path.display()),
+        };
+        changes.push(format!("the model: {by} (SHA-256 {} against {})", short(&hash), short(&context.model_sha256)));
+    }
+    Ok(changes)
+}
+
+fn short(hash: &str) -> &str {
+    &hash[..hash.len().min(12)]
 }
 
 /// "at exchange N (t = T s)" for the recorded EnergyPlus line the diverging

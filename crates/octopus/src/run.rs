@@ -13,17 +13,26 @@ use crate::cli::{Common, RunArgs};
 use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model};
 use crate::report::{self, RunInfo};
 use crate::simulation::{simulate, Simulation};
+use crate::trace_context::TraceContext;
 
 pub struct Resolved {
     pub config: ConfigFile,
     pub model: Model,
+    /// The model description the model was loaded from.
+    pub model_path: PathBuf,
     pub controller: ControllerEntry,
 }
 
 pub fn resolve(common: &Common) -> Result<Resolved> {
+    resolve_over(common, ConfigFile::default())
+}
+
+/// [`resolve`] where `--config`, when given, replaces `base`, and the
+/// other flags override either.
+pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
     let mut config = match &common.config {
         Some(path) => load_config(path)?,
-        None => ConfigFile::default(),
+        None => base,
     };
     let model_path = common
         .model
@@ -85,7 +94,7 @@ pub fn resolve(common: &Common) -> Result<Resolved> {
         Some(target_lux) => ControllerEntry::DaylightDimming { target_lux, controller: Box::new(controller) },
         None => controller,
     };
-    Ok(Resolved { config, model, controller })
+    Ok(Resolved { config, model, model_path, controller })
 }
 
 fn parse_set(pairs: &[String]) -> Result<BTreeMap<String, f64>> {
@@ -101,10 +110,11 @@ fn parse_set(pairs: &[String]) -> Result<BTreeMap<String, f64>> {
 }
 
 pub async fn command(args: RunArgs) -> Result<()> {
-    let Resolved { config, model, controller } = resolve(&args.common)?;
+    let Resolved { config, model, model_path, controller } = resolve(&args.common)?;
     let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
     let period = args.common.period.clone().or_else(|| config.period.clone());
     let model_name = model.name.clone();
+    let record = recording(&args.common, &model_path, &model, &weather, period.as_deref(), &controller, &config)?;
     let outcome = simulate(
         Simulation {
             dir: args.out.clone().unwrap_or_else(|| default_run_dir(&model.name)),
@@ -114,7 +124,7 @@ pub async fn command(args: RunArgs) -> Result<()> {
             weather_variation: None,
             period,
             energyplus: args.common.energyplus.clone(),
-            record: args.common.record.clone().map(|path| (path, args.common.record_timestamps)),
+            record,
             connect_timeout_s: args.common.connect_timeout,
             read_timeout_s: args.common.read_timeout,
         },
@@ -124,6 +134,28 @@ pub async fn command(args: RunArgs) -> Result<()> {
     let period_label = outcome.period_label();
     let info = RunInfo::of(&outcome, &model_name, &period_label, "run");
     finish(&info, &outcome.controller, &outcome.session, args.common.json)
+}
+
+/// The trace `--record` asks for, with the context that replays it.
+pub(crate) fn recording(
+    common: &Common,
+    model_path: &std::path::Path,
+    model: &Model,
+    weather: &str,
+    period: Option<&str>,
+    controller: &ControllerEntry,
+    config: &ConfigFile,
+) -> Result<Option<octopus_cosim::trace::Recording>> {
+    let Some(path) = &common.record else { return Ok(None) };
+    let idf =
+        std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
+    let period = crate::simulation::run_period(model, &idf, period)?;
+    let context = TraceContext::of(model_path, model, weather, &period, controller, config)?;
+    Ok(Some(octopus_cosim::trace::Recording {
+        path: path.clone(),
+        timestamps: common.record_timestamps,
+        context: Some(context.to_line()),
+    }))
 }
 
 pub fn finish<P: Policy>(

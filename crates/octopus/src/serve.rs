@@ -109,7 +109,15 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     let connect = args.common.connect_timeout.or(config.timeouts.connect_s).unwrap_or(DEFAULT_SERVE_CONNECT_TIMEOUT_S);
     let options =
         session_options(config.timeouts.first_message_s, args.common.read_timeout.or(config.timeouts.read_s))?;
-    let record = args.common.record.clone().map(|path| (path, args.common.record_timestamps));
+    let record = crate::run::recording(
+        &args.common,
+        &resolved.model_path,
+        model,
+        &choice,
+        period_choice.as_deref(),
+        &resolved.controller,
+        config,
+    )?;
     let served = serve_prepared(
         prepared,
         &wiring.spec,

@@ -398,7 +398,7 @@ pub struct Simulation {
     pub period: Option<String>,
     pub dir: PathBuf,
     pub energyplus: Option<PathBuf>,
-    pub record: Option<(PathBuf, bool)>,
+    pub record: Option<octopus_cosim::trace::Recording>,
     pub connect_timeout_s: Option<f64>,
     pub read_timeout_s: Option<f64>,
 }
@@ -523,7 +523,7 @@ pub struct Prepared {
     pub model: Model,
     pub config: ConfigFile,
     dir: PathBuf,
-    record: Option<(PathBuf, bool)>,
+    record: Option<octopus_cosim::trace::Recording>,
     connect_timeout_s: Option<f64>,
     read_timeout_s: Option<f64>,
 }
