@@ -12,13 +12,20 @@ use crate::exit_within;
 
 /// `octopus run` of the office's whole year into `dir`, with `extra` flags.
 pub(crate) fn run(dir: &Path, extra: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_octopus"))
-        .args(["run", "--period", "1/1-12/31", "--out", dir.to_str().unwrap()])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("octopus starts")
+    let mut command = Command::new(env!("CARGO_BIN_EXE_octopus"));
+    command.args(["run", "--period", "1/1-12/31", "--out", dir.to_str().unwrap()]).args(extra);
+    // SIGINT as a terminal gives it: a test run started in the background
+    // of a non-interactive shell (CI's, `nohup … &`) has SIGINT and SIGQUIT
+    // ignored, and octopus, as any program, inherits that; the interrupt
+    // test would then wait for a signal that was never going to arrive.
+    // SAFETY: signal() is async-signal-safe, as pre_exec requires.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(&mut command, || {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
+    command.stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().expect("octopus starts")
 }
 
 /// The processes whose command line names `dir` (EnergyPlus, the worker).
