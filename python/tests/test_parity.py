@@ -89,3 +89,21 @@ def test_a_building_brought_by_mapping_file_runs_through_the_env():
         assert 18.0 < observation[1] < 26.0, "the lab's room follows the setpoints"
     finally:
         env.close()
+
+
+@pytest.mark.parametrize("transport", ["api", "bcvtb"])
+def test_a_building_written_with_hvac_templates_runs_through_the_env(transport):
+    model = ROOT / "tests" / "models" / "lab_templates.toml"
+    env = OctopusEnv(model=model, period=TWO_DAYS, action_space="continuous", transport=transport)
+    try:
+        env.reset()
+        total = 0.0
+        while True:
+            _, _, _, truncated, info = env.step(np.array([21.0, 24.0]))
+            total += info["energy_kwh"]
+            if truncated:
+                break
+        assert info["episode"]["steps"] == 192
+        assert total == pytest.approx(info["episode"]["energy_kwh"], rel=1e-9) and total > 0.0
+    finally:
+        env.close()

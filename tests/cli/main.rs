@@ -1,9 +1,11 @@
 //! The `octopus` binary as a person runs it (the agent commands' tests are
 //! under tests/agents, in octopus-agents).
 
+mod model_errors;
 mod pinning;
 mod serve;
 mod stalls;
+mod templates;
 mod traces;
 
 use std::io::Read;

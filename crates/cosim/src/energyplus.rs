@@ -1,6 +1,7 @@
 //! Finding EnergyPlus, preparing a run's working directory, and running one
 //! co-simulation against a spawned EnergyPlus or one the user starts.
 
+use std::collections::BTreeMap;
 use std::fmt;
 use std::io;
 use std::net::{Ipv4Addr, SocketAddr};
@@ -119,6 +120,8 @@ pub enum RunError {
     WorkerDied { status: Option<ExitStatus>, reason: String, errors: Vec<String> },
     #[error("the ExternalInterface:Variable {0:?} can be set over BCVTB only; run with --transport bcvtb")]
     VariableNeedsBcvtb(String),
+    #[error("ExpandObjects could not expand the model's HVACTemplate objects: {reason}")]
+    ExpandObjects { reason: String },
 }
 
 fn quote(errors: &[String]) -> String {
@@ -582,18 +585,102 @@ async fn reap(child: &mut Child) -> Option<ExitStatus> {
     child.wait().await.ok()
 }
 
-/// EnergyPlus rejects HVACTemplate objects unless ExpandObjects runs first.
+/// EnergyPlus rejects HVACTemplate objects unless ExpandObjects runs first
+/// (a model given as a file, run as it is; a prepared copy is expanded
+/// already, by [`expand_objects`]).
 fn needs_expand_objects(idf: &Path) -> bool {
-    std::fs::read_to_string(idf).map(|text| text.to_ascii_lowercase().contains("hvactemplate:")).unwrap_or(false)
+    std::fs::read_to_string(idf).is_ok_and(|text| octopus_idf::has_hvac_templates(&text).unwrap_or(false))
 }
 
-/// The `** Severe **` and `** Fatal **` lines of the run's `eplusout.err`,
-/// with their `~~~` continuation lines.
-pub fn severe_and_fatal(dir: &Path) -> Vec<String> {
-    let Some(err_file) = err_file(dir) else {
-        return Vec::new();
+/// `text` with its HVACTemplate objects replaced by the objects they stand
+/// for, as the `ExpandObjects` beside `energyplus` writes them: what
+/// EnergyPlus would run with `--expandobjects`, done before the run so that
+/// a mapping can name the objects the templates make and either transport
+/// runs the result (over the API, EnergyPlus looks for ExpandObjects beside
+/// the worker, where there is none). Once per content and process.
+pub fn expand_objects(energyplus: &EnergyPlus, text: &str) -> Result<String, RunError> {
+    static EXPANDED: std::sync::Mutex<BTreeMap<String, String>> = std::sync::Mutex::new(BTreeMap::new());
+    if let Some(expanded) = EXPANDED.lock().unwrap_or_else(|p| p.into_inner()).get(text) {
+        return Ok(expanded.clone());
+    }
+    let failed = |reason: String| RunError::ExpandObjects { reason };
+    let folder = energyplus.binary.canonicalize().ok().and_then(|b| b.parent().map(Path::to_owned));
+    let folder = folder.ok_or_else(|| failed(format!("cannot resolve {}", energyplus.binary.display())))?;
+    let (program, idd) = (folder.join("ExpandObjects"), folder.join("Energy+.idd"));
+    for needed in [&program, &idd] {
+        if !needed.is_file() {
+            return Err(failed(format!("no {} beside EnergyPlus", needed.display())));
+        }
+    }
+    // It reads in.idf and Energy+.idd in its working folder and writes
+    // expanded.idf there.
+    let scratch = tempfile::tempdir().map_err(|e| failed(format!("no scratch folder: {e}")))?;
+    let write = |name: &str, bytes: &[u8]| {
+        std::fs::write(scratch.path().join(name), bytes).map_err(|e| failed(format!("cannot write {name}: {e}")))
     };
-    let Ok(text) = std::fs::read_to_string(&err_file) else {
+    write("in.idf", text.as_bytes())?;
+    write("Energy+.idd", &std::fs::read(&idd).map_err(|e| failed(format!("cannot read {}: {e}", idd.display())))?)?;
+    let output = std::process::Command::new(&program)
+        .current_dir(scratch.path())
+        .stdin(std::process::Stdio::null())
+        .output()
+        .map_err(|e| failed(format!("cannot start {}: {e}", program.display())))?;
+    let said = |output: &std::process::Output| {
+        let mut lines: Vec<String> = [&output.stdout, &output.stderr]
+            .iter()
+            .flat_map(|bytes| String::from_utf8_lossy(bytes).lines().map(str::to_owned).collect::<Vec<_>>())
+            .filter(|line| !line.trim().is_empty())
+            .collect();
+        if let Ok(err) = std::fs::read_to_string(scratch.path().join("expandedidf.err")) {
+            lines.extend(err.lines().filter(|l| !l.trim().is_empty()).map(str::to_owned));
+        }
+        lines.join(" / ")
+    };
+    let expanded = match std::fs::read_to_string(scratch.path().join("expanded.idf")) {
+        Ok(expanded) if output.status.success() => expanded,
+        _ => return Err(failed(format!("it {} and wrote no expanded.idf: {}", output.status, said(&output)))),
+    };
+    if octopus_idf::has_hvac_templates(&expanded).unwrap_or(true) {
+        return Err(failed(format!("templates remain in what it wrote: {}", said(&output))));
+    }
+    EXPANDED.lock().unwrap_or_else(|p| p.into_inner()).insert(text.to_owned(), expanded.clone());
+    Ok(expanded)
+}
+
+/// Why the run in `dir` stopped, in EnergyPlus's words: the `** Severe **`
+/// and `** Fatal **` lines of its `eplusout.err`, with their `~~~`
+/// continuation lines; or, where it stopped before writing any (a missing
+/// program, an unreadable input), the lines of `energyplus.log` that say
+/// so.
+pub fn severe_and_fatal(dir: &Path) -> Vec<String> {
+    let quoted = err_file(dir).map(|file| quoted_from_err(&file)).unwrap_or_default();
+    if quoted.is_empty() {
+        return quoted_from_log(&dir.join("energyplus.log"));
+    }
+    quoted
+}
+
+/// The lines of EnergyPlus's console log that explain a stop.
+fn quoted_from_log(log: &Path) -> Vec<String> {
+    const EXPLAINING: [&str; 6] = ["error", "could not", "cannot", "fatal", "severe", "failed"];
+    let Ok(text) = std::fs::read_to_string(log) else { return Vec::new() };
+    let mut quoted: Vec<String> = text
+        .lines()
+        .filter(|line| {
+            let lower = line.to_ascii_lowercase();
+            EXPLAINING.iter().any(|word| lower.contains(word)) && !lower.contains("0 severe errors")
+        })
+        .map(|line| line.trim_end().to_owned())
+        .collect();
+    const MOST: usize = 5;
+    if quoted.len() > MOST {
+        quoted.drain(..quoted.len() - MOST);
+    }
+    quoted
+}
+
+fn quoted_from_err(err_file: &Path) -> Vec<String> {
+    let Ok(text) = std::fs::read_to_string(err_file) else {
         return Vec::new();
     };
     let mut quoted = Vec::new();
@@ -755,5 +842,24 @@ mod tests {
         assert_eq!(quoted.len(), 3, "{quoted:?}");
         assert!(quoted[0].contains("Severe") && quoted[1].contains("Field [Name]") && quoted[2].contains("Fatal"));
         assert_eq!(count_warnings(dir.path()), 1);
+    }
+
+    #[test]
+    fn without_an_err_file_the_log_lines_that_explain_the_stop_are_quoted() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(
+            dir.path().join("energyplus.log"),
+            "EnergyPlus Starting\nEnergyPlus, Version 25.2.0\n\
+             Could not find ExpandObjects executable: /x/target/release/ExpandObjects.\nEnergyPlus Run Time=00hr\n",
+        )
+        .unwrap();
+        assert_eq!(
+            severe_and_fatal(dir.path()),
+            ["Could not find ExpandObjects executable: /x/target/release/ExpandObjects."]
+        );
+        // The .err file, where there is one with reasons, comes first.
+        std::fs::write(dir.path().join("eplusout.err"), "   **  Fatal  ** Errors occurred on processing input file.\n")
+            .unwrap();
+        assert_eq!(severe_and_fatal(dir.path()), ["   **  Fatal  ** Errors occurred on processing input file."]);
     }
 }

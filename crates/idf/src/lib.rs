@@ -130,6 +130,13 @@ pub fn shading_update(text: &str) -> Result<ShadingUpdate, IdfError> {
     Ok(ShadingUpdate::Periodic { days, object: true })
 }
 
+/// Whether the model has HVACTemplate objects, which EnergyPlus runs only
+/// once ExpandObjects has turned them into the objects they stand for. Read
+/// from the objects, so that a comment naming a template is none.
+pub fn has_hvac_templates(text: &str) -> Result<bool, IdfError> {
+    Ok(objects(text)?.iter().any(|object| object.class.to_ascii_lowercase().starts_with("hvactemplate:")))
+}
+
 /// Why a model cannot be made controllable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IdfError {
@@ -386,6 +393,20 @@ mod tests {
 
     fn actuator(role: &str, schedule: &str) -> Actuator {
         Actuator { role: role.into(), input: Input::Schedule(schedule.into()), initial: 20.0 }
+    }
+
+    #[test]
+    fn templates_are_found_among_the_objects_never_in_comments_or_names() {
+        let cases = [
+            ("HVACTemplate:Thermostat, T, HtgSP, , ClgSP, ;\n", true),
+            ("hvactemplate:zone:idealloadsairsystem, OFFICE, T;\n", true),
+            ("! HVACTemplate:Zone:VAV would do the same\nZone, OFFICE;\n", false),
+            ("Zone, OFFICE; ! see HVACTemplate:Zone:VAV\n", false),
+            ("Schedule:Constant, HVACTemplate:Always, , 1;\n", false),
+        ];
+        for (text, templates) in cases {
+            assert_eq!(has_hvac_templates(text), Ok(templates), "{text:?}");
+        }
     }
 
     fn observed(role: &str, key: &str, variable: &str) -> Observed {

@@ -64,6 +64,20 @@ pub(crate) fn controllable_model(
 ) -> Result<(String, Period)> {
     let text =
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
+    // Templates are expanded first, so that the mapping is checked against,
+    // and edits, the objects they stand for, and the copy kept in the run
+    // folder is what ran, over either transport.
+    let templates = octopus_idf::has_hvac_templates(&text)
+        .with_context(|| format!("cannot read the objects of {}", model.idf.display()))?;
+    let text = match (templates, energyplus) {
+        (false, _) => text,
+        (true, Some(energyplus)) => octopus_cosim::energyplus::expand_objects(energyplus, &text)
+            .with_context(|| format!("cannot expand {}", model.idf.display()))?,
+        (true, None) => bail!(
+            "{} has HVACTemplate objects, which ExpandObjects expands, and no EnergyPlus was found to run it",
+            model.idf.display()
+        ),
+    };
     let period = run_period(model, &text, period)?;
     let dictionary = match energyplus {
         Some(energyplus) if model.check_variable_names => match setup_csv(energyplus) {

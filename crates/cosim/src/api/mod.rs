@@ -123,9 +123,9 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
     if let Some(idd) = plan.library.parent().map(|d| d.join("Energy+.idd")).filter(|p| p.is_file()) {
         energyplus_args.extend(["--idd".into(), path_arg(&idd)]);
     }
-    if plan.idf.to_ascii_lowercase().contains("hvactemplate:") {
-        energyplus_args.push("--expandobjects".into());
-    }
+    // No --expandobjects: EnergyPlus would look for ExpandObjects beside
+    // the running executable, the worker; a model with HVACTemplate
+    // objects arrives expanded (`energyplus::expand_objects`).
     energyplus_args.push(path_arg(&idf));
     let inputs = plan
         .spec
