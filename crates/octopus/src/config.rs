@@ -292,28 +292,61 @@ impl ControllerEntry {
         ControllerEntry::Agent { checkpoint, rule_branches: Vec::new() }
     }
 
-    /// The trained agent's checkpoint folder, if an agent chooses.
-    pub(crate) fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
+    /// The controller this one wraps: held values and rules wrap a base
+    /// controller; a base wraps none. The one place that knows which
+    /// entries wrap, so that every walk over them sees every layer.
+    pub fn inner(&self) -> Option<&ControllerEntry> {
         match self {
-            ControllerEntry::Agent { checkpoint, .. } => Some(checkpoint),
             ControllerEntry::Holding { controller, .. }
             | ControllerEntry::WindowLockout { controller, .. }
             | ControllerEntry::DaylightDimming { controller, .. }
-            | ControllerEntry::HeatingSetback { controller, .. } => controller.checkpoint_mut(),
+            | ControllerEntry::HeatingSetback { controller, .. } => Some(controller),
+            ControllerEntry::RuleBased
+            | ControllerEntry::Fixed { .. }
+            | ControllerEntry::RuleBasedSetback { .. }
+            | ControllerEntry::Setback { .. }
+            | ControllerEntry::Agent { .. } => None,
+        }
+    }
+
+    fn inner_mut(&mut self) -> Option<&mut ControllerEntry> {
+        match self {
+            ControllerEntry::Holding { controller, .. }
+            | ControllerEntry::WindowLockout { controller, .. }
+            | ControllerEntry::DaylightDimming { controller, .. }
+            | ControllerEntry::HeatingSetback { controller, .. } => Some(controller),
             _ => None,
+        }
+    }
+
+    /// This entry and every one it wraps, outermost first, the base last.
+    pub fn layers(&self) -> impl Iterator<Item = &ControllerEntry> {
+        std::iter::successors(Some(self), |entry| entry.inner())
+    }
+
+    /// The trained agent's checkpoint folder, if an agent chooses.
+    pub(crate) fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
+        let mut entry = self;
+        loop {
+            if let ControllerEntry::Agent { checkpoint, .. } = entry {
+                return Some(checkpoint);
+            }
+            entry = entry.inner_mut()?;
         }
     }
 
     /// Whether a trained agent chooses (some of) the actions.
     pub fn is_an_agent(&self) -> bool {
-        match self {
-            ControllerEntry::Agent { .. } => true,
-            ControllerEntry::Holding { controller, .. }
-            | ControllerEntry::WindowLockout { controller, .. }
-            | ControllerEntry::DaylightDimming { controller, .. }
-            | ControllerEntry::HeatingSetback { controller, .. } => controller.is_an_agent(),
-            _ => false,
-        }
+        self.layers().any(|entry| matches!(entry, ControllerEntry::Agent { .. }))
+    }
+
+    /// The actuator values fixed at any layer (a fixed controller's, or
+    /// those held over another), which are also the warm-up's.
+    pub fn fixed_values(&self) -> Option<&BTreeMap<String, f64>> {
+        self.layers().find_map(|entry| match entry {
+            ControllerEntry::Fixed { values } | ControllerEntry::Holding { values, .. } => Some(values),
+            _ => None,
+        })
     }
 }
 

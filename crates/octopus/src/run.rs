@@ -74,8 +74,15 @@ pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
         }
         other => other,
     };
-    // The lockout and the daylight dimming come last: they close even a
-    // held window and dim even held lights.
+    // The rules in the order an agent's apply them (`AgentRules`): the
+    // heating setback first, so that the window lockout's margin and
+    // contact read the setpoint in effect, capped; the lockout and the
+    // daylight dimming last, so that they close even a held window and dim
+    // even held lights.
+    let controller = match common.heating_setback {
+        Some(cap_c) => ControllerEntry::HeatingSetback { cap_c, controller: Box::new(controller) },
+        None => controller,
+    };
     let controller = match common.window_lockout {
         Some(min_outdoor_c) => ControllerEntry::WindowLockout {
             min_outdoor_c,
@@ -84,10 +91,6 @@ pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
             prevailing_min_c: common.window_lockout_season,
             controller: Box::new(controller),
         },
-        None => controller,
-    };
-    let controller = match common.heating_setback {
-        Some(cap_c) => ControllerEntry::HeatingSetback { cap_c, controller: Box::new(controller) },
         None => controller,
     };
     let controller = match common.daylight_dimming {
@@ -177,4 +180,79 @@ pub fn finish<P: Policy>(
 pub fn default_run_dir(model: &str) -> PathBuf {
     let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
     PathBuf::from("runs").join(format!("{model}-{}-{}", now.as_secs(), std::process::id()))
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+    use octopus_building::{Context, Observation, Sensor};
+
+    use super::*;
+    use crate::cli::Command;
+    use crate::Cli;
+
+    fn resolved(args: &[&str]) -> Resolved {
+        let cli = Cli::try_parse_from(["octopus", "run"].iter().chain(args)).unwrap();
+        let Command::Run(args) = cli.command else { unreachable!("a run") };
+        resolve(&args.common).unwrap()
+    }
+
+    /// Guards the order: the CLI's rules nested as an agent's apply them.
+    #[test]
+    fn the_rules_nest_as_an_agent_applies_them_the_setback_inside_the_lockout() {
+        let resolved = resolved(&[
+            "--controller=rule-based",
+            "--set=window_opening=1",
+            "--heating-setback=16",
+            "--window-lockout=10",
+            "--window-lockout-margin=1",
+            "--daylight-dimming=500",
+        ]);
+        let kinds: Vec<&str> = resolved
+            .controller
+            .layers()
+            .map(|layer| match layer {
+                ControllerEntry::DaylightDimming { .. } => "daylight dimming",
+                ControllerEntry::WindowLockout { .. } => "window lockout",
+                ControllerEntry::HeatingSetback { .. } => "heating setback",
+                ControllerEntry::Holding { .. } => "holding",
+                ControllerEntry::RuleBased => "rule-based",
+                ControllerEntry::Fixed { .. } => "fixed",
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!(kinds, ["daylight dimming", "window lockout", "heating setback", "holding", "rule-based"]);
+    }
+
+    /// Guards the divergence from `AgentRules`: the lockout's margin read
+    /// the uncapped setpoint when the setback wrapped the lockout.
+    #[test]
+    fn the_window_lockout_reads_the_capped_heating_setpoint() {
+        let Resolved { model, controller, .. } = resolved(&[
+            "--set=heating_setpoint=21",
+            "--set=window_opening=1",
+            "--heating-setback=16",
+            "--window-lockout=10",
+            "--window-lockout-margin=1",
+        ]);
+        let (mut policy, _) = crate::simulation::policy(&controller, &model, None).unwrap();
+        // A Saturday night: the cap holds heating at 16 °C; the room at 18 °C
+        // is more than 1 K above that (not above 21 + 1), and 12 °C outdoors
+        // is above the lockout and cooler than the room.
+        let roles = &model.roles;
+        let mut outputs = vec![0.0; roles.sensors.len()];
+        outputs[roles.sensor_index(Sensor::OutdoorTemperature).unwrap()] = 12.0;
+        outputs[roles.sensor_index(Sensor::IndoorTemperature).unwrap()] = 18.0;
+        let clock = chrono::NaiveDate::from_ymd_opt(2017, 1, 14).unwrap().and_hms_opt(2, 0, 0).unwrap();
+        let context = Context {
+            time: 900.0,
+            clock,
+            observation: Observation::new(roles, &outputs),
+            reward: None,
+            measures: None,
+        };
+        let actuation = policy.act(&context).unwrap();
+        assert_eq!(actuation.heating_setpoint, Some(16.0), "capped at night");
+        assert_eq!(actuation.window_opening, Some(1.0), "open: the room is above the capped setpoint plus the margin");
+    }
 }

@@ -272,12 +272,7 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
 /// settles the building before the first exchange, and a what-if run should
 /// settle at the values it asks about.
 pub(crate) fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
-    if let ControllerEntry::WindowLockout { controller, .. } | ControllerEntry::DaylightDimming { controller, .. } =
-        controller
-    {
-        return warm_up_at_fixed_values(model, controller);
-    }
-    if let ControllerEntry::Fixed { values } | ControllerEntry::Holding { values, .. } = controller {
+    if let Some(values) = controller.fixed_values() {
         let actuation = fixed_actuation(values)?;
         for wire in &mut model.roles.actuators {
             if let Some(value) = actuation.get(wire.role) {
@@ -784,6 +779,46 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
 mod tests {
     use super::*;
     use octopus_cosim::api::Handoff;
+
+    /// Guards the walk over wrappers: `--set … --heating-setback` dropped the
+    /// fixed warm-up, which the other rules kept.
+    #[test]
+    fn fixed_values_are_the_warm_ups_under_every_rule() {
+        let model = config::load_model(&config::project_root().join(config::DEFAULT_MODEL)).unwrap();
+        let held = || ControllerEntry::Holding {
+            values: [("window_opening".to_owned(), 0.5)].into(),
+            controller: Box::new(ControllerEntry::RuleBased),
+        };
+        let wrapped = |rule: &str, inner: ControllerEntry| {
+            let controller = Box::new(inner);
+            match rule {
+                "heating setback" => ControllerEntry::HeatingSetback { cap_c: 16.0, controller },
+                "window lockout" => ControllerEntry::WindowLockout {
+                    min_outdoor_c: 15.0,
+                    heating_margin_k: None,
+                    contact_heating_c: None,
+                    prevailing_min_c: None,
+                    controller,
+                },
+                "daylight dimming" => ControllerEntry::DaylightDimming { target_lux: 500.0, controller },
+                other => unreachable!("{other}"),
+            }
+        };
+        let cases = [
+            ("held", held()),
+            ("heating setback", wrapped("heating setback", held())),
+            ("window lockout", wrapped("window lockout", held())),
+            ("daylight dimming", wrapped("daylight dimming", held())),
+            ("all three", wrapped("daylight dimming", wrapped("window lockout", wrapped("heating setback", held())))),
+        ];
+        for (label, controller) in cases {
+            let mut warmed = model.clone();
+            warm_up_at_fixed_values(&mut warmed, &controller).unwrap();
+            let window =
+                warmed.roles.actuators.iter().find(|a| a.role == octopus_building::Actuator::WindowOpening).unwrap();
+            assert_eq!(window.initial, 0.5, "{label}");
+        }
+    }
 
     #[test]
     fn a_run_alone_through_the_api_takes_two_cpus_and_spins_and_every_other_shares_one_and_sleeps() {
