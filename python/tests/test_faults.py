@@ -210,6 +210,32 @@ def test_a_misspelt_model_or_a_missing_energyplus_raise_the_command_lines_text(o
         OctopusEnv(state=["pmw"])
 
 
+@pytest.mark.parametrize(
+    "rules, reason",
+    [
+        ({"daylight_floor_lux": -1.0}, "daylight_floor_lux must be an illuminance in lux, not Some(-1.0)"),
+        (
+            {"window_lockout_heating_margin_k": 1.0},
+            "window_lockout_heating_margin_k is a condition of the lockout: set window_lockout_c too",
+        ),
+    ],
+)
+def test_the_env_refuses_the_rules_train_refuses_with_the_same_text(octopus, tmp_path, rules, reason):
+    """Guards one check for both: the env accepted both of these while train refused them."""
+    config = tmp_path / "train.toml"
+    config.write_text("[training]\n" + "".join(f"{name} = {value}\n" for name, value in rules.items()))
+    train = subprocess.run(
+        [str(octopus), "train", "--agent", "bdq", "--episodes", "1", "--config", str(config), "--out", str(tmp_path / "run")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
+    assert train.returncode != 0 and reason in train.stderr, train.stderr
+    with pytest.raises(OctopusError) as raised:
+        OctopusEnv(rules=rules)
+    assert reason in str(raised.value)
+
+
 @pytest.mark.parametrize("transport", ["bcvtb", "api"])
 def test_an_energyplus_that_fails_on_its_input_quotes_its_severe_and_fatal_lines(tmp_path, transport):
     idf = (ROOT / "tests" / "models" / "lab.idf").read_text()

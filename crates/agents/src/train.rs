@@ -106,36 +106,7 @@ pub fn check_configuration(kind: Kind, config: &ConfigFile, model: &Model, episo
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
-    // The window's rules: each a finite value when given, and the margin,
-    // the contact and the heating season only beside the lockout whose
-    // openings they qualify.
-    for (name, value, what, beside_lockout) in [
-        ("window_lockout_c", training.window_lockout_c, "a temperature in °C", false),
-        (
-            "window_lockout_heating_margin_k",
-            training.window_lockout_heating_margin_k,
-            "a temperature difference in K",
-            true,
-        ),
-        ("window_contact_heating_c", training.window_contact_heating_c, "a temperature in °C", true),
-        ("window_lockout_prevailing_c", training.window_lockout_prevailing_c, "a temperature in °C", true),
-    ] {
-        ensure!(value.is_none_or(f64::is_finite), "[training] {name} must be {what}, not {value:?}");
-        ensure!(
-            !beside_lockout || value.is_none() || training.window_lockout_c.is_some(),
-            "[training] {name} is a condition of the lockout: set window_lockout_c too"
-        );
-    }
-    ensure!(
-        training.heating_setback_c.is_none_or(f64::is_finite),
-        "[training] heating_setback_c must be a temperature in °C, not {:?}",
-        training.heating_setback_c
-    );
-    ensure!(
-        training.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
-        "[training] daylight_floor_lux must be an illuminance in lux, not {:?}",
-        training.daylight_floor_lux
-    );
+    training.rules().check().context("[training]")?;
     let branches = kind.branches(training);
     let items = state_items(&training.state)?;
     let (encoder, space) = shapes(

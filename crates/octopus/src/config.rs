@@ -852,6 +852,37 @@ pub struct RulesEntry {
 }
 
 impl RulesEntry {
+    /// The one check of the rules, wherever they come from (`[training]`,
+    /// the Python environment's `rules`): each value finite where given,
+    /// the daylight floor not negative, and the margin, the contact and
+    /// the heating season only beside the lockout whose openings they
+    /// qualify.
+    pub fn check(&self) -> Result<()> {
+        for (name, value, what, beside_lockout) in [
+            ("window_lockout_c", self.window_lockout_c, "a temperature in °C", false),
+            ("window_lockout_heating_margin_k", self.window_lockout_heating_margin_k, "a temperature difference in K", true),
+            ("window_contact_heating_c", self.window_contact_heating_c, "a temperature in °C", true),
+            ("window_lockout_prevailing_c", self.window_lockout_prevailing_c, "a temperature in °C", true),
+        ] {
+            ensure!(value.is_none_or(f64::is_finite), "{name} must be {what}, not {value:?}");
+            ensure!(
+                !beside_lockout || value.is_none() || self.window_lockout_c.is_some(),
+                "{name} is a condition of the lockout: set window_lockout_c too"
+            );
+        }
+        ensure!(
+            self.heating_setback_c.is_none_or(f64::is_finite),
+            "heating_setback_c must be a temperature in °C, not {:?}",
+            self.heating_setback_c
+        );
+        ensure!(
+            self.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
+            "daylight_floor_lux must be an illuminance in lux, not {:?}",
+            self.daylight_floor_lux
+        );
+        Ok(())
+    }
+
     /// The rules, for a model whose lights add `design_lux` at the desk.
     pub fn agent_rules(&self, design_lux: f64) -> AgentRules {
         AgentRules {

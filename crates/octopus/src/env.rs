@@ -15,7 +15,7 @@ use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::{bail, ensure, Context as _, Result};
+use anyhow::{bail, Context as _, Result};
 use chrono::NaiveDateTime;
 use octopus_building::{
     ActionSpace, Actuation, AgentRules, BuildingController, Context, Policy, RewardTerms, StateEncoder, StateItem,
@@ -98,20 +98,9 @@ impl ActionKind {
     }
 }
 
-/// The rules' values, checked as the environment's input: each a finite
-/// number where given.
+/// The rules' values, checked as `train` checks its `[training]`'s.
 fn check_rules(rules: &RulesEntry) -> Result<()> {
-    for (value, name) in [
-        (rules.window_lockout_c, "window_lockout_c"),
-        (rules.window_lockout_heating_margin_k, "window_lockout_heating_margin_k"),
-        (rules.window_contact_heating_c, "window_contact_heating_c"),
-        (rules.window_lockout_prevailing_c, "window_lockout_prevailing_c"),
-        (rules.heating_setback_c, "heating_setback_c"),
-        (rules.daylight_floor_lux, "daylight_floor_lux"),
-    ] {
-        ensure!(value.is_none_or(f64::is_finite), "rules: {name} must be a finite number, not {value:?}");
-    }
-    Ok(())
+    rules.check().context("rules")
 }
 
 /// What one reset may change for its episode.
