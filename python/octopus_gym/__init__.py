@@ -8,9 +8,9 @@ runner, the observation, the reward and the metrics. See ``OctopusEnv``.
 
 import gymnasium
 
-from octopus_gym._core import OctopusError
+from octopus_gym._core import OctopusError, rule_names
 from octopus_gym.env import OctopusEnv, checkpoint_settings
 
-__all__ = ["OctopusEnv", "OctopusError", "checkpoint_settings"]
+__all__ = ["OctopusEnv", "OctopusError", "checkpoint_settings", "rule_names"]
 
 gymnasium.register(id="octopus/Office-v0", entry_point="octopus_gym.env:OctopusEnv")

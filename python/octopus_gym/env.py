@@ -71,8 +71,8 @@ class OctopusEnv(gymnasium.Env):
         normalized_observation: observations as the Octopus agents see them, each item
             min-max normalised to [0, 1], instead of in physical units.
         rules: the rules the Octopus agents act under, named as in ``[training]``
-            (``lights_scheduled_shutoff``, ``window_lockout_c``, ``heating_setback_c``,
-            ``daylight_floor_lux``, ...); applied to every action.
+            (``octopus_gym.rule_names()`` lists them, from the core); applied to every
+            action, and checked as ``octopus train`` checks them.
         window_range: the discrete window branch's opening range.
         transport: how EnergyPlus runs, as ``octopus --transport``: ``"auto"`` (default:
             through ``libenergyplusapi`` in a worker process, where the EnergyPlus found
@@ -213,15 +213,7 @@ def checkpoint_settings(checkpoint: str | os.PathLike) -> dict[str, Any]:
             f"{checkpoint}: the environment's discrete space has all four branches; this agent has "
             f"{state.get('branches')} (run it with `octopus eval` instead)"
         )
-    rule_names = (
-        "lights_scheduled_shutoff",
-        "window_lockout_c",
-        "window_lockout_heating_margin_k",
-        "window_contact_heating_c",
-        "window_lockout_prevailing_c",
-        "heating_setback_c",
-        "daylight_floor_lux",
-    )
+    rule_names = _core.rule_names()
     return {
         "state": state["state_items"],
         "history": state["history"],

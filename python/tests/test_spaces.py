@@ -100,3 +100,20 @@ def test_the_native_module_links_no_libtorch_and_no_libpython():
     linked = subprocess.run(["ldd", _core.__file__], check=True, capture_output=True, text=True).stdout
     assert "torch" not in linked and "c10" not in linked, linked
     assert "libpython" not in linked, "an extension module takes Python's symbols from the interpreter"
+
+
+def test_the_rules_names_come_from_the_core_and_read_a_checkpoints_rules():
+    import json
+
+    import octopus_gym
+    from octopus_gym import checkpoint_settings
+
+    from conftest import ROOT
+
+    names = octopus_gym.rule_names()
+    agent = ROOT / "energyplus_models" / "octopus_office" / "agents" / "chicago" / "bdq"
+    state = json.loads((agent / "state.json").read_text())
+    assert len(names) == 7, names
+    rules = checkpoint_settings(agent)["rules"]
+    assert rules == {name: state[name] for name in names if state.get(name) is not None}
+    assert rules["heating_setback_c"] == 16.67 and rules["daylight_floor_lux"] == 530.0

@@ -164,9 +164,17 @@ impl Core {
     }
 }
 
+/// The rules' names (`OctopusEnv(rules=…)`, a checkpoint's state), from
+/// the core's one definition of them.
+#[pyfunction]
+fn rule_names() -> Vec<String> {
+    octopus::config::RulesEntry::names()
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Core>()?;
+    m.add_function(wrap_pyfunction!(rule_names, m)?)?;
     m.add("OctopusError", m.py().get_type::<OctopusError>())?;
     Ok(())
 }

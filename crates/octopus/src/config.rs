@@ -839,7 +839,7 @@ pub fn branch(name: &str) -> Result<Branch> {
 /// The rules an agent acts under whatever its branches choose, named as
 /// in `[training]` and a checkpoint's state (the Python environment's
 /// `rules` too); `agent_rules` makes them `octopus_building::AgentRules`.
-#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
 #[serde(default, deny_unknown_fields)]
 pub struct RulesEntry {
     pub lights_scheduled_shutoff: bool,
@@ -852,6 +852,15 @@ pub struct RulesEntry {
 }
 
 impl RulesEntry {
+    /// The rules' names, as `[training]`, a checkpoint's state and the
+    /// Python environment's `rules` spell them: this struct's fields.
+    pub fn names() -> Vec<String> {
+        match serde_json::to_value(RulesEntry::default()) {
+            Ok(serde_json::Value::Object(fields)) => fields.keys().cloned().collect(),
+            _ => unreachable!("the rules serialise as a table"),
+        }
+    }
+
     /// The one check of the rules, wherever they come from (`[training]`,
     /// the Python environment's `rules`): each value finite where given,
     /// the daylight floor not negative, and the margin, the contact and
@@ -860,7 +869,12 @@ impl RulesEntry {
     pub fn check(&self) -> Result<()> {
         for (name, value, what, beside_lockout) in [
             ("window_lockout_c", self.window_lockout_c, "a temperature in °C", false),
-            ("window_lockout_heating_margin_k", self.window_lockout_heating_margin_k, "a temperature difference in K", true),
+            (
+                "window_lockout_heating_margin_k",
+                self.window_lockout_heating_margin_k,
+                "a temperature difference in K",
+                true,
+            ),
             ("window_contact_heating_c", self.window_contact_heating_c, "a temperature in °C", true),
             ("window_lockout_prevailing_c", self.window_lockout_prevailing_c, "a temperature in °C", true),
         ] {
