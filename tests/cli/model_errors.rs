@@ -51,3 +51,19 @@ fn a_model_energyplus_refuses_fails_quoting_its_reason_alike_over_both_transport
     }
     assert_eq!(quotes[0], quotes[1], "the same reason over both transports");
 }
+
+#[test]
+fn an_unknown_weather_is_refused_with_the_names_there_are() {
+    let scratch = tempfile::tempdir().unwrap();
+    for (command, folder) in [("run", "--out"), ("serve", "--workdir")] {
+        let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+            .args([command, "--weather", "chicgo", "--period", "1/9-1/9", folder])
+            .arg(scratch.path().join(command))
+            .output()
+            .expect("octopus runs");
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{command}: {stderr}");
+        assert!(stderr.contains("unknown weather \"chicgo\": neither a bundled name ("), "{command}: {stderr}");
+        assert!(stderr.contains("chicago") && stderr.contains("merced"), "{command}: the names: {stderr}");
+    }
+}

@@ -702,6 +702,17 @@ pub fn weather_relative_to(base: &Path, choice: &str) -> String {
     }
 }
 
+/// A weather choice that names neither a bundled weather nor a file is
+/// refused with the names there are.
+pub fn check_weather(choice: &str) -> Result<()> {
+    let (path, _) = weather(choice, &project_root());
+    if !path.is_file() {
+        let known: Vec<&str> = WEATHER.iter().map(|(name, ..)| *name).collect();
+        bail!("unknown weather {choice:?}: neither a bundled name ({}) nor an EPW file", known.join(", "));
+    }
+    Ok(())
+}
+
 /// A weather choice: a bundled name or a path to an EPW.
 pub fn weather(choice: &str, root: &Path) -> (PathBuf, String) {
     match WEATHER.iter().find(|(name, _, _)| *name == choice) {

@@ -775,12 +775,7 @@ fn runtime() -> Result<tokio::runtime::Runtime> {
 
 /// A weather name or file that `run` would refuse, refused here first.
 fn check_weather(weather: &str) -> Result<()> {
-    let (path, _) = config::weather(weather, &config::project_root());
-    if !path.is_file() {
-        let known: Vec<&str> = config::WEATHER.iter().map(|(name, ..)| *name).collect();
-        bail!("unknown weather {weather:?}: neither a bundled name ({}) nor an EPW file", known.join(", "));
-    }
-    Ok(())
+    config::check_weather(weather)
 }
 
 #[cfg(test)]

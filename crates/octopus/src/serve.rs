@@ -74,8 +74,8 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     let idf = dir.join("in.idf");
     std::fs::write(&idf, copy).with_context(|| format!("cannot write {}", idf.display()))?;
     let choice = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    config::check_weather(&choice)?;
     let (weather, _) = config::weather(&choice, &config::project_root());
-    ensure!(weather.is_file(), "no weather file {} (choose one with --weather)", weather.display());
     let weather = weather.canonicalize().with_context(|| format!("cannot resolve {}", weather.display()))?;
     let env_file = dir.join("energyplus-env.sh");
     // The java stand-in first, then the EnergyPlus that Octopus found, so that

@@ -572,6 +572,7 @@ pub async fn prepare(simulation: Simulation, warm_up: Option<&ControllerEntry>) 
     if let Some(controller) = warm_up {
         warm_up_at_fixed_values(&mut model, controller)?;
     }
+    config::check_weather(&weather)?;
     let (mut weather, mut weather_label) = config::weather(&weather, &config::project_root());
     let mut epw = weather_file(&weather)?;
     if let Some((variation, seed)) = weather_variation {
