@@ -15,7 +15,7 @@ use std::sync::{mpsc, Arc};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use anyhow::{bail, Context as _, Result};
+use anyhow::{Context as _, Result};
 use chrono::NaiveDateTime;
 use octopus_building::{
     ActionSpace, Actuation, AgentRules, BuildingController, Context, Policy, RewardTerms, StateEncoder, StateItem,
