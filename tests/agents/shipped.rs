@@ -228,3 +228,23 @@ fn a_misspelt_agent_setting_is_named_with_its_file_and_leaves_no_run_folder() {
     assert!(stderr.contains("bad.toml") && stderr.contains("unknown field `learning_rat`"), "{stderr}");
     assert!(!out.exists(), "nothing was written");
 }
+
+#[test]
+fn train_seed_overrides_the_configurations_seed() {
+    let scratch = tempfile::tempdir().unwrap();
+    let config = scratch.path().join("one-day.toml");
+    std::fs::write(&config, "[agent]\nseed = 3\n[training]\nperiods = [\"1/9-1/9\"]\n").unwrap();
+    let out = scratch.path().join("run");
+    let output = Command::new(octopus())
+        .current_dir(repo())
+        .args(["train", "--agent", "ddqn-hvac", "--episodes", "1", "--quiet", "--seed", "7", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("octopus runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let state: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("checkpoint/state.json")).unwrap()).unwrap();
+    assert_eq!(state["hyperparameters"]["seed"], 7, "the flag's seed, not the file's 3");
+}

@@ -91,6 +91,10 @@ pub struct TrainArgs {
     /// Continue the run in DIR from its last checkpoint.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// The agent's seed, over the configuration's `[agent] seed`: one
+    /// configuration for every seed of a study.
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u32>,
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
