@@ -612,12 +612,35 @@ fn truncate_csv_to(path: &Path, episodes: u64) -> Result<()> {
     let Ok(text) = std::fs::read_to_string(path) else { return Ok(()) };
     let mut lines = text.lines();
     let header = lines.next().unwrap_or(EPISODE_HEADER);
-    let missing = match EPISODE_HEADER.strip_prefix(header) {
-        Some(added) if header != EPISODE_HEADER => added.matches(',').count(),
-        _ => 0,
-    };
+    let missing = EPISODE_HEADER.strip_prefix(header).map_or(0, |added| added.matches(',').count());
     let header = if missing > 0 { EPISODE_HEADER } else { header };
     let rows = lines.take(episodes as usize).map(|row| format!("{row}{}", ",".repeat(missing)));
     let kept: Vec<String> = std::iter::once(header.to_owned()).chain(rows).collect();
     std::fs::write(path, kept.join("\n") + "\n").with_context(|| format!("cannot rewrite {}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_resumed_runs_csv_keeps_its_checkpointed_rows_under_todays_header() {
+        let older_header = EPISODE_HEADER.strip_suffix(",fallback_steps").expect("the last column added");
+        let cases = [
+            // (header written, rows, kept, rows expected after)
+            (EPISODE_HEADER, vec!["0,a", "1,b", "2,c"], 2, vec!["0,a", "1,b"]),
+            (older_header, vec!["0,a", "1,b"], 2, vec!["0,a,", "1,b,"]),
+            (older_header, vec!["0,a", "1,b"], 0, vec![]),
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        for (header, rows, kept, expected) in cases {
+            let path = dir.path().join("episodes.csv");
+            std::fs::write(&path, format!("{header}\n{}\n", rows.join("\n"))).unwrap();
+            truncate_csv_to(&path, kept).unwrap();
+            let text = std::fs::read_to_string(&path).unwrap();
+            let mut lines = text.lines();
+            assert_eq!(lines.next(), Some(EPISODE_HEADER), "{header}");
+            assert_eq!(lines.collect::<Vec<_>>(), expected, "{header}, {kept} kept");
+        }
+    }
 }

@@ -613,13 +613,11 @@ pub fn expand_objects(energyplus: &EnergyPlus, text: &str) -> Result<String, Run
         }
     }
     // It reads in.idf and Energy+.idd in its working folder and writes
-    // expanded.idf there.
+    // expanded.idf there; the dictionary (4 MB) is linked, not copied.
     let scratch = tempfile::tempdir().map_err(|e| failed(format!("no scratch folder: {e}")))?;
-    let write = |name: &str, bytes: &[u8]| {
-        std::fs::write(scratch.path().join(name), bytes).map_err(|e| failed(format!("cannot write {name}: {e}")))
-    };
-    write("in.idf", text.as_bytes())?;
-    write("Energy+.idd", &std::fs::read(&idd).map_err(|e| failed(format!("cannot read {}: {e}", idd.display())))?)?;
+    std::fs::write(scratch.path().join("in.idf"), text).map_err(|e| failed(format!("cannot write in.idf: {e}")))?;
+    std::os::unix::fs::symlink(&idd, scratch.path().join("Energy+.idd"))
+        .map_err(|e| failed(format!("cannot link {}: {e}", idd.display())))?;
     let output = std::process::Command::new(&program)
         .current_dir(scratch.path())
         .stdin(std::process::Stdio::null())

@@ -78,18 +78,22 @@ pub enum TraceError {
     Malformed { path: PathBuf, line: usize, reason: String },
 }
 
+/// The lines of the trace at `path` after its header, which is checked.
+fn lines_after_header(path: &Path) -> Result<io::Lines<io::BufReader<File>>, TraceError> {
+    let io_error = |source| TraceError::Io { path: path.to_owned(), source };
+    let mut lines = io::BufReader::new(File::open(path).map_err(io_error)?).lines();
+    match lines.next() {
+        Some(Ok(first)) if first == TRACE_HEADER => Ok(lines),
+        Some(Err(e)) => Err(io_error(e)),
+        _ => Err(TraceError::NotATrace { path: path.to_owned() }),
+    }
+}
+
 /// Reads a whole trace file.
 pub fn read_trace(path: &Path) -> Result<Vec<TraceLine>, TraceError> {
     let io_error = |source| TraceError::Io { path: path.to_owned(), source };
-    let reader = io::BufReader::new(File::open(path).map_err(io_error)?);
-    let mut lines = reader.lines();
-    match lines.next() {
-        Some(Ok(first)) if first == TRACE_HEADER => {}
-        Some(Err(e)) => return Err(io_error(e)),
-        _ => return Err(TraceError::NotATrace { path: path.to_owned() }),
-    }
     let mut traced = Vec::new();
-    for (index, line) in lines.enumerate() {
+    for (index, line) in lines_after_header(path)?.enumerate() {
         let line = line.map_err(io_error)?;
         if line.is_empty() || line.starts_with('#') {
             continue;
@@ -103,14 +107,7 @@ pub fn read_trace(path: &Path) -> Result<Vec<TraceLine>, TraceError> {
 /// The context a trace's header holds, if it has one.
 pub fn read_context(path: &Path) -> Result<Option<String>, TraceError> {
     let io_error = |source| TraceError::Io { path: path.to_owned(), source };
-    let reader = io::BufReader::new(File::open(path).map_err(io_error)?);
-    let mut lines = reader.lines();
-    match lines.next() {
-        Some(Ok(first)) if first == TRACE_HEADER => {}
-        Some(Err(e)) => return Err(io_error(e)),
-        _ => return Err(TraceError::NotATrace { path: path.to_owned() }),
-    }
-    for line in lines {
+    for line in lines_after_header(path)? {
         let line = line.map_err(io_error)?;
         if !line.starts_with('#') {
             break;

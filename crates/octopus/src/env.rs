@@ -321,7 +321,8 @@ impl Env {
             parse_period(period)?;
         }
         let weather = env.weather.clone().unwrap_or_else(|| "chicago".into());
-        check_weather(&weather)?;
+        // What `run` would refuse, refused here first.
+        config::check_weather(&weather)?;
         let energyplus = runtime()?.block_on(EnergyPlus::locate(env.energyplus.as_deref()))?;
         let (workdir, own_workdir) = match &env.workdir {
             Some(dir) => {
@@ -410,7 +411,8 @@ impl Env {
             parse_period(period)?;
         }
         let weather = options.weather.clone().unwrap_or_else(|| self.weather.clone());
-        check_weather(&weather)?;
+        // What `run` would refuse, refused here first.
+        config::check_weather(&weather)?;
         let dir = self.workdir.join(format!("episode-{:04}", self.episodes));
         if dir.exists() {
             std::fs::remove_dir_all(&dir).with_context(|| format!("cannot clear {}", dir.display()))?;
@@ -771,11 +773,6 @@ fn receive_soon<T>(
 
 fn runtime() -> Result<tokio::runtime::Runtime> {
     tokio::runtime::Builder::new_current_thread().enable_all().build().context("cannot start a tokio runtime")
-}
-
-/// A weather name or file that `run` would refuse, refused here first.
-fn check_weather(weather: &str) -> Result<()> {
-    config::check_weather(weather)
 }
 
 #[cfg(test)]
