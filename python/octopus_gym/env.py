@@ -70,9 +70,11 @@ class OctopusEnv(gymnasium.Env):
             the per-step CSV) instead of removing them.
         normalized_observation: observations as the Octopus agents see them, each item
             min-max normalised to [0, 1], instead of in physical units.
-        rules: the rules the Octopus agents act under, named as in ``[training]``
-            (``octopus_gym.rule_names()`` lists them, from the core); applied to every
-            action, and checked as ``octopus train`` checks them.
+        rules: the rules the Octopus agents act under, as ``[training.rules]`` writes
+            them, e.g. ``{"lights_shutoff": True, "window": {"lockout_c": 15.0}}``
+            (``octopus_gym.rule_names()`` lists them, from the core; the flat names of
+            older files read too); applied to every action, and checked as ``octopus
+            train`` checks them (a ``ValueError`` names what cannot hold).
         window_range: the discrete window branch's opening range.
         transport: how EnergyPlus runs, as ``octopus --transport``: ``"auto"`` (default:
             through ``libenergyplusapi`` in a worker process, where the EnergyPlus found
@@ -213,7 +215,6 @@ def checkpoint_settings(checkpoint: str | os.PathLike) -> dict[str, Any]:
             f"{checkpoint}: the environment's discrete space has all four branches; this agent has "
             f"{state.get('branches')} (run it with `octopus eval` instead)"
         )
-    rule_names = _core.rule_names()
     return {
         "state": state["state_items"],
         "history": state["history"],
@@ -221,5 +222,5 @@ def checkpoint_settings(checkpoint: str | os.PathLike) -> dict[str, Any]:
         "window_range": state["window_range"],
         "normalized_observation": True,
         "action_space": "discrete",
-        "rules": {name: state[name] for name in rule_names if state.get(name) is not None},
+        "rules": json.loads(_core.checkpoint_rules(json.dumps(state))),
     }

@@ -213,7 +213,7 @@ def test_a_misspelt_model_or_a_missing_energyplus_raise_the_command_lines_text(o
 @pytest.mark.parametrize(
     "rules, reason",
     [
-        ({"daylight_floor_lux": -1.0}, "daylight_floor_lux must be an illuminance in lux, not Some(-1.0)"),
+        ({"daylight_floor_lux": -1.0}, "daylight_floor_lux must be an illuminance in lux, not -1"),
         (
             {"window_lockout_heating_margin_k": 1.0},
             "window_lockout_heating_margin_k is a condition of the lockout: set window_lockout_c too",
@@ -231,7 +231,7 @@ def test_the_env_refuses_the_rules_train_refuses_with_the_same_text(octopus, tmp
         cwd=ROOT,
     )
     assert train.returncode != 0 and reason in train.stderr, train.stderr
-    with pytest.raises(OctopusError) as raised:
+    with pytest.raises(ValueError) as raised:
         OctopusEnv(rules=rules)
     assert reason in str(raised.value)
 

@@ -111,9 +111,15 @@ def test_the_rules_names_come_from_the_core_and_read_a_checkpoints_rules():
     from conftest import ROOT
 
     names = octopus_gym.rule_names()
+    assert "window.lockout_c" in names and "lights_shutoff" in names and len(names) == 7, names
+    # The shipped agent's state, written before the rules were one value, names them flat.
     agent = ROOT / "energyplus_models" / "octopus_office" / "agents" / "chicago" / "bdq"
     state = json.loads((agent / "state.json").read_text())
-    assert len(names) == 7, names
+    assert "rules" not in state and state["window_lockout_c"] == 15.0
     rules = checkpoint_settings(agent)["rules"]
-    assert rules == {name: state[name] for name in names if state.get(name) is not None}
-    assert rules["heating_setback_c"] == 16.67 and rules["daylight_floor_lux"] == 530.0
+    assert rules == {
+        "lights_shutoff": True,
+        "window": {"lockout_c": 15.0, "contact_heating_c": 15.0},
+        "heating_setback_c": 16.67,
+        "daylight_floor_lux": 530.0,
+    }

@@ -37,7 +37,7 @@ fn an_ensemble_of_agents_trained_unalike_or_of_none_is_refused() {
     assert!(
         stderr.contains("merced/bdq")
             && stderr.contains("was not trained like")
-            && stderr.contains("window_lockout_prevailing_c: 15.0 against none"),
+            && stderr.contains("window.prevailing_c: 15 against none"),
         "{stderr}"
     );
 

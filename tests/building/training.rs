@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::config::{TrainingEntry, TransportChoice};
+use octopus::config::{Rules, TrainingEntry, TransportChoice};
 use octopus::{simulate, Simulation};
 use octopus_agents::train::{self, TrainRequest};
 use octopus_agents::{self as agent, Kind};
@@ -45,6 +45,16 @@ fn tiny_config_file(dir: &Path, training: &str) -> PathBuf {
     let config = dir.join("config.toml");
     std::fs::write(&config, toml::to_string(&file).unwrap()).unwrap();
     config
+}
+
+/// The window lockout at 15 °C with these conditions.
+fn lockout(margin_k: Option<f64>, contact_c: Option<f64>, season_c: Option<f64>) -> octopus_building::WindowLockout {
+    octopus_building::WindowLockout {
+        min_outdoor_c: 15.0,
+        heating_margin_k: margin_k,
+        contact_heating_c: contact_c,
+        prevailing_min_c: season_c,
+    }
 }
 
 fn request(kind: Kind, episodes: u64, out: &Path, resume: bool) -> TrainRequest {
@@ -99,9 +109,9 @@ async fn greedy_day_without(
     }
     let path = copy.join("state.json");
     let mut state: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let held = state["rules"].as_object_mut().expect("state.json holds its rules");
     for rule in rules {
-        let field = state.get_mut(*rule).unwrap_or_else(|| panic!("state.json has no {rule}"));
-        *field = if field.is_boolean() { false.into() } else { serde_json::Value::Null };
+        held.remove(*rule).unwrap_or_else(|| panic!("state.json's rules have no {rule}"));
     }
     std::fs::write(&path, state.to_string()).unwrap();
     greedy_day(&copy, &dir.join("eval")).await
@@ -621,10 +631,10 @@ async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hou
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
     let mut request = request(Kind::Bdq, 1, &out, false);
-    request.config.training.lights_scheduled_shutoff = true;
+    request.config.training.rules = Rules::new(true, None, None, None).unwrap();
     train::train(request).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert!(state.lights_scheduled_shutoff, "the checkpoint records the rule");
+    assert!(state.rules.lights_shutoff(), "the checkpoint records the rule");
 
     let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
     let dimming = outcome.controller.setup().roles.actuator_index(octopus_building::Actuator::Dimming).unwrap();
@@ -641,8 +651,7 @@ async fn with_the_scheduled_shutoff_the_agents_lights_are_off_outside_office_hou
 
     // The same agent without the rule leaves some light on out of hours.
     let control =
-        greedy_day_without(&out.join("checkpoint"), &["lights_scheduled_shutoff"], &scratch.path().join("control"))
-            .await;
+        greedy_day_without(&out.join("checkpoint"), &["lights_shutoff"], &scratch.path().join("control")).await;
     let lit = control
         .controller
         .records()
@@ -657,10 +666,10 @@ async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
     let mut locked = request(Kind::Bdq, 1, &out, false);
-    locked.config.training.window_lockout_c = Some(15.0);
+    locked.config.training.rules = Rules::new(false, Some(lockout(None, None, None)), None, None).unwrap();
     train::train(locked).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert_eq!(state.window_lockout_c, Some(15.0), "the checkpoint records the rule");
+    assert_eq!(state.rules.window().map(|w| w.min_outdoor_c), Some(15.0), "the checkpoint records the rule");
 
     // Chicago's 10 January stays far below 15 °C: the lockout holds all day.
     let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
@@ -668,15 +677,14 @@ async fn with_the_window_lockout_the_agent_keeps_the_window_closed_in_a_chicago_
     let openings: Vec<f64> = outcome.controller.records().iter().map(|r| r.applied[window]).collect();
     assert_eq!(openings.len(), 96);
     assert!(openings.iter().all(|&w| w == 0.0), "{openings:?}");
-    let control =
-        greedy_day_without(&out.join("checkpoint"), &["window_lockout_c"], &scratch.path().join("control")).await;
+    let control = greedy_day_without(&out.join("checkpoint"), &["window"], &scratch.path().join("control")).await;
     let opened = control.controller.records().iter().filter(|r| r.applied[window] > 0.0).count();
     assert!(opened > 0, "without the lockout the agent opens the window somewhere");
 
     let mut resumed = request(Kind::Bdq, 2, &out, true);
-    resumed.config.training.window_lockout_c = None;
+    resumed.config.training.rules = Rules::none();
     let error = format!("{:#}", train::train(resumed).await.unwrap_err());
-    assert!(error.contains("window_lockout_c = Some(15.0)"), "{error}");
+    assert!(error.contains("window.lockout_c = 15; the configuration asks for none"), "{error}");
 }
 
 #[tokio::test]
@@ -684,10 +692,10 @@ async fn with_the_heating_setback_the_agents_heating_setpoint_is_capped_outside_
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("ddqn-hvac");
     let mut capped = request(Kind::DdqnHvac, 1, &out, false);
-    capped.config.training.heating_setback_c = Some(16.67);
+    capped.config.training.rules = Rules::new(false, None, Some(16.67), None).unwrap();
     train::train(capped).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert_eq!(state.heating_setback_c, Some(16.67), "the checkpoint records the rule");
+    assert_eq!(state.rules.heating_setback().map(|s| s.cap_c), Some(16.67), "the checkpoint records the rule");
 
     // 10 January 2017 was a Tuesday: the HVAC hours are 5:00-18:00.
     let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
@@ -715,9 +723,9 @@ async fn with_the_heating_setback_the_agents_heating_setpoint_is_capped_outside_
     assert!(above > 0, "without the setback the agent heats above the cap out of hours somewhere");
 
     let mut resumed = request(Kind::DdqnHvac, 2, &out, true);
-    resumed.config.training.heating_setback_c = None;
+    resumed.config.training.rules = Rules::none();
     let error = format!("{:#}", train::train(resumed).await.unwrap_err());
-    assert!(error.contains("heating_setback_c = Some(16.67)"), "{error}");
+    assert!(error.contains("heating_setback_c = 16.67; the configuration asks for none"), "{error}");
 }
 
 #[tokio::test]
@@ -725,22 +733,11 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
     let mut floored = request(Kind::Bdq, 1, &out, false);
-    floored.config.training.window_lockout_c = Some(15.0);
-    floored.config.training.window_lockout_heating_margin_k = Some(1.0);
-    floored.config.training.window_contact_heating_c = Some(15.0);
-    floored.config.training.window_lockout_prevailing_c = Some(15.0);
-    floored.config.training.daylight_floor_lux = Some(520.0);
+    let every = Rules::new(false, Some(lockout(Some(1.0), Some(15.0), Some(15.0))), None, Some(520.0)).unwrap();
+    floored.config.training.rules = every.clone();
     train::train(floored).await.expect("training runs");
     let (_, state) = checkpoint::load(&out.join("checkpoint")).unwrap();
-    assert_eq!(
-        (
-            state.window_lockout_heating_margin_k,
-            state.window_contact_heating_c,
-            state.window_lockout_prevailing_c,
-            state.daylight_floor_lux
-        ),
-        (Some(1.0), Some(15.0), Some(15.0), Some(520.0))
-    );
+    assert_eq!(state.rules, every, "the checkpoint records the rules");
 
     // Each decision sees the daylight of the step before it.
     let outcome = greedy_day(&out.join("checkpoint"), &scratch.path().join("eval")).await;
@@ -778,32 +775,45 @@ async fn with_the_daylight_floor_the_agents_lights_never_dim_below_what_the_dayl
 
     // A resume that leaves out the floor, the contact or the heating season is refused.
     for (contact, season, floor, says) in [
-        (Some(15.0), Some(15.0), None, "daylight_floor_lux = Some(520.0)"),
-        (None, Some(15.0), Some(520.0), "window_contact_heating_c = Some(15.0)"),
-        (Some(15.0), None, Some(520.0), "window_lockout_prevailing_c = Some(15.0)"),
+        (Some(15.0), Some(15.0), None, "daylight_floor_lux = 520"),
+        (None, Some(15.0), Some(520.0), "window.contact_heating_c = 15"),
+        (Some(15.0), None, Some(520.0), "window.prevailing_c = 15"),
     ] {
         let mut resumed = request(Kind::Bdq, 2, &out, true);
-        resumed.config.training.window_lockout_c = Some(15.0);
-        resumed.config.training.window_lockout_heating_margin_k = Some(1.0);
-        resumed.config.training.window_contact_heating_c = contact;
-        resumed.config.training.window_lockout_prevailing_c = season;
-        resumed.config.training.daylight_floor_lux = floor;
+        resumed.config.training.rules =
+            Rules::new(false, Some(lockout(Some(1.0), contact, season)), None, floor).unwrap();
         let error = format!("{:#}", train::train(resumed).await.unwrap_err());
         assert!(error.contains(says), "{error}");
     }
 }
 
-#[tokio::test]
-async fn a_lockout_margin_window_contact_or_heating_season_without_a_lockout_is_refused_before_anything_is_written() {
+/// The flat keys of a `[training]` written before the rules were one value
+/// still read, and a condition of the lockout given without it is refused
+/// by the one check of the rules, before anything is written.
+#[test]
+fn a_lockout_margin_window_contact_or_heating_season_without_a_lockout_is_refused_before_anything_is_written() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("bdq");
-    for (margin, contact, season) in [(Some(1.0), None, None), (None, Some(15.0), None), (None, None, Some(15.0))] {
-        let mut request = request(Kind::Bdq, 1, &out, false);
-        request.config.training.window_lockout_heating_margin_k = margin;
-        request.config.training.window_contact_heating_c = contact;
-        request.config.training.window_lockout_prevailing_c = season;
-        let error = format!("{:#}", train::train(request).await.unwrap_err());
-        assert!(error.contains("set window_lockout_c too"), "{margin:?} {contact:?} {season:?}: {error}");
+    for key in [
+        "window_lockout_heating_margin_k = 1.0",
+        "window_contact_heating_c = 15.0",
+        "window_lockout_prevailing_c = 15.0",
+    ] {
+        let config = tiny_config_file(scratch.path(), key);
+        let output = std::process::Command::new(octopus_agents())
+            .args(["train", "--agent", "bdq", "--quiet", "--episodes", "1", "--config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("octopus-agents runs");
+        let said = String::from_utf8_lossy(&output.stderr);
+        let name = key.split(' ').next().unwrap();
+        assert!(!output.status.success(), "{key}: {said}");
+        assert!(
+            said.contains(&format!("{name} is a condition of the lockout: set window_lockout_c too")),
+            "{key}: {said}"
+        );
         assert!(!out.exists());
     }
 }

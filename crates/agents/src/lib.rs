@@ -195,15 +195,24 @@ fn differences(state: &checkpoint::CheckpointState, other: &checkpoint::Checkpoi
         }
         fields
     }
-    let (these, those) = (fields(state), fields(other));
+    let (mut these, mut those) = (fields(state), fields(other));
+    // The rules by their own names, as `[training.rules]` writes them.
+    these.remove("rules");
+    those.remove("rules");
     let mut names: Vec<&String> = these.keys().chain(those.keys()).collect();
     names.sort();
     names.dedup();
     let shown = |value: Option<&serde_json::Value>| value.map_or("none".to_owned(), |value| value.to_string());
+    let rules = state
+        .rules
+        .differences(&other.rules)
+        .into_iter()
+        .map(|(name, this, that)| format!("{name}: {this} against {that}"));
     names
         .into_iter()
         .filter(|name| these.get(*name) != those.get(*name))
         .map(|name| format!("{name}: {} against {}", shown(these.get(name)), shown(those.get(name))))
+        .chain(rules)
         .collect()
 }
 
@@ -232,16 +241,7 @@ fn single_greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, check
         space.sizes()
     );
     let mut policy = AgentPolicy::new(agent, encoder, space, false, 0);
-    let rules = octopus::config::RulesEntry {
-        lights_scheduled_shutoff: state.lights_scheduled_shutoff,
-        window_lockout_c: state.window_lockout_c,
-        window_lockout_heating_margin_k: state.window_lockout_heating_margin_k,
-        window_contact_heating_c: state.window_contact_heating_c,
-        window_lockout_prevailing_c: state.window_lockout_prevailing_c,
-        heating_setback_c: state.heating_setback_c,
-        daylight_floor_lux: state.daylight_floor_lux,
-    };
-    policy.set_rules(rules.agent_rules(model.design_illuminance_lux));
+    policy.set_rules(state.rules.agent_rules(model.design_illuminance_lux));
     Ok((policy, state))
 }
 

@@ -12,7 +12,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{Agent, AgentPolicy};
-use octopus_building::{BuildingController, HeatingSetback, Policy, Summary};
+use octopus_building::{BuildingController, Policy, Rules, Summary};
 
 use octopus::cli::TrainArgs;
 use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
@@ -109,7 +109,6 @@ pub fn check_configuration(kind: Kind, config: &ConfigFile, model: &Model, episo
     // Before anything is written: a bad [agent] leaves no run folder.
     let hp = hyperparameters(config)?;
     ensure!(!training.weathers.is_empty() && !training.periods.is_empty(), "[training] needs weathers and periods");
-    training.rules().check().context("[training]")?;
     let branches = kind.branches(training);
     let items = state_items(&training.state)?;
     let (encoder, space) = shapes(
@@ -172,31 +171,12 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         );
         // The rules around the agent's choices: a resume under others would
         // teach the same network from other consequences.
-        for (name, trained, asked) in [
-            ("window_lockout_c", state.window_lockout_c, training.window_lockout_c),
-            (
-                "window_lockout_heating_margin_k",
-                state.window_lockout_heating_margin_k,
-                training.window_lockout_heating_margin_k,
-            ),
-            ("window_contact_heating_c", state.window_contact_heating_c, training.window_contact_heating_c),
-            ("window_lockout_prevailing_c", state.window_lockout_prevailing_c, training.window_lockout_prevailing_c),
-            ("heating_setback_c", state.heating_setback_c, training.heating_setback_c),
-            ("daylight_floor_lux", state.daylight_floor_lux, training.daylight_floor_lux),
-        ] {
-            ensure!(
-                trained == asked,
-                "the checkpoint in {} was trained with {name} = {trained:?}; the configuration asks for {asked:?}",
+        if let Some((name, trained, asked)) = state.rules.differences(&training.rules).into_iter().next() {
+            bail!(
+                "the checkpoint in {} was trained with {name} = {trained}; the configuration asks for {asked}",
                 out.display()
             );
         }
-        ensure!(
-            state.lights_scheduled_shutoff == training.lights_scheduled_shutoff,
-            "the checkpoint in {} was trained with lights_scheduled_shutoff = {}; the configuration asks for {}",
-            out.display(),
-            state.lights_scheduled_shutoff,
-            training.lights_scheduled_shutoff
-        );
         tracing::info!(episodes = state.episodes, env_steps = state.env_steps, "resuming");
         warm_started_from = state.warm_started_from.clone();
         (agent, state.episodes)
@@ -225,30 +205,15 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         space.joint_size(),
         training.window_range[0],
         training.window_range[1],
-        if training.lights_scheduled_shutoff { ", lights off outside office hours" } else { "" }
+        if training.rules.lights_shutoff() { ", lights off outside office hours" } else { "" }
     );
-    if let Some(limit) = training.window_lockout_c {
-        let margin = training
-            .window_lockout_heating_margin_k
-            .map(|k| format!(", or while the room is less than {k} K above the heating setpoint"))
-            .unwrap_or_default();
-        let contact = training
-            .window_contact_heating_c
-            .map(|c| format!("; while it is open the heating setpoint is at most {c} °C"))
-            .unwrap_or_default();
-        let season = training
-            .window_lockout_prevailing_c
-            .map(|c| format!(", or while the last 24 hours' mean outdoor temperature is under {c} °C"))
-            .unwrap_or_default();
-        eprintln!(
-            "octopus train: the window stays closed below {limit} °C outdoors and whenever outdoors is not \
-             cooler{season}{margin}{contact}"
-        );
+    if let Some(lockout) = training.rules.window() {
+        eprintln!("octopus train: {lockout}");
     }
-    if let Some(cap) = training.heating_setback_c {
-        eprintln!("octopus train: {}, whatever the agent asks", HeatingSetback::with_cap(cap));
+    if let Some(setback) = training.rules.heating_setback() {
+        eprintln!("octopus train: {setback}, whatever the agent asks");
     }
-    if let Some(lux) = training.daylight_floor_lux {
+    if let Some(lux) = training.rules.daylight_floor_lux() {
         eprintln!("octopus train: within office hours the lights dim no lower than what keeps {lux} lux at the desk");
     }
 
@@ -262,7 +227,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
 
     let seed = agent.hp.seed;
     let mut policy = AgentPolicy::new(agent, encoder, space, true, seed ^ done);
-    policy.set_rules(training.rules().agent_rules(model.design_illuminance_lux));
+    policy.set_rules(training.rules.agent_rules(model.design_illuminance_lux));
     policy.set_learner_beside(training.learner_sync_steps);
     // The exchange keeps to one CPU where that pays; the learner, spawned
     // from it, would inherit that CPU and compete with EnergyPlus there.
@@ -391,13 +356,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 window_range: training.window_range,
                 history: training.history,
                 state_items: &state_names,
-                lights_scheduled_shutoff: training.lights_scheduled_shutoff,
-                window_lockout_c: training.window_lockout_c,
-                window_lockout_heating_margin_k: training.window_lockout_heating_margin_k,
-                window_contact_heating_c: training.window_contact_heating_c,
-                window_lockout_prevailing_c: training.window_lockout_prevailing_c,
-                heating_setback_c: training.heating_setback_c,
-                daylight_floor_lux: training.daylight_floor_lux,
+                rules: &training.rules,
                 warm_started_from: warm_started_from.as_deref(),
             };
             save_checkpoint(&checkpoint_dir, policy.agent_mut(), &layout, done, training.save_replay)?;
@@ -492,33 +451,12 @@ struct Layout<'a> {
     window_range: [f64; 2],
     history: usize,
     state_items: &'a [String],
-    lights_scheduled_shutoff: bool,
-    window_lockout_c: Option<f64>,
-    window_lockout_heating_margin_k: Option<f64>,
-    window_contact_heating_c: Option<f64>,
-    window_lockout_prevailing_c: Option<f64>,
-    heating_setback_c: Option<f64>,
-    daylight_floor_lux: Option<f64>,
+    rules: &'a Rules,
     warm_started_from: Option<&'a str>,
 }
 
 fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes: u64, with_replay: bool) -> Result<()> {
-    let Layout {
-        kind,
-        branches,
-        levels,
-        window_range,
-        history,
-        state_items,
-        lights_scheduled_shutoff,
-        window_lockout_c,
-        window_lockout_heating_margin_k,
-        window_contact_heating_c,
-        window_lockout_prevailing_c,
-        heating_setback_c,
-        daylight_floor_lux,
-        warm_started_from,
-    } = *layout;
+    let Layout { kind, branches, levels, window_range, history, state_items, rules, warm_started_from } = *layout;
     let state = CheckpointState {
         kind: kind.name().into(),
         hyperparameters: agent.hp.clone(),
@@ -530,13 +468,7 @@ fn save_checkpoint(dir: &Path, agent: &mut Agent, layout: &Layout<'_>, episodes:
         window_range,
         history,
         state_items: state_items.to_vec(),
-        lights_scheduled_shutoff,
-        window_lockout_c,
-        window_lockout_heating_margin_k,
-        window_contact_heating_c,
-        window_lockout_prevailing_c,
-        heating_setback_c,
-        daylight_floor_lux,
+        rules: rules.clone(),
         env_steps: agent.env_steps,
         learn_steps: agent.learn_steps,
         episodes,

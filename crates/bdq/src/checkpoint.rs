@@ -9,6 +9,7 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
+use octopus_building::{rules_of_state, Rules};
 use serde::{Deserialize, Serialize};
 
 use crate::bdq::{Agent, Exploration, Hyperparameters, Transition};
@@ -38,38 +39,11 @@ pub struct CheckpointState {
     /// state could be chosen hold the paper's fifteen.
     #[serde(default = "paper_state_items")]
     pub state_items: Vec<String>,
-    /// Whether the lights were off outside office hours whatever the agent
-    /// asked (`[training] lights_scheduled_shutoff`); greedy runs apply the
-    /// same rule.
+    /// The rules the agent's choices acted under (`[training.rules]`);
+    /// greedy runs apply the same. States written before the rules were one
+    /// value hold them as flat keys, which [`read_state`] reads.
     #[serde(default)]
-    pub lights_scheduled_shutoff: bool,
-    /// The outdoor temperature below which the window stayed closed, as it
-    /// did whenever the outdoor air was not cooler than the room
-    /// (`[training] window_lockout_c`); greedy runs apply the same rule.
-    /// None: the agent's window choices always stood.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window_lockout_c: Option<f64>,
-    /// The lockout's margin above the heating setpoint
-    /// (`[training] window_lockout_heating_margin_k`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window_lockout_heating_margin_k: Option<f64>,
-    /// The heating setpoint the window contact set while the window was
-    /// open (`[training] window_contact_heating_c`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window_contact_heating_c: Option<f64>,
-    /// The prevailing outdoor temperature under which the heating season's
-    /// lockout kept the window closed
-    /// (`[training] window_lockout_prevailing_c`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub window_lockout_prevailing_c: Option<f64>,
-    /// The heating setpoint's cap outside the HVAC hours
-    /// (`[training] heating_setback_c`); greedy runs apply the same cap.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub heating_setback_c: Option<f64>,
-    /// The illuminance the lights' daylight-responsive floor kept
-    /// (`[training] daylight_floor_lux`); greedy runs apply the same floor.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub daylight_floor_lux: Option<f64>,
+    pub rules: Rules,
     pub env_steps: u64,
     pub learn_steps: u64,
     /// Episodes completed when the checkpoint was written.
@@ -244,7 +218,11 @@ pub fn read_state(dir: &Path) -> Result<CheckpointState, CheckpointError> {
         path: path.clone(),
         source,
     })?;
-    serde_json::from_str(&text).map_err(|e| CheckpointError::Invalid { path, reason: e.to_string() })
+    let invalid = |e: serde_json::Error| CheckpointError::Invalid { path: path.clone(), reason: e.to_string() };
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(invalid)?;
+    let mut state = CheckpointState::deserialize(&value).map_err(invalid)?;
+    state.rules = rules_of_state(&value).map_err(invalid)?;
+    Ok(state)
 }
 
 /// Starts `agent` from the trained checkpoint in `dir`: each online weight
@@ -346,13 +324,7 @@ mod tests {
             window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into(), "hour_sin".into(), "hour_cos".into()],
-            lights_scheduled_shutoff: true,
-            window_lockout_c: None,
-            window_lockout_heating_margin_k: None,
-            window_contact_heating_c: None,
-            window_lockout_prevailing_c: None,
-            heating_setback_c: None,
-            daylight_floor_lux: None,
+            rules: Rules::new(true, None, None, None).unwrap(),
             env_steps: agent.env_steps,
             learn_steps: agent.learn_steps,
             episodes: 0,
@@ -468,13 +440,7 @@ mod tests {
             window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into()],
-            lights_scheduled_shutoff: true,
-            window_lockout_c: None,
-            window_lockout_heating_margin_k: None,
-            window_contact_heating_c: None,
-            window_lockout_prevailing_c: None,
-            heating_setback_c: None,
-            daylight_floor_lux: None,
+            rules: Rules::new(true, None, None, None).unwrap(),
             env_steps: ddqn.env_steps,
             learn_steps: ddqn.learn_steps,
             episodes: 1,
@@ -518,13 +484,7 @@ mod tests {
             window_range: paper_window_range(),
             history: 0,
             state_items: vec!["outdoor_temperature".into()],
-            lights_scheduled_shutoff: false,
-            window_lockout_c: None,
-            window_lockout_heating_margin_k: None,
-            window_contact_heating_c: None,
-            window_lockout_prevailing_c: None,
-            heating_setback_c: None,
-            daylight_floor_lux: None,
+            rules: Rules::none(),
             env_steps: 0,
             learn_steps: 0,
             episodes,
@@ -564,6 +524,28 @@ mod tests {
         // A save stopped between its renames left the previous one aside.
         std::fs::rename(&path, path.with_extension("old")).unwrap();
         assert_eq!(load(&path).unwrap().1.episodes, 5);
+    }
+
+    #[test]
+    fn a_state_written_before_the_rules_were_one_value_reads_its_flat_keys_as_the_rules() {
+        // The shipped Merced BDQ's state.json, committed before, names its rules flat.
+        let dir =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../energyplus_models/octopus_office/agents/merced/bdq");
+        let text = fs::read_to_string(dir.join(STATE)).unwrap();
+        assert!(text.contains("\"window_lockout_prevailing_c\": 15.0") && !text.contains("\"rules\""));
+        let lockout = octopus_building::WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: None,
+            contact_heating_c: Some(15.0),
+            prevailing_min_c: Some(15.0),
+        };
+        let expected = Rules::new(true, Some(lockout), Some(16.67), Some(530.0)).unwrap();
+        let state = read_state(&dir).unwrap();
+        assert_eq!(state.rules, expected);
+        // Written again, the state holds them nested, and reads back the same.
+        let written = serde_json::to_value(&state).unwrap();
+        assert!(written.get("window_lockout_c").is_none() && written["rules"]["window"]["prevailing_c"] == 15.0);
+        assert_eq!(rules_of_state(&written).unwrap(), expected);
     }
 
     #[test]

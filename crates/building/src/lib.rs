@@ -6,7 +6,10 @@
 //!   discrete action space (H, L, B, W).
 //! - [`observation`]: reading an exchange by role; the normalised state vector.
 //! - [`reward`]: the OCTOPUS reward, the comfort ranges and the paper's metrics.
-//! - [`policy`]: the [`Policy`] trait, the rule-based baseline and fixed actions.
+//! - [`policy`]: the [`Policy`] trait, the rule-based baseline, fixed actions
+//!   and the policies that wrap another.
+//! - [`rules`]: the [`Rules`] around an agent's choices, one checked value,
+//!   and [`AgentRules`], which applies them.
 //! - [`controller`]: [`BuildingController`], which makes any policy a
 //!   wire-level `octopus_control::Controller`.
 //!
@@ -19,14 +22,18 @@ pub mod observation;
 pub mod policy;
 pub mod reward;
 pub mod roles;
+pub mod rules;
 
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{
-    AgentRules, CappedHeating, Context, DaylightDimmed, DaylightDimming, DaylightReading, FixedPolicy, HeatingSetback,
-    Holding, InWireOrder, LockedWindow, OfficeHours, Policy, PrevailingOutdoor, RuleBased, RuleBasedSetback,
-    WindowGuard, WindowLockout,
+    CappedHeating, Context, DaylightDimmed, FixedPolicy, Holding, InWireOrder, LockedWindow, OfficeHours, Policy,
+    RuleBased, RuleBasedSetback,
 };
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
+pub use rules::{
+    rules_of_state, AgentRules, DaylightDimming, DaylightReading, HeatingSetback, PrevailingOutdoor, Rules, RulesError,
+    WindowGuard, WindowLockout,
+};

@@ -1,8 +1,6 @@
 //! Policies: what decides the actuation each step, given the building's
 //! view of the exchange. The agent crates implement [`Policy`] too.
 
-use std::collections::VecDeque;
-
 use chrono::{Datelike, NaiveDateTime, Timelike, Weekday};
 
 use octopus_control::{ControlError, Controller, Layout, Step};
@@ -10,7 +8,8 @@ use octopus_control::{ControlError, Controller, Layout, Step};
 use crate::actions::Actuation;
 use crate::observation::Observation;
 use crate::reward::{RewardTerms, StepMeasures};
-use crate::roles::{Actuator, RoleMap, Sensor};
+use crate::roles::{Actuator, RoleMap};
+use crate::rules::{DaylightDimming, DaylightReading, HeatingSetback, WindowGuard};
 
 /// What a policy sees at one decision.
 #[derive(Debug, Clone, Copy)]
@@ -223,190 +222,6 @@ impl Policy for FixedPolicy {
     }
 }
 
-/// The lockout of a mixed-mode building's natural ventilation: the window
-/// may open only while the outdoor air is at least `min_outdoor_c` and
-/// cooler than the room, when opening it can only cool what would otherwise
-/// be cooled mechanically. Below that limit an opening adds heating load
-/// (and draughts); above the room's temperature it adds cooling load.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WindowLockout {
-    pub min_outdoor_c: f64,
-    /// With it, the room must also be at least this much above the heating
-    /// setpoint in effect: the window/HVAC interlock that keeps cool night
-    /// air from switching the reheat on. Measured under DDQN-HVAC's
-    /// setpoints in July, which keep the heating setpoint near the room's
-    /// temperature at night, a window an eighth open on the lockout alone
-    /// cost 12 % more energy in Chicago and saved 2.5 % in Merced; with a
-    /// 1 K margin it saved 0.5 % and 6 %.
-    pub heating_margin_k: Option<f64>,
-    /// With it, the window contact: while the window is open the heating
-    /// setpoint drops to this (°C), as a room's HVAC goes to its protection
-    /// setpoint when a window contact opens, so that the air let in to cool
-    /// the room is not heated again.
-    pub contact_heating_c: Option<f64>,
-    /// With it, the heating season's lockout: the window stays closed while
-    /// the prevailing outdoor temperature (the mean of the last 24 hours'
-    /// readings, [`PrevailingOutdoor`]) is under this (°C). A mild winter
-    /// afternoon passes the one-step conditions, but under the contact the
-    /// opening then lets the room cool past comfort: under DDQN-HVAC's
-    /// setpoints in Merced's January a window an eighth open on the lockout
-    /// and contact took the PMV violation from 0.5 % to 6.7 %.
-    pub prevailing_min_c: Option<f64>,
-}
-
-impl WindowLockout {
-    /// Whether the window may open; a missing reading keeps it closed.
-    pub fn allows(&self, outdoor_c: Option<f64>, indoor_c: Option<f64>, heating_setpoint_c: Option<f64>) -> bool {
-        let (Some(outdoor), Some(indoor)) = (outdoor_c, indoor_c) else { return false };
-        let warm_enough = match (self.heating_margin_k, heating_setpoint_c) {
-            (None, _) => true,
-            (Some(margin), Some(heating)) => indoor >= heating + margin,
-            (Some(_), None) => false,
-        };
-        outdoor >= self.min_outdoor_c && outdoor < indoor && warm_enough
-    }
-
-    /// Whether the heating season's lockout keeps the window closed at the
-    /// prevailing outdoor temperature `prevailing_c`; none without history.
-    pub fn in_heating_season(&self, prevailing_c: Option<f64>) -> bool {
-        match (self.prevailing_min_c, prevailing_c) {
-            (None, _) => false,
-            (Some(limit), Some(prevailing)) => prevailing < limit,
-            (Some(_), None) => true,
-        }
-    }
-
-    /// Closes `actuation`'s window unless the lockout allows opening it,
-    /// read from `observation`, the prevailing outdoor temperature and the
-    /// heating setpoint `actuation` asks for; with the contact, turns the
-    /// heating down while the window stays open.
-    pub fn apply(&self, observation: &Observation<'_>, prevailing_c: Option<f64>, actuation: &mut Actuation) {
-        let (outdoor, indoor) =
-            (observation.get(Sensor::OutdoorTemperature), observation.get(Sensor::IndoorTemperature));
-        if !self.allows(outdoor, indoor, actuation.heating_setpoint) || self.in_heating_season(prevailing_c) {
-            actuation.window_opening = Some(0.0);
-        }
-        let open = actuation.window_opening.is_some_and(|opening| opening > 0.0);
-        if let (true, Some(contact)) = (open, self.contact_heating_c) {
-            actuation.heating_setpoint =
-                Some(actuation.heating_setpoint.map_or(contact, |heating| heating.min(contact)));
-        }
-    }
-}
-
-/// The prevailing outdoor temperature: the mean of the outdoor readings of
-/// the last 24 hours of the run period (fewer at its start), the running
-/// mean by which adaptive-comfort practice tells the seasons apart.
-#[derive(Debug, Clone, Default)]
-pub struct PrevailingOutdoor {
-    /// (seconds since the run period's start, °C), oldest first.
-    readings: VecDeque<(f64, f64)>,
-    sum: f64,
-}
-
-impl PrevailingOutdoor {
-    const SPAN_S: f64 = 24.0 * 3600.0;
-
-    /// Takes the reading at `time` (none is skipped) and returns the mean
-    /// over the 24 hours up to it; None before the first reading.
-    pub fn update(&mut self, time: f64, outdoor_c: Option<f64>) -> Option<f64> {
-        if let Some(outdoor) = outdoor_c {
-            self.readings.push_back((time, outdoor));
-            self.sum += outdoor;
-        }
-        while let Some(&(at, oldest)) = self.readings.front() {
-            if time - at < Self::SPAN_S {
-                break;
-            }
-            self.readings.pop_front();
-            self.sum -= oldest;
-        }
-        (!self.readings.is_empty()).then(|| self.sum / self.readings.len() as f64)
-    }
-
-    /// A new run period: no history.
-    pub fn reset(&mut self) {
-        self.readings.clear();
-        self.sum = 0.0;
-    }
-}
-
-/// A [`WindowLockout`] with the outdoor history its heating-season
-/// condition reads: what a policy holds to apply the lockout each step.
-#[derive(Debug, Clone)]
-pub struct WindowGuard {
-    pub lockout: WindowLockout,
-    prevailing: PrevailingOutdoor,
-}
-
-impl WindowGuard {
-    pub fn new(lockout: WindowLockout) -> WindowGuard {
-        WindowGuard { lockout, prevailing: PrevailingOutdoor::default() }
-    }
-
-    /// [`WindowLockout::apply`] at `context`'s step; call once per decision.
-    pub fn apply(&mut self, context: &Context<'_>, actuation: &mut Actuation) {
-        let prevailing = self.prevailing.update(context.time, context.observation.get(Sensor::OutdoorTemperature));
-        self.lockout.apply(&context.observation, prevailing, actuation);
-    }
-
-    /// A new run period: no outdoor history.
-    pub fn reset(&mut self) {
-        self.prevailing.reset();
-    }
-}
-
-/// Daylight-responsive dimming, as energy codes require of daylit offices
-/// (ASHRAE 90.1 §9.4.1.1): the lights at the level that keeps `target_lux`
-/// at the desk with the daylight last measured there.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DaylightDimming {
-    pub target_lux: f64,
-    /// What the lights add at the desk at full output.
-    pub design_lux: f64,
-}
-
-impl DaylightDimming {
-    /// The dimming level for `daylight_lux`; full output without a reading.
-    pub fn level(&self, daylight_lux: Option<f64>) -> f64 {
-        daylight_lux.map_or(1.0, |daylight| ((self.target_lux - daylight) / self.design_lux).clamp(0.0, 1.0))
-    }
-}
-
-/// The daylight a dimming decision can count on. The desk's daylight comes
-/// one 15-minute step late, and a blind that moves makes the last reading
-/// stale: in the office the reading after a move still showed the angle
-/// before it (149 lux with the blind just closed). So while the blind moves,
-/// in the step just measured or in the one decided now, no daylight counts.
-/// Replayed on the July runs of agents trained with a 520-lux floor, this
-/// took the illuminance violation from 5.0–8.5 % to 0.7–1.5 % for 10–17 kWh
-/// more light a month.
-#[derive(Debug, Clone, Default)]
-pub struct DaylightReading {
-    blind_before: Option<f64>,
-}
-
-impl DaylightReading {
-    /// The usable daylight at the desk, lux, for a step whose blind will be
-    /// at `next_slat_angle`; call once per decision.
-    pub fn usable(&mut self, observation: &Observation<'_>, next_slat_angle: Option<f64>) -> Option<f64> {
-        let blind = observation.get(Sensor::BlindAngle);
-        let moved = |a: Option<f64>, b: Option<f64>| matches!((a, b), (Some(a), Some(b)) if (a - b).abs() > 0.5);
-        let stale = moved(self.blind_before, blind) || moved(blind, next_slat_angle);
-        self.blind_before = blind;
-        if stale {
-            Some(0.0)
-        } else {
-            observation.get(Sensor::DaylightIlluminance)
-        }
-    }
-
-    /// A new run period: nothing measured yet.
-    pub fn reset(&mut self) {
-        self.blind_before = None;
-    }
-}
-
 /// Another policy whose lights, within office hours, follow the daylight
 /// (`--daylight-dimming`): what daylight harvesting saves under it.
 pub struct DaylightDimmed<P> {
@@ -453,52 +268,6 @@ impl<P: Policy> Policy for LockedWindow<P> {
     }
 }
 
-/// The heating setback that energy codes require of an office's HVAC
-/// (ASHRAE 90.1 §6.4.3.3.2: setback controls with an optimum start): outside
-/// the HVAC schedule the heating setpoint is at most `cap_c`, whatever a
-/// controller asks; within it, from a pre-start hour to the end of office
-/// hours on weekdays, every setpoint stands. A controller chooses below the
-/// cap freely, and the fixed pre-start leaves it the hours to warm the
-/// room's mass before the occupants come: within them an agent decides when
-/// and how hard to warm up, the work an optimum-start controller does.
-///
-/// Why: the trained agents' January heating outside those hours scatters
-/// upwards where the energy is the only reward term that tells their
-/// choices apart (Merced: BDQ asked for 18 °C or more in 398 of 2096
-/// unoccupied steps, DDQN-HVAC in 112, for 81 kWh more heating). The
-/// setback baseline's own floor and hours ([`RuleBasedSetback`]) are what
-/// this office was measured to keep its occupied comfort with.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HeatingSetback {
-    pub cap_c: f64,
-    pub hvac_hours: OfficeHours,
-}
-
-impl HeatingSetback {
-    /// The cap at `cap_c` outside the setback baseline's HVAC hours.
-    pub fn with_cap(cap_c: f64) -> HeatingSetback {
-        HeatingSetback { cap_c, hvac_hours: RuleBasedSetback::default().hvac_hours }
-    }
-
-    /// Caps `actuation`'s heating setpoint outside the HVAC hours; one left
-    /// to the building's own schedule is set to the cap there.
-    pub fn apply(&self, clock: NaiveDateTime, actuation: &mut Actuation) {
-        if !self.hvac_hours.contains(clock) {
-            actuation.heating_setpoint =
-                Some(actuation.heating_setpoint.map_or(self.cap_c, |heating| heating.min(self.cap_c)));
-        }
-    }
-}
-
-/// "heating at most 16.67 °C outside weekdays 5:00–18:00": what runs and
-/// training say of the rule.
-impl std::fmt::Display for HeatingSetback {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let OfficeHours { start_hour, end_hour } = self.hvac_hours;
-        write!(f, "heating at most {} °C outside weekdays {start_hour}:00–{end_hour}:00", self.cap_c)
-    }
-}
-
 /// Another policy under the [`HeatingSetback`] (`--heating-setback`).
 pub struct CappedHeating<P> {
     pub inner: P,
@@ -514,63 +283,6 @@ impl<P: Policy> Policy for CappedHeating<P> {
 
     fn end_of_episode(&mut self) {
         self.inner.end_of_episode()
-    }
-}
-
-/// The rules a learning agent acts under, whatever its branches choose, in
-/// the order they apply: actuators outside the branches follow the
-/// rule-based baseline, the lights' scheduled shutoff, the heating setback,
-/// the window lockout (whose interlock reads the setpoint in effect), and
-/// the daylight floor. The Octopus agents and the Python environment's
-/// actions go through the same rules, so an agent acted from Python runs as
-/// it does here.
-#[derive(Debug, Clone, Default)]
-pub struct AgentRules {
-    /// Actuators the action leaves alone follow it (lights on the office
-    /// schedule, blind and window closed), as the paper sets its baselines.
-    pub baseline: RuleBased,
-    /// Lights off outside the baseline's office hours (an energy code's
-    /// automatic shutoff).
-    pub lights_scheduled_shutoff: bool,
-    /// The heating setpoint capped outside the HVAC hours.
-    pub heating_setback: Option<HeatingSetback>,
-    /// The window closed while the lockout forbids opening it.
-    pub window_lockout: Option<WindowGuard>,
-    /// Within office hours, the lights never below the daylight-responsive level.
-    pub daylight_floor: Option<DaylightDimming>,
-    pub daylight: DaylightReading,
-}
-
-impl AgentRules {
-    /// The actuation for `chosen` (what the branches chose) under the rules.
-    pub fn apply(&mut self, context: &Context<'_>, chosen: &Actuation) -> Result<Actuation, ControlError> {
-        let mut actuation = self.baseline.act(context)?;
-        actuation.overlay(chosen);
-        if self.lights_scheduled_shutoff && !self.baseline.lighting.contains(context.clock) {
-            actuation.dimming = Some(0.0);
-        }
-        if let Some(setback) = self.heating_setback {
-            setback.apply(context.clock, &mut actuation);
-        }
-        if let Some(guard) = self.window_lockout.as_mut() {
-            guard.apply(context, &mut actuation);
-        }
-        if let Some(floor) = self.daylight_floor {
-            let daylight = self.daylight.usable(&context.observation, actuation.slat_angle);
-            if self.baseline.lighting.contains(context.clock) {
-                let level = floor.level(daylight);
-                actuation.dimming = Some(actuation.dimming.map_or(level, |dimming| dimming.max(level)));
-            }
-        }
-        Ok(actuation)
-    }
-
-    /// Forgets what the rules remember of the run (a new episode).
-    pub fn reset(&mut self) {
-        self.daylight.reset();
-        if let Some(guard) = self.window_lockout.as_mut() {
-            guard.reset();
-        }
     }
 }
 
@@ -597,14 +309,9 @@ impl<P: Policy> Policy for Holding<P> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::roles::{sensing, Sensor};
+    use crate::rules::WindowLockout;
     use chrono::NaiveDate;
-
-    /// A building that reports these sensors, in this order, and takes no input.
-    fn sensing(sensors: &[Sensor]) -> RoleMap {
-        use crate::roles::SensorWire;
-        let wire = |&role| SensorWire { role, key: "K".into(), variable: "V".into() };
-        RoleMap { actuators: vec![], sensors: sensors.iter().map(wire).collect() }
-    }
 
     #[test]
     fn rule_based_setpoints_are_70_and_74_f() {
@@ -647,31 +354,6 @@ mod tests {
     }
 
     #[test]
-    fn the_heating_setback_caps_heating_outside_the_hvac_hours_only() {
-        let roles = RoleMap::default();
-        let at = |d, h| NaiveDate::from_ymd_opt(2017, 1, d).unwrap().and_hms_opt(h, 0, 0).unwrap();
-        let asks = |heating: Option<f64>| Actuation { heating_setpoint: heating, ..Actuation::default() };
-        let mut capped =
-            CappedHeating { inner: FixedPolicy(asks(Some(21.0))), setback: HeatingSetback::with_cap(16.0) };
-        // Monday 2 January: capped at 4:00 and 18:00, free from the 5:00
-        // pre-start to the end of office hours; Sunday capped all day.
-        let cases = [(at(2, 4), 16.0), (at(2, 5), 21.0), (at(2, 12), 21.0), (at(2, 18), 16.0), (at(1, 12), 16.0)];
-        for (clock, heating) in cases {
-            let context =
-                Context { time: 0.0, clock, observation: Observation::new(&roles, &[]), reward: None, measures: None };
-            assert_eq!(capped.act(&context).unwrap().heating_setpoint, Some(heating), "{clock}");
-        }
-        assert_eq!(HeatingSetback::with_cap(16.67).to_string(), "heating at most 16.67 °C outside weekdays 5:00–18:00");
-        // A choice below the cap stands; none asked gets the cap.
-        let setback = HeatingSetback::with_cap(16.0);
-        for (asked, applied) in [(Some(12.0), Some(12.0)), (None, Some(16.0))] {
-            let mut actuation = asks(asked);
-            setback.apply(at(1, 3), &mut actuation);
-            assert_eq!(actuation.heating_setpoint, applied, "{asked:?}");
-        }
-    }
-
-    #[test]
     fn holding_overrides_the_held_actuators_and_passes_the_rest() {
         let roles = RoleMap::default();
         let clock = NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(12, 0, 0).unwrap();
@@ -682,58 +364,6 @@ mod tests {
         let actuation = Holding { inner: RuleBased::default(), held }.act(&context).unwrap();
         assert_eq!(actuation, Actuation { window_opening: Some(0.25), slat_angle: Some(90.0), ..inner });
         assert_ne!(inner.window_opening, Some(0.25));
-    }
-
-    #[test]
-    fn the_window_lockout_opens_only_to_cooler_outdoor_air_above_its_limit() {
-        let lockout = WindowLockout {
-            min_outdoor_c: 15.0,
-            heating_margin_k: None,
-            contact_heating_c: None,
-            prevailing_min_c: None,
-        };
-        let with_margin = WindowLockout { heating_margin_k: Some(1.0), ..lockout };
-        // (outdoor, indoor, heating setpoint): allowed without and with a 1 K margin.
-        let cases = [
-            ((Some(18.0), Some(24.0), Some(21.0)), true, true),
-            ((Some(15.0), Some(24.0), Some(21.0)), true, true),
-            ((Some(14.9), Some(24.0), Some(21.0)), false, false),
-            ((Some(24.0), Some(24.0), Some(21.0)), false, false),
-            ((Some(30.0), Some(24.0), Some(21.0)), false, false),
-            ((Some(18.0), Some(24.0), Some(23.5)), true, false),
-            ((Some(18.0), Some(24.0), Some(23.0)), true, true),
-            ((Some(18.0), Some(24.0), None), true, false),
-            ((None, Some(24.0), Some(21.0)), false, false),
-            ((Some(18.0), None, Some(21.0)), false, false),
-        ];
-        for ((outdoor, indoor, heating), allowed, allowed_with_margin) in cases {
-            let at = format!("{outdoor:?} outside, {indoor:?} inside, heating at {heating:?}");
-            assert_eq!(lockout.allows(outdoor, indoor, heating), allowed, "{at}");
-            assert_eq!(with_margin.allows(outdoor, indoor, heating), allowed_with_margin, "{at}, 1 K margin");
-        }
-    }
-
-    #[test]
-    fn the_prevailing_outdoor_temperature_is_the_mean_of_the_last_24_hours() {
-        let hour = 3600.0;
-        let mut prevailing = PrevailingOutdoor::default();
-        // (hours since the start, reading °C): the mean of the readings within 24 h.
-        let cases = [
-            (0.0, Some(0.0), Some(0.0)),
-            (12.0, Some(12.0), Some(6.0)),
-            (18.0, None, Some(6.0)),
-            (23.9, Some(24.0), Some(12.0)),
-            (24.0, Some(12.0), Some(16.0)),
-            (40.0, Some(30.0), Some(22.0)),
-            (70.0, None, None),
-        ];
-        for (at, reading, mean) in cases {
-            let got = prevailing.update(at * hour, reading);
-            assert_eq!(got.map(|m| (m * 1e9).round() / 1e9), mean, "at {at} h");
-        }
-        prevailing.update(80.0 * hour, Some(5.0));
-        prevailing.reset();
-        assert_eq!(prevailing.update(0.0, Some(20.0)), Some(20.0), "a new run period forgets the last");
     }
 
     #[test]
@@ -781,22 +411,6 @@ mod tests {
     }
 
     #[test]
-    fn daylight_dimming_tops_the_daylight_up_to_its_target() {
-        let dimming = DaylightDimming { target_lux: 520.0, design_lux: 500.0 };
-        let cases = [
-            (Some(0.0), 1.0),
-            (Some(20.0), 1.0),
-            (Some(120.0), 0.8),
-            (Some(520.0), 0.0),
-            (Some(900.0), 0.0),
-            (None, 1.0),
-        ];
-        for (daylight, level) in cases {
-            assert!((dimming.level(daylight) - level).abs() < 1e-12, "{daylight:?} lux");
-        }
-    }
-
-    #[test]
     fn a_locked_window_closes_what_the_lockout_forbids_and_passes_the_rest() {
         let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
         let clock = NaiveDate::from_ymd_opt(2017, 7, 3).unwrap().and_hms_opt(9, 0, 0).unwrap();
@@ -823,63 +437,6 @@ mod tests {
             let actuation = policy.act(&context).unwrap();
             assert_eq!(actuation.window_opening, Some(opening), "{outputs:?}");
             assert_eq!(actuation.slat_angle, Some(90.0), "{outputs:?}");
-        }
-    }
-
-    #[test]
-    fn the_window_contact_lowers_the_heating_setpoint_only_while_the_window_is_open() {
-        let roles = sensing(&[Sensor::OutdoorTemperature, Sensor::IndoorTemperature]);
-        let contact = WindowLockout {
-            min_outdoor_c: 15.0,
-            heating_margin_k: None,
-            contact_heating_c: Some(15.0),
-            prevailing_min_c: None,
-        };
-        // (outdoor, indoor) °C, (heating, cooling, window) asked:
-        // (heating, cooling, window) sent.
-        let cases = [
-            ([18.0, 24.0], (24.0, 26.0, 0.125), (15.0, 26.0, 0.125)),
-            ([18.0, 24.0], (14.0, 16.0, 0.125), (14.0, 16.0, 0.125)),
-            ([18.0, 24.0], (24.0, 26.0, 0.0), (24.0, 26.0, 0.0)),
-            ([12.0, 24.0], (24.0, 26.0, 0.125), (24.0, 26.0, 0.0)),
-            ([26.0, 24.0], (24.0, 26.0, 0.5), (24.0, 26.0, 0.0)),
-        ];
-        for (outputs, (heating, cooling, window), sent) in cases {
-            let observation = Observation::new(&roles, &outputs);
-            let mut actuation = Actuation {
-                heating_setpoint: Some(heating),
-                cooling_setpoint: Some(cooling),
-                window_opening: Some(window),
-                ..Actuation::default()
-            };
-            contact.apply(&observation, None, &mut actuation);
-            let (heating, cooling, window) = sent;
-            let expected = Actuation {
-                heating_setpoint: Some(heating),
-                cooling_setpoint: Some(cooling),
-                window_opening: Some(window),
-                ..Actuation::default()
-            };
-            assert_eq!(actuation, expected, "{outputs:?}");
-        }
-    }
-
-    #[test]
-    fn daylight_counts_only_while_the_blind_stays_put() {
-        let roles = sensing(&[Sensor::DaylightIlluminance, Sensor::BlindAngle]);
-        let mut reading = DaylightReading::default();
-        // (daylight lux, blind angle measured, blind angle next): usable lux.
-        let steps = [
-            ((150.0, 90.0, 90.0), 150.0),
-            ((152.0, 90.0, 90.0), 152.0),
-            ((149.0, 90.0, 180.0), 0.0),
-            ((149.0, 180.0, 180.0), 0.0),
-            ((1.0, 180.0, 180.0), 1.0),
-        ];
-        for ((daylight, blind, next), usable) in steps {
-            let outputs = [daylight, blind];
-            let observation = Observation::new(&roles, &outputs);
-            assert_eq!(reading.usable(&observation, Some(next)), Some(usable), "{daylight} lux, {blind}° → {next}°");
         }
     }
 

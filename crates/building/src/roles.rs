@@ -227,6 +227,14 @@ impl RoleMap {
     }
 }
 
+/// A building that reports these sensors, in this order, and takes no
+/// input: what the policies' and rules' table tests read.
+#[cfg(test)]
+pub(crate) fn sensing(sensors: &[Sensor]) -> RoleMap {
+    let wire = |&role| SensorWire { role, key: "K".into(), variable: "V".into() };
+    RoleMap { actuators: vec![], sensors: sensors.iter().map(wire).collect() }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

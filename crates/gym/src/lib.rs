@@ -164,17 +164,29 @@ impl Core {
     }
 }
 
-/// The rules' names (`OctopusEnv(rules=…)`, a checkpoint's state), from
-/// the core's one definition of them.
+/// The rules' names (`OctopusEnv(rules=…)`, `[training.rules]`; the
+/// window's parts as `window.NAME`), from the core's one definition of them.
 #[pyfunction]
-fn rule_names() -> Vec<String> {
-    octopus::config::RulesEntry::names()
+fn rule_names() -> Vec<&'static str> {
+    octopus::env::Rules::names()
+}
+
+/// The rules a checkpoint's state (`state.json`'s text) records, as JSON
+/// in the form `OctopusEnv(rules=…)` takes; read as greedy runs read them,
+/// states written before the rules were one value included.
+#[pyfunction]
+fn checkpoint_rules(state: &str) -> PyResult<String> {
+    let invalid = |error: serde_json::Error| PyValueError::new_err(format!("invalid checkpoint state: {error}"));
+    let state: serde_json::Value = serde_json::from_str(state).map_err(invalid)?;
+    let rules = octopus::env::rules_of_state(&state).map_err(invalid)?;
+    Ok(serde_json::to_string(&rules).expect("the rules serialise"))
 }
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Core>()?;
     m.add_function(wrap_pyfunction!(rule_names, m)?)?;
+    m.add_function(wrap_pyfunction!(checkpoint_rules, m)?)?;
     m.add("OctopusError", m.py().get_type::<OctopusError>())?;
     Ok(())
 }

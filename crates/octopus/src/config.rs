@@ -8,10 +8,11 @@ use std::time::Duration;
 use anyhow::{bail, ensure, Context, Result};
 use chrono::{Datelike, NaiveDate};
 use octopus_bcvtb::config::OutputVariable;
+pub use octopus_building::Rules;
 use octopus_building::StateItem;
 use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, AgentRules, Branch, ComfortRanges, DaylightDimming, Input,
-    RewardConfig, RoleMap, Sensor, SensorWire, WindowGuard, WindowLockout,
+    ActionConfig, Actuation, Actuator, ActuatorWire, Branch, ComfortRanges, Input, RewardConfig, RoleMap, Sensor,
+    SensorWire,
 };
 use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
 use serde::{Deserialize, Serialize};
@@ -460,9 +461,36 @@ impl EnergyPlusEntry {
     }
 }
 
+/// A configuration's text, its `[training]` rules read in either form:
+/// files written before the rules were one value name them flat beside
+/// the other keys of `[training]`, and those keys move into its `rules`
+/// table (which reads both forms) before the whole is read.
+pub fn parse_config(text: &str) -> Result<ConfigFile> {
+    let mut table: toml::Table = toml::from_str(text)?;
+    let Some(toml::Value::Table(training)) = table.get_mut("training") else { return Ok(toml::from_str(text)?) };
+    let flat: Vec<(String, toml::Value)> = Rules::FLAT_NAMES
+        .iter()
+        .filter_map(|&name| training.remove(name).map(|value| (name.to_owned(), value)))
+        .collect();
+    if flat.is_empty() {
+        // Read from the text, so that an error shows its line.
+        return Ok(toml::from_str(text)?);
+    }
+    match training.entry("rules").or_insert_with(|| toml::Value::Table(toml::Table::new())) {
+        toml::Value::Table(rules) => {
+            for (name, value) in flat {
+                ensure!(!rules.contains_key(&name), "[training] and [training.rules] both give {name}");
+                rules.insert(name, value);
+            }
+        }
+        _ => bail!("[training] rules must be a table"),
+    }
+    Ok(toml::Value::Table(table).try_into()?)
+}
+
 pub fn load_config(path: &Path) -> Result<ConfigFile> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read config {}", path.display()))?;
-    let mut config: ConfigFile = toml::from_str(&text).with_context(|| format!("invalid config {}", path.display()))?;
+    let mut config = parse_config(&text).with_context(|| format!("invalid config {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let checkpoint = config.controller.as_mut().and_then(ControllerEntry::checkpoint_mut);
     for path in [&mut config.model, &mut config.energyplus.path, &mut config.training.warm_start]
@@ -528,42 +556,13 @@ pub struct TrainingEntry {
     /// quarter, +3 % at a half, +48 % fully open), so `[0.0, 0.25]` keeps the
     /// levels, and their exploration, where opening can pay.
     pub window_range: [f64; 2],
-    /// Lights off outside office hours whatever the agent asks, as the
-    /// automatic shutoff that energy codes require of offices (ASHRAE 90.1
-    /// §9.4.1.1) and the rule-based baseline does; the agent dims within
-    /// office hours. Off by default: the paper's agent learns the shutoff.
-    pub lights_scheduled_shutoff: bool,
-    /// The window closed whatever the agent asks while the outdoor air is
-    /// below this many °C or not cooler than the room: the lockout that
-    /// mixed-mode buildings put on natural ventilation, since an opening then
-    /// only adds heating or cooling load. The agent opens the window when the
-    /// lockout allows. None (the default, and the paper's): every choice stands.
-    pub window_lockout_c: Option<f64>,
-    /// With the lockout, the window also stays closed unless the room is at
-    /// least this many K above the heating setpoint in effect (the
-    /// window/HVAC interlock: cool air let in then would switch the reheat
-    /// on). None (the default): no such condition.
-    pub window_lockout_heating_margin_k: Option<f64>,
-    /// With the lockout, the window contact: while the window is open the
-    /// heating setpoint drops to this many °C, so that the cool air let in
-    /// is not heated again. None (the default): the agent's setpoint stands.
-    pub window_contact_heating_c: Option<f64>,
-    /// With the lockout, the heating season's: the window also stays closed
-    /// while the mean outdoor temperature of the last 24 hours is under this
-    /// many °C, so that a mild winter afternoon does not let the room cool
-    /// past comfort. None (the default): no such condition.
-    pub window_lockout_prevailing_c: Option<f64>,
-    /// Outside the setback baseline's HVAC hours (weekdays 5:00 to 18:00)
-    /// the heating setpoint is at most this many °C whatever the agent asks:
-    /// the setback with an optimum start that energy codes require
-    /// (`octopus_building::HeatingSetback`). None (the default, and the
-    /// paper's): every choice stands.
-    pub heating_setback_c: Option<f64>,
-    /// Within office hours the lights never dim below what keeps this many
-    /// lux at the desk with the daylight last measured there (daylight-
-    /// responsive controls, ASHRAE 90.1 §9.4.1.1); the agent chooses how far
-    /// above. None (the default, and the paper's): every choice stands.
-    pub daylight_floor_lux: Option<f64>,
+    /// `[training.rules]`: what the agent's choices act under whatever it
+    /// asks (`octopus_building::Rules`: the lights' shutoff, the window
+    /// lockout and its conditions, the heating setback, the daylight
+    /// floor). None by default, as the paper's agent. The flat keys that
+    /// files written before held them under (`lights_scheduled_shutoff`,
+    /// `window_lockout_c`, …, beside the other keys here) still read.
+    pub rules: Rules,
     /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
     /// January) under episodes/; by default it is removed once the episode's
     /// row is written.
@@ -660,13 +659,7 @@ impl Default for TrainingEntry {
             branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
             levels: octopus_building::ActionConfig::default().levels(),
             window_range: [0.0, 1.0],
-            lights_scheduled_shutoff: false,
-            window_lockout_c: None,
-            window_lockout_heating_margin_k: None,
-            window_contact_heating_c: None,
-            window_lockout_prevailing_c: None,
-            heating_setback_c: None,
-            daylight_floor_lux: None,
+            rules: Rules::none(),
             keep_episode_output: false,
             learner_sync_steps: 96,
             warm_start: None,
@@ -847,105 +840,10 @@ pub fn branch(name: &str) -> Result<Branch> {
     })
 }
 
-/// The rules an agent acts under whatever its branches choose, named as
-/// in `[training]` and a checkpoint's state (the Python environment's
-/// `rules` too); `agent_rules` makes them `octopus_building::AgentRules`.
-#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct RulesEntry {
-    pub lights_scheduled_shutoff: bool,
-    pub window_lockout_c: Option<f64>,
-    pub window_lockout_heating_margin_k: Option<f64>,
-    pub window_contact_heating_c: Option<f64>,
-    pub window_lockout_prevailing_c: Option<f64>,
-    pub heating_setback_c: Option<f64>,
-    pub daylight_floor_lux: Option<f64>,
-}
-
-impl RulesEntry {
-    /// The rules' names, as `[training]`, a checkpoint's state and the
-    /// Python environment's `rules` spell them: this struct's fields.
-    pub fn names() -> Vec<String> {
-        match serde_json::to_value(RulesEntry::default()) {
-            Ok(serde_json::Value::Object(fields)) => fields.keys().cloned().collect(),
-            _ => unreachable!("the rules serialise as a table"),
-        }
-    }
-
-    /// The one check of the rules, wherever they come from (`[training]`,
-    /// the Python environment's `rules`): each value finite where given,
-    /// the daylight floor not negative, and the margin, the contact and
-    /// the heating season only beside the lockout whose openings they
-    /// qualify.
-    pub fn check(&self) -> Result<()> {
-        for (name, value, what, beside_lockout) in [
-            ("window_lockout_c", self.window_lockout_c, "a temperature in °C", false),
-            (
-                "window_lockout_heating_margin_k",
-                self.window_lockout_heating_margin_k,
-                "a temperature difference in K",
-                true,
-            ),
-            ("window_contact_heating_c", self.window_contact_heating_c, "a temperature in °C", true),
-            ("window_lockout_prevailing_c", self.window_lockout_prevailing_c, "a temperature in °C", true),
-        ] {
-            ensure!(value.is_none_or(f64::is_finite), "{name} must be {what}, not {value:?}");
-            ensure!(
-                !beside_lockout || value.is_none() || self.window_lockout_c.is_some(),
-                "{name} is a condition of the lockout: set window_lockout_c too"
-            );
-        }
-        ensure!(
-            self.heating_setback_c.is_none_or(f64::is_finite),
-            "heating_setback_c must be a temperature in °C, not {:?}",
-            self.heating_setback_c
-        );
-        ensure!(
-            self.daylight_floor_lux.is_none_or(|lux| lux.is_finite() && lux >= 0.0),
-            "daylight_floor_lux must be an illuminance in lux, not {:?}",
-            self.daylight_floor_lux
-        );
-        Ok(())
-    }
-
-    /// The rules, for a model whose lights add `design_lux` at the desk.
-    pub fn agent_rules(&self, design_lux: f64) -> AgentRules {
-        AgentRules {
-            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
-            heating_setback: self.heating_setback_c.map(octopus_building::HeatingSetback::with_cap),
-            window_lockout: self
-                .window_lockout_c
-                .map(|min_outdoor_c| WindowLockout {
-                    min_outdoor_c,
-                    heating_margin_k: self.window_lockout_heating_margin_k,
-                    contact_heating_c: self.window_contact_heating_c,
-                    prevailing_min_c: self.window_lockout_prevailing_c,
-                })
-                .map(WindowGuard::new),
-            daylight_floor: self.daylight_floor_lux.map(|target_lux| DaylightDimming { target_lux, design_lux }),
-            ..AgentRules::default()
-        }
-    }
-}
-
-impl TrainingEntry {
-    /// The rules this training's agent acts under.
-    pub fn rules(&self) -> RulesEntry {
-        RulesEntry {
-            lights_scheduled_shutoff: self.lights_scheduled_shutoff,
-            window_lockout_c: self.window_lockout_c,
-            window_lockout_heating_margin_k: self.window_lockout_heating_margin_k,
-            window_contact_heating_c: self.window_contact_heating_c,
-            window_lockout_prevailing_c: self.window_lockout_prevailing_c,
-            heating_setback_c: self.heating_setback_c,
-            daylight_floor_lux: self.daylight_floor_lux,
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use octopus_building::WindowLockout;
 
     fn root() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
@@ -992,6 +890,45 @@ mod tests {
         assert_eq!(parse_period("7/1-7/31").unwrap().name, "July");
         assert!(parse_period("2/30-3/1").is_err());
         assert!(parse_period("someday").is_err());
+    }
+
+    #[test]
+    fn training_rules_read_nested_and_as_the_flat_keys_of_older_files() {
+        // The committed main configuration names its rules flat, as written before.
+        let merced =
+            load_config(&root().join("energyplus_models/octopus_office/experiments/main/ours-merced.toml")).unwrap();
+        let lockout = WindowLockout {
+            min_outdoor_c: 15.0,
+            heating_margin_k: None,
+            contact_heating_c: Some(15.0),
+            prevailing_min_c: Some(15.0),
+        };
+        let shipped = Rules::new(true, Some(lockout), Some(16.67), Some(530.0)).unwrap();
+        assert_eq!(merced.training.rules, shipped);
+        let nested = "[training]\nhistory = 1\n[training.rules]\nlights_shutoff = true\nheating_setback_c = 16.67\n\
+                      daylight_floor_lux = 530.0\nwindow = { lockout_c = 15.0, contact_heating_c = 15.0, prevailing_c = 15.0 }\n";
+        assert_eq!(parse_config(nested).unwrap().training.rules, shipped);
+        assert_eq!(parse_config("[training]\nhistory = 2\n").unwrap().training.rules, Rules::none());
+        let cases = [
+            (
+                "[training]\nheating_setback_c = 16\n[training.rules]\nheating_setback_c = 17\n",
+                "[training] and [training.rules] both give heating_setback_c",
+            ),
+            (
+                "[training]\nwindow_lockout_c = 15\n[training.rules]\nwindow = { lockout_c = 15 }\n",
+                "window and window_lockout_c name the same rule",
+            ),
+            (
+                "[training]\nwindow_contact_heating_c = 15\n",
+                "window_contact_heating_c is a condition of the lockout: set window_lockout_c too",
+            ),
+            ("[training.rules]\nwindow = { contact_heating_c = 15 }\n", "missing field `lockout_c`"),
+            ("[training]\nwindow_lockout = 15\n", "unknown field `window_lockout`"),
+        ];
+        for (text, expected) in cases {
+            let error = format!("{:#}", parse_config(text).unwrap_err());
+            assert!(error.contains(expected), "{text}: {error}");
+        }
     }
 
     #[test]

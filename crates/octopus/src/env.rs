@@ -25,10 +25,10 @@ use octopus_control::ControlError;
 use octopus_cosim::EnergyPlus;
 use serde::Deserialize;
 
-pub use crate::config::RulesEntry;
 use crate::config::{self, action_config, load_model, parse_period, ConfigFile, Model, RewardEntry, VariationEntry};
 use crate::report::{self, RunInfo};
 use crate::simulation::{execute, prepare, Simulation, Timing};
+pub use octopus_building::{rules_of_state, Rules};
 
 /// What the environment is built on: the keyword arguments of
 /// `octopus_gym.OctopusEnv`, read at the edge as one serde struct.
@@ -64,8 +64,9 @@ pub struct EnvConfig {
     /// Observations as the Octopus agents see them, each item min-max
     /// normalised to [0, 1], instead of in physical units.
     pub normalized_observation: bool,
-    /// The rules the Octopus agents act under, as in `[training]`.
-    pub rules: RulesEntry,
+    /// The rules the Octopus agents act under, as `[training.rules]`
+    /// (either form), checked as `train` checks them: by reading them.
+    pub rules: Rules,
     /// How EnergyPlus runs, as `--transport`: `auto` by default (through
     /// the API, in a worker process, where the EnergyPlus found has it).
     pub transport: Option<config::TransportChoice>,
@@ -96,11 +97,6 @@ impl ActionKind {
             ActionKind::Continuous => "continuous",
         }
     }
-}
-
-/// The rules' values, checked as `train` checks its `[training]`'s.
-fn check_rules(rules: &RulesEntry) -> Result<()> {
-    rules.check().context("rules")
 }
 
 /// What one reset may change for its episode.
@@ -280,7 +276,7 @@ pub struct Env {
     space: ActionSpace,
     action_kind: ActionKind,
     normalized: bool,
-    rules: RulesEntry,
+    rules: Rules,
     variation: Option<octopus_weather::Variation>,
     energyplus: EnergyPlus,
     workdir: PathBuf,
@@ -312,7 +308,6 @@ impl Env {
         let levels = env.levels.unwrap_or(training.levels);
         let actions = action_config(&training.branches, levels, env.window_range.unwrap_or(training.window_range))?;
         let space = ActionSpace::new(actions, &model.roles);
-        check_rules(&env.rules)?;
         let variation = match &env.weather_variation {
             Some(entry) => entry.variation()?,
             None => None,
