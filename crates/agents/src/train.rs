@@ -22,7 +22,7 @@ use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (mut config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
-    config.choose(&args.exchange, octopus::config::TransportChoice::Auto);
+    config.choose(args.exchange.choices(), octopus::config::TransportChoice::Auto);
     if let Some(seed) = args.seed {
         config.agent.get_or_insert_with(Default::default).insert("seed".into(), toml::Value::Integer(seed.into()));
     }

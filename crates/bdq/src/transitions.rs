@@ -10,7 +10,7 @@
 
 use octopus_replay::Slots;
 
-use crate::bdq::Transition;
+use serde::{Deserialize, Serialize};
 
 /// Transitions of one shape (state size, branch count) in flat arrays.
 #[derive(Debug, Clone)]
@@ -134,6 +134,27 @@ impl Slots for TransitionSlots {
             self.horizons[index] = transition.horizon;
         }
     }
+}
+
+/// One stored experience.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Transition {
+    pub state: Vec<f32>,
+    pub actions: Vec<i64>,
+    /// The discounted sum of the `horizon` rewards from `state` on.
+    pub reward: f32,
+    /// The state `horizon` steps after `state`.
+    pub next_state: Vec<f32>,
+    /// True only for a real end of the task; a run period's end is a truncation.
+    pub terminated: bool,
+    /// Steps from `state` to `next_state`: 1, or up to `n_step` (fewer at
+    /// the end of a run period). Replay saved before n-step returns holds 1.
+    #[serde(default = "one_step")]
+    pub horizon: u32,
+}
+
+fn one_step() -> u32 {
+    1
 }
 
 #[cfg(test)]

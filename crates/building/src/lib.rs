@@ -6,8 +6,8 @@
 //!   discrete action space (H, L, B, W).
 //! - [`observation`]: reading an exchange by role; the normalised state vector.
 //! - [`reward`]: the OCTOPUS reward, the comfort ranges and the paper's metrics.
-//! - [`policy`]: the [`Policy`] trait, the rule-based baseline, fixed actions
-//!   and the policies that wrap another.
+//! - [`policy`]: the [`Policy`] trait, the rule-based baseline and fixed actions.
+//! - [`wrappers`]: policies that wrap another (held values, a rule put on it).
 //! - [`rules`]: the [`Rules`] around an agent's choices, one checked value,
 //!   and [`AgentRules`], which applies them.
 //! - [`controller`]: [`BuildingController`], which makes any policy a
@@ -23,17 +23,16 @@ pub mod policy;
 pub mod reward;
 pub mod roles;
 pub mod rules;
+pub mod wrappers;
 
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
-pub use policy::{
-    CappedHeating, Context, DaylightDimmed, FixedPolicy, Holding, InWireOrder, LockedWindow, OfficeHours, Policy,
-    RuleBased, RuleBasedSetback,
-};
+pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
 pub use rules::{
     rules_of_state, AgentRules, DaylightDimming, DaylightReading, HeatingSetback, PrevailingOutdoor, Rules, RulesError,
     WindowGuard, WindowLockout,
 };
+pub use wrappers::{CappedHeating, DaylightDimmed, Holding, LockedWindow};

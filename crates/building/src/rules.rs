@@ -560,8 +560,9 @@ impl AgentRules {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::policy::{CappedHeating, FixedPolicy};
+    use crate::policy::FixedPolicy;
     use crate::roles::{sensing, RoleMap};
+    use crate::wrappers::CappedHeating;
     use chrono::NaiveDate;
 
     #[test]

@@ -192,7 +192,7 @@ pub fn runs_an_agent(file: &Path) -> bool {
 pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
     let CalibrateRequest { file, out, jobs, progress, exchange } = request;
     let mut config = ConfigFile::default();
-    config.choose(&exchange, TransportChoice::Auto);
+    config.choose(exchange.choices(), TransportChoice::Auto);
     // Each job keeps to a CPU of its own (below), not to the one exchange
     // CPU; so no point's session spins for a CPU of its own either.
     let job_cpus = match config.energyplus.pin.unwrap_or_default() {

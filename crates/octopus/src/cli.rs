@@ -122,6 +122,13 @@ pub struct ExchangeArgs {
     pub fallback: Option<crate::config::FallbackChoice>,
 }
 
+impl ExchangeArgs {
+    /// What these flags chose, for the configuration to take over its own.
+    pub fn choices(&self) -> crate::config::ExchangeChoices {
+        crate::config::ExchangeChoices { transport: self.transport, pin: self.pin, fallback: self.fallback }
+    }
+}
+
 /// The building, weather and period an evaluation runs on.
 #[derive(Debug, Args)]
 pub struct Scenario {

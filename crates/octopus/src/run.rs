@@ -47,7 +47,7 @@ pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
         config.energyplus.keep_output = Some(true);
     }
     // `run` speaks the protocol this project exists for unless told otherwise.
-    config.choose(&common.exchange, crate::config::TransportChoice::Bcvtb);
+    config.choose(common.exchange.choices(), crate::config::TransportChoice::Bcvtb);
     let controller = match common.controller.as_deref() {
         Some("rule-based") => ControllerEntry::RuleBased,
         // A building with both setpoint roles gets the rule-based baseline

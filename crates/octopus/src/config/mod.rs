@@ -6,163 +6,20 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{bail, ensure, Context, Result};
-use chrono::{Datelike, NaiveDate};
-use octopus_bcvtb::config::OutputVariable;
 pub use octopus_building::Rules;
-use octopus_building::StateItem;
-use octopus_building::{
-    ActionConfig, Actuation, Actuator, ActuatorWire, Branch, ComfortRanges, Input, RewardConfig, RoleMap, Sensor,
-    SensorWire,
-};
-use octopus_cosim::{InputSpec, SessionOptions, SessionSpec};
+use octopus_building::{Actuation, Actuator, ComfortRanges, RewardConfig};
+use octopus_cosim::SessionOptions;
 use serde::{Deserialize, Serialize};
 
-/// The bundled default building, relative to the checkout.
-pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
+mod model;
+mod period;
+mod training;
+mod weather;
 
-/// Weather files that ship with the project, by short name.
-pub const WEATHER: &[(&str, &str, &str)] = &[
-    ("chicago", "weather/USA_IL_Chicago-OHare.Intl.AP.725300_TMY3.epw", "Chicago O'Hare TMY3"),
-    (
-        "tucson",
-        "weather/USA_AZ_Davis-Monthan.AFB.722745_TMY3.epw",
-        "Tucson Davis-Monthan AFB TMY3 (hot-dry, warmer than the paper's Merced)",
-    ),
-    (
-        "merced",
-        "weather/USA_CA_Travis.AFB.745160_TMY3.epw",
-        "Travis AFB TMY3, Fairfield CA (stand-in for the paper's Merced)",
-    ),
-];
-
-/// The calendar year of every run period: it fixes each date's weekday.
-pub const CALENDAR_YEAR: i32 = 2017;
-
-/// A model description (`energyplus_models/*/*.toml`, or a user's mapping).
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ModelFile {
-    idf: PathBuf,
-    /// Azimuth of the model's +y axis (Building's North Axis), degrees.
-    window_azimuth_deg: Option<f64>,
-    design_illuminance_lux: Option<f64>,
-    #[serde(default)]
-    actuators: BTreeMap<String, ActuatorEntry>,
-    #[serde(default)]
-    sensors: BTreeMap<String, SensorEntry>,
-    /// Check sensor variable names against EnergyPlus's list (default true).
-    check_variable_names: Option<bool>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ActuatorEntry {
-    /// The schedule it drives...
-    schedule: Option<String>,
-    /// ...or the `ExternalInterface:Variable` (EMS variable).
-    variable: Option<String>,
-    min: f64,
-    max: f64,
-    initial: Option<f64>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct SensorEntry {
-    key: String,
-    variable: String,
-}
-
-/// A loaded model.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Model {
-    pub name: String,
-    pub idf: PathBuf,
-    pub roles: RoleMap,
-    pub north_axis_deg: Option<f64>,
-    pub design_illuminance_lux: f64,
-    pub check_variable_names: bool,
-}
-
-impl Model {
-    /// The session's wire layout: actuators and sensors in role order.
-    pub fn session_spec(&self) -> SessionSpec {
-        SessionSpec {
-            inputs: self
-                .roles
-                .actuators
-                .iter()
-                .map(|a| InputSpec { input: a.input.clone(), min: a.min, max: a.max })
-                .collect(),
-            outputs: self
-                .roles
-                .sensors
-                .iter()
-                .map(|s| OutputVariable { key: s.key.clone(), name: s.variable.clone() })
-                .collect(),
-        }
-    }
-}
-
-pub fn load_model(path: &Path) -> Result<Model> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read model description {} (choose one with --model)", path.display()))?;
-    let file: ModelFile =
-        toml::from_str(&text).with_context(|| format!("invalid model description {}", path.display()))?;
-    let mut actuators = Vec::new();
-    for (name, entry) in &file.actuators {
-        let role = Actuator::from_name(name).with_context(|| {
-            format!(
-                "{}: unknown actuator role {name:?} (known: {})",
-                path.display(),
-                Actuator::ALL.map(Actuator::name).join(", ")
-            )
-        })?;
-        ensure!(
-            entry.min.is_finite() && entry.max.is_finite() && entry.min <= entry.max,
-            "{}: actuator {name} has an invalid range [{}, {}]",
-            path.display(),
-            entry.min,
-            entry.max
-        );
-        let initial = entry.initial.unwrap_or((entry.min + entry.max) / 2.0);
-        let input = match (&entry.schedule, &entry.variable) {
-            (Some(schedule), None) => Input::Schedule(schedule.clone()),
-            (None, Some(variable)) => Input::Variable(variable.clone()),
-            _ => bail!("{}: actuator {name} needs exactly one of `schedule` and `variable`", path.display()),
-        };
-        actuators.push(ActuatorWire { role, input, min: entry.min, max: entry.max, initial });
-    }
-    let mut sensors = Vec::new();
-    for (name, entry) in &file.sensors {
-        let role = Sensor::from_name(name).with_context(|| {
-            format!(
-                "{}: unknown sensor role {name:?} (known: {})",
-                path.display(),
-                Sensor::ALL.map(Sensor::name).join(", ")
-            )
-        })?;
-        sensors.push(SensorWire { role, key: entry.key.clone(), variable: entry.variable.clone() });
-    }
-    ensure!(!sensors.is_empty(), "{}: a model must map at least one sensor", path.display());
-    // Wire order is role order, whatever the order of the file.
-    actuators.sort_by_key(|a| a.role);
-    sensors.sort_by_key(|s| s.role);
-    let roles = RoleMap { actuators, sensors };
-    roles.validate(&[]).with_context(|| format!("invalid model description {}", path.display()))?;
-    let base = path.parent().unwrap_or(Path::new("."));
-    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
-    Ok(Model {
-        name,
-        idf: base.join(file.idf),
-        roles,
-        north_axis_deg: file.window_azimuth_deg,
-        design_illuminance_lux: file
-            .design_illuminance_lux
-            .unwrap_or(octopus_building::reward::DEFAULT_DESIGN_ILLUMINANCE_LUX),
-        check_variable_names: file.check_variable_names.unwrap_or(true),
-    })
-}
+pub use model::*;
+pub use period::*;
+pub use training::*;
+pub use weather::*;
 
 /// The run configuration file (`--config`); every field is optional and the
 /// command line overrides it.
@@ -199,10 +56,19 @@ pub enum FallbackChoice {
     None,
 }
 
+/// How EnergyPlus runs and what answers a failed step, as the command line
+/// chose (`--transport`, `--pin`, `--fallback`); None leaves the file's.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct ExchangeChoices {
+    pub transport: Option<TransportChoice>,
+    pub pin: Option<PinChoice>,
+    pub fallback: Option<FallbackChoice>,
+}
+
 impl ConfigFile {
     /// The command line's choices of transport, pinning and fallback over
     /// the file's, with `transport` where neither chose one.
-    pub fn choose(&mut self, exchange: &crate::cli::ExchangeArgs, transport: TransportChoice) {
+    pub fn choose(&mut self, exchange: ExchangeChoices, transport: TransportChoice) {
         self.energyplus.choose(exchange, transport);
         self.fallback = exchange.fallback.or(self.fallback);
     }
@@ -455,7 +321,7 @@ pub enum PinChoice {
 
 impl EnergyPlusEntry {
     /// The command line's choices over the file's, and `default` where neither chose.
-    pub fn choose(&mut self, exchange: &crate::cli::ExchangeArgs, default: TransportChoice) {
+    pub fn choose(&mut self, exchange: ExchangeChoices, default: TransportChoice) {
         self.transport = exchange.transport.or(self.transport).or(Some(default));
         self.pin = exchange.pin.or(self.pin);
     }
@@ -519,276 +385,6 @@ pub fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Res
     Ok((config, model))
 }
 
-/// The state items a `[training] state` list names.
-pub fn state_items(names: &[String]) -> Result<Vec<StateItem>> {
-    octopus_building::state_items(names).context("[training] state")
-}
-
-/// `[training]`: what the episodes run on.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrainingEntry {
-    /// Weather per episode, cycled: bundled names or EPW paths.
-    pub weathers: Vec<String>,
-    /// Run period per episode, cycled: months or M/D-M/D.
-    pub periods: Vec<String>,
-    /// Write a checkpoint every this many episodes (and after the last).
-    pub checkpoint_every: u64,
-    /// Save the replay buffer with each checkpoint, so that a resumed run
-    /// learns from the same experience (large: about 1 kB a transition).
-    pub save_replay: bool,
-    /// Also keep every checkpoint, without the replay buffer, under
-    /// `snapshots/episode-NNNN/` (about 1.4 MB each for ours), so that the
-    /// agent to ship can be chosen on validation weather among a run's
-    /// episodes (early stopping) rather than taken from its last one.
-    pub keep_checkpoints: bool,
-    /// Earlier steps in the state, besides the current one.
-    pub history: usize,
-    /// BDQ's branches (the paper's ablation): any of hvac, lighting, blind, window.
-    pub branches: Vec<String>,
-    /// Levels per branch, in the order hvac, lighting, blind, window, each
-    /// spread evenly over the paper's range (15–31.25 °C, dimming 0–1,
-    /// 1–180°, opening 0–1). The paper's are 66, 33, 33, 33.
-    pub levels: [usize; 4],
-    /// The window branch's levels run from the first opening fraction to the
-    /// second (the paper's 0–1). In this office an opening past a quarter
-    /// costs HVAC energy in every month measured (Merced's July: −10 % at a
-    /// quarter, +3 % at a half, +48 % fully open), so `[0.0, 0.25]` keeps the
-    /// levels, and their exploration, where opening can pay.
-    pub window_range: [f64; 2],
-    /// `[training.rules]`: what the agent's choices act under whatever it
-    /// asks (`octopus_building::Rules`: the lights' shutoff, the window
-    /// lockout and its conditions, the heating setback, the daylight
-    /// floor). None by default, as the paper's agent. The flat keys that
-    /// files written before held them under (`lights_scheduled_shutoff`,
-    /// `window_lockout_c`, …, beside the other keys here) still read.
-    pub rules: Rules,
-    /// Keep each episode's folder (EnergyPlus's output, about 1.2 MB a
-    /// January) under episodes/; by default it is removed once the episode's
-    /// row is written.
-    pub keep_episode_output: bool,
-    /// The learner runs on a thread of its own while EnergyPlus simulates,
-    /// and the network that acts catches up with it every this many
-    /// transitions (96: a day of 15-minute steps), so that the two cores
-    /// work at once instead of taking turns. The updates taken are the same;
-    /// the actions come from weights up to two days of updates old, and a
-    /// run stays deterministic for its seed. 0: the learner takes the
-    /// updates each transition owes before the next action, in turn with
-    /// EnergyPlus (how the agents committed before this setting learnt).
-    pub learner_sync_steps: usize,
-    /// A trained agent's checkpoint to start from instead of random weights
-    /// (relative to the configuration file): each weight of the same name and
-    /// shape is copied, so a BDQ agent on a DDQN-HVAC checkpoint with the same
-    /// state and network sizes starts with its trunk, value head and HVAC
-    /// branch. None: start afresh. A resumed run ignores it.
-    pub warm_start: Option<PathBuf>,
-    /// Keep the trunk and branches the warm start copied fixed, so that the
-    /// copied branches act as they did (a BDQ agent on DDQN-HVAC's trunk and
-    /// HVAC branch keeps its setpoint policy) and only the value head and
-    /// the other branches learn. Needs `warm_start`.
-    pub warm_start_frozen: bool,
-    /// The state items, by name: the paper's fifteen sensor roles, and any
-    /// of occupants, daylight_illuminance, co2, occupied, hour_sin,
-    /// hour_cos, weekday, outdoor_temperature_next_hour,
-    /// outdoor_minus_indoor_temperature.
-    pub state: Vec<String>,
-    /// `[training.weather_variation]`: each episode's weather is the file's
-    /// with Ornstein–Uhlenbeck noise on the dry bulb, seeded by the episode
-    /// number (`weather_seed` in episodes.csv). Set `sigma = 0` to train on
-    /// the files as they are.
-    pub weather_variation: VariationEntry,
-}
-
-/// Training uses weather seeds below this; evaluation on seeds from here on
-/// is on weather the agent never saw.
-pub const HELD_OUT_SEEDS_FROM: u64 = 1_000_000;
-
-/// `[training.weather_variation]`.
-#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
-#[serde(default, deny_unknown_fields)]
-pub struct VariationEntry {
-    /// Stationary standard deviation of the added noise, °C.
-    pub sigma: f64,
-    /// Its mean, °C (a warmer or colder year).
-    pub mu: f64,
-    /// Its time constant, hours: how long a warm or cold spell lasts.
-    pub tau_hours: f64,
-    /// Solar radiation scaled by one factor per episode in [1 − s, 1 + s].
-    pub solar_spread: f64,
-}
-
-impl Default for VariationEntry {
-    /// Weather-to-weather spells of a day or so, ±1.5 °C: about the spread
-    /// of January means between years in Chicago is larger (several °C),
-    /// so this is a modest variation, not a new climate.
-    fn default() -> VariationEntry {
-        VariationEntry { sigma: 1.5, mu: 0.0, tau_hours: 24.0, solar_spread: 0.0 }
-    }
-}
-
-impl VariationEntry {
-    /// None when it changes nothing.
-    pub fn variation(&self) -> Result<Option<octopus_weather::Variation>> {
-        ensure!(
-            self.sigma >= 0.0 && self.tau_hours > 0.0 && (0.0..1.0).contains(&self.solar_spread) && self.mu.is_finite(),
-            "[training.weather_variation] needs sigma >= 0, tau_hours > 0 and 0 <= solar_spread < 1"
-        );
-        if self.sigma == 0.0 && self.mu == 0.0 && self.solar_spread == 0.0 {
-            return Ok(None);
-        }
-        Ok(Some(octopus_weather::Variation {
-            temperature: octopus_weather::OrnsteinUhlenbeck {
-                sigma: self.sigma,
-                mu: self.mu,
-                tau_hours: self.tau_hours,
-            },
-            solar_spread: self.solar_spread,
-        }))
-    }
-}
-
-impl Default for TrainingEntry {
-    fn default() -> TrainingEntry {
-        TrainingEntry {
-            weathers: vec!["chicago".into()],
-            periods: vec!["january".into()],
-            checkpoint_every: 5,
-            save_replay: false,
-            keep_checkpoints: false,
-            history: 1,
-            branches: vec!["hvac".into(), "lighting".into(), "blind".into(), "window".into()],
-            levels: octopus_building::ActionConfig::default().levels(),
-            window_range: [0.0, 1.0],
-            rules: Rules::none(),
-            keep_episode_output: false,
-            learner_sync_steps: 96,
-            warm_start: None,
-            warm_start_frozen: false,
-            state: StateItem::paper().into_iter().map(|item| item.name().to_owned()).collect(),
-            weather_variation: VariationEntry::default(),
-        }
-    }
-}
-
-/// The checkout whose bundled models and weather the defaults name:
-/// `$OCTOPUS_HOME`, else the nearest folder holding `energyplus_models/`
-/// above the current directory or the executable, else the current directory.
-pub fn project_root() -> PathBuf {
-    if let Some(home) = std::env::var_os("OCTOPUS_HOME") {
-        return PathBuf::from(home);
-    }
-    let starts = [std::env::current_dir().ok(), std::env::current_exe().ok()];
-    starts
-        .into_iter()
-        .flatten()
-        .find_map(|start| start.ancestors().find(|dir| dir.join("energyplus_models").is_dir()).map(Path::to_owned))
-        .unwrap_or_else(|| PathBuf::from("."))
-}
-
-/// A weather choice written in a file in `base`: a bundled name stays a
-/// name, a path is taken relative to the file.
-pub fn weather_relative_to(base: &Path, choice: &str) -> String {
-    if WEATHER.iter().any(|(name, _, _)| *name == choice) {
-        choice.to_owned()
-    } else {
-        base.join(choice).to_string_lossy().into_owned()
-    }
-}
-
-/// A weather choice that names neither a bundled weather nor a file is
-/// refused with the names there are.
-pub fn check_weather(choice: &str) -> Result<()> {
-    let (path, _) = weather(choice, &project_root());
-    if !path.is_file() {
-        let known: Vec<&str> = WEATHER.iter().map(|(name, ..)| *name).collect();
-        bail!("unknown weather {choice:?}: neither a bundled name ({}) nor an EPW file", known.join(", "));
-    }
-    Ok(())
-}
-
-/// A weather choice: a bundled name or a path to an EPW.
-pub fn weather(choice: &str, root: &Path) -> (PathBuf, String) {
-    match WEATHER.iter().find(|(name, _, _)| *name == choice) {
-        Some((_, file, label)) => (root.join(file), (*label).to_owned()),
-        None => {
-            let path = PathBuf::from(choice);
-            let label = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| choice.to_owned());
-            (path, label)
-        }
-    }
-}
-
-/// A run period: a month's name (`january`), or `M/D-M/D`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Period {
-    pub name: String,
-    pub begin: NaiveDate,
-    pub end: NaiveDate,
-}
-
-impl Period {
-    pub fn days(&self) -> u64 {
-        (self.end - self.begin).num_days() as u64 + 1
-    }
-
-    /// The run period as reports name it (`January 2017`).
-    pub fn label(&self) -> String {
-        format!("{} {CALENDAR_YEAR}", self.name)
-    }
-
-    /// Zone steps at four a hour, as the bundled models run.
-    pub fn steps(&self) -> u64 {
-        self.days() * 96
-    }
-}
-
-pub fn parse_period(text: &str) -> Result<Period> {
-    const MONTHS: [&str; 12] = [
-        "january",
-        "february",
-        "march",
-        "april",
-        "may",
-        "june",
-        "july",
-        "august",
-        "september",
-        "october",
-        "november",
-        "december",
-    ];
-    let lower = text.to_ascii_lowercase();
-    if let Some(index) = MONTHS.iter().position(|m| *m == lower) {
-        let month = index as u32 + 1;
-        let begin = NaiveDate::from_ymd_opt(CALENDAR_YEAR, month, 1).expect("a month's first day");
-        let next = if month == 12 {
-            NaiveDate::from_ymd_opt(CALENDAR_YEAR + 1, 1, 1)
-        } else {
-            NaiveDate::from_ymd_opt(CALENDAR_YEAR, month + 1, 1)
-        };
-        let end = next.expect("the next month's first day").pred_opt().expect("a day before");
-        let mut name = lower.clone();
-        name[..1].make_ascii_uppercase();
-        return Ok(Period { name, begin, end });
-    }
-    let parse_day = |day: &str| -> Result<NaiveDate> {
-        let (month, day) = day.trim().split_once('/').with_context(|| format!("{day:?} is not M/D"))?;
-        NaiveDate::from_ymd_opt(CALENDAR_YEAR, month.parse()?, day.parse()?)
-            .with_context(|| format!("{month}/{day} is not a date"))
-    };
-    let Some((begin, end)) = text.split_once('-') else {
-        bail!("run period {text:?}: give a month (january) or M/D-M/D (1/1-1/7)");
-    };
-    let (begin, end) = (parse_day(begin)?, parse_day(end)?);
-    ensure!(begin <= end, "run period {text:?} ends before it begins");
-    let whole_month =
-        begin.day() == 1 && end.month() == begin.month() && end.succ_opt().is_some_and(|next| next.day() == 1);
-    if whole_month {
-        return parse_period(MONTHS[begin.month0() as usize]);
-    }
-    Ok(Period { name: format!("{}-{}", begin.format("%-m/%-d"), end.format("%-m/%-d")), begin, end })
-}
-
 pub fn seconds(value: f64, what: &str) -> Result<Duration> {
     Duration::try_from_secs_f64(value)
         .map_err(|_| anyhow::anyhow!("{what} must be a positive number of seconds, not {value}"))
@@ -806,44 +402,10 @@ pub fn session_options(first_message_s: Option<f64>, read_s: Option<f64>) -> Res
     Ok(options)
 }
 
-/// The action space of `branches` with `levels` per branch (hvac, lighting,
-/// blind, window), over the paper's ranges but the window's, which runs
-/// over `window_range`.
-pub fn action_config(branches: &[String], levels: [usize; 4], window_range: [f64; 2]) -> Result<ActionConfig> {
-    ensure!(levels.iter().all(|&n| n >= 2), "[training] levels must be at least 2 per branch, not {levels:?}");
-    let [low, high] = window_range;
-    ensure!(
-        (0.0..high).contains(&low) && high <= 1.0,
-        "[training] window_range must be two opening fractions with 0 <= low < high <= 1, not {window_range:?}"
-    );
-    let mut config = ActionConfig { branches: [false; 4], ..ActionConfig::default() };
-    (config.window.low, config.window.high) = (low, high);
-    let [hvac, lighting, blind, window] = levels;
-    config.hvac.count = hvac;
-    config.lighting.count = lighting;
-    config.blind.count = blind;
-    config.window.count = window;
-    for name in branches {
-        let named = branch(name)?;
-        let index = Branch::ALL.iter().position(|&b| b == named).expect("every branch is in ALL");
-        config.branches[index] = true;
-    }
-    Ok(config)
-}
-
-/// The branch called `name` (`hvac`, `lighting`, `blind`, `window`), or an
-/// error that names the known ones.
-pub fn branch(name: &str) -> Result<Branch> {
-    Branch::parse(name).with_context(|| {
-        let known: Vec<&str> = Branch::ALL.iter().map(|branch| branch.name()).collect();
-        format!("unknown branch {name:?} (known: {})", known.join(", "))
-    })
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use octopus_building::WindowLockout;
+    use octopus_building::{Actuator, Sensor, WindowLockout};
 
     fn root() -> PathBuf {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")

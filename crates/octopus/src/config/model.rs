@@ -1,0 +1,140 @@
+//! Model descriptions (a model's TOML): its IDF, the roles of its
+//! actuators and sensors, and what its metrics read.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, ensure, Context, Result};
+use octopus_bcvtb::config::OutputVariable;
+use octopus_building::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
+use octopus_cosim::{InputSpec, SessionSpec};
+use serde::Deserialize;
+
+/// The bundled default building, relative to the checkout.
+pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
+
+/// A model description (`energyplus_models/*/*.toml`, or a user's mapping).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ModelFile {
+    idf: PathBuf,
+    /// Azimuth of the model's +y axis (Building's North Axis), degrees.
+    window_azimuth_deg: Option<f64>,
+    design_illuminance_lux: Option<f64>,
+    #[serde(default)]
+    actuators: BTreeMap<String, ActuatorEntry>,
+    #[serde(default)]
+    sensors: BTreeMap<String, SensorEntry>,
+    /// Check sensor variable names against EnergyPlus's list (default true).
+    check_variable_names: Option<bool>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActuatorEntry {
+    /// The schedule it drives...
+    schedule: Option<String>,
+    /// ...or the `ExternalInterface:Variable` (EMS variable).
+    variable: Option<String>,
+    min: f64,
+    max: f64,
+    initial: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorEntry {
+    key: String,
+    variable: String,
+}
+
+/// A loaded model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub name: String,
+    pub idf: PathBuf,
+    pub roles: RoleMap,
+    pub north_axis_deg: Option<f64>,
+    pub design_illuminance_lux: f64,
+    pub check_variable_names: bool,
+}
+
+impl Model {
+    /// The session's wire layout: actuators and sensors in role order.
+    pub fn session_spec(&self) -> SessionSpec {
+        SessionSpec {
+            inputs: self
+                .roles
+                .actuators
+                .iter()
+                .map(|a| InputSpec { input: a.input.clone(), min: a.min, max: a.max })
+                .collect(),
+            outputs: self
+                .roles
+                .sensors
+                .iter()
+                .map(|s| OutputVariable { key: s.key.clone(), name: s.variable.clone() })
+                .collect(),
+        }
+    }
+}
+
+pub fn load_model(path: &Path) -> Result<Model> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read model description {} (choose one with --model)", path.display()))?;
+    let file: ModelFile =
+        toml::from_str(&text).with_context(|| format!("invalid model description {}", path.display()))?;
+    let mut actuators = Vec::new();
+    for (name, entry) in &file.actuators {
+        let role = Actuator::from_name(name).with_context(|| {
+            format!(
+                "{}: unknown actuator role {name:?} (known: {})",
+                path.display(),
+                Actuator::ALL.map(Actuator::name).join(", ")
+            )
+        })?;
+        ensure!(
+            entry.min.is_finite() && entry.max.is_finite() && entry.min <= entry.max,
+            "{}: actuator {name} has an invalid range [{}, {}]",
+            path.display(),
+            entry.min,
+            entry.max
+        );
+        let initial = entry.initial.unwrap_or((entry.min + entry.max) / 2.0);
+        let input = match (&entry.schedule, &entry.variable) {
+            (Some(schedule), None) => Input::Schedule(schedule.clone()),
+            (None, Some(variable)) => Input::Variable(variable.clone()),
+            _ => bail!("{}: actuator {name} needs exactly one of `schedule` and `variable`", path.display()),
+        };
+        actuators.push(ActuatorWire { role, input, min: entry.min, max: entry.max, initial });
+    }
+    let mut sensors = Vec::new();
+    for (name, entry) in &file.sensors {
+        let role = Sensor::from_name(name).with_context(|| {
+            format!(
+                "{}: unknown sensor role {name:?} (known: {})",
+                path.display(),
+                Sensor::ALL.map(Sensor::name).join(", ")
+            )
+        })?;
+        sensors.push(SensorWire { role, key: entry.key.clone(), variable: entry.variable.clone() });
+    }
+    ensure!(!sensors.is_empty(), "{}: a model must map at least one sensor", path.display());
+    // Wire order is role order, whatever the order of the file.
+    actuators.sort_by_key(|a| a.role);
+    sensors.sort_by_key(|s| s.role);
+    let roles = RoleMap { actuators, sensors };
+    roles.validate(&[]).with_context(|| format!("invalid model description {}", path.display()))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
+    Ok(Model {
+        name,
+        idf: base.join(file.idf),
+        roles,
+        north_axis_deg: file.window_azimuth_deg,
+        design_illuminance_lux: file
+            .design_illuminance_lux
+            .unwrap_or(octopus_building::reward::DEFAULT_DESIGN_ILLUMINANCE_LUX),
+        check_variable_names: file.check_variable_names.unwrap_or(true),
+    })
+}
