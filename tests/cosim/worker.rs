@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use octopus_cosim::api::handoff::{FromWorker, Handoff, Shared};
+use octopus_cosim::api::shared_page::{FromWorker, Waiting, Shared};
 use octopus_cosim::api::{hand_over, library_beside, WORKER_NAME};
 use octopus_cosim::EnergyPlus;
 
@@ -92,7 +92,7 @@ fn energyplus_refusing_its_input_is_one_finished_frame_and_exit_status_1() {
     hand_over(&mut command, fd.as_raw_fd(), None);
     let child = command.spawn().expect("the worker starts");
     let far = Instant::now() + Duration::from_secs(60);
-    let frame = shared.wait_frame(Handoff::Sleep, far, || None::<()>).expect("a frame");
+    let frame = shared.wait_frame(Waiting::Sleep, far, || None::<()>).expect("a frame");
     let output = child.wait_with_output().unwrap();
 
     assert_eq!(output.status.code(), Some(1), "{}", stderr(&output));

@@ -378,7 +378,7 @@ pub struct RunReport {
     /// `** Warning **` lines in eplusout.err.
     pub warnings: usize,
     /// How the two ends handed each step over: `socket` (BCVTB), or the
-    /// API's `spin` or `sleep` (`api::Handoff`).
+    /// API's `spin` or `sleep` (`api::Waiting`).
     pub handoff: &'static str,
 }
 

@@ -5,7 +5,7 @@
 //! and `execute`: the model's controllable copy, the BCVTB server, EnergyPlus
 //! spawned and watched, the building controller's reward and metrics). It
 //! runs on a thread of its own, because EnergyPlus drives the exchange and
-//! the caller drives the steps; the policy it asks, [`Handoff`], hands each
+//! the caller drives the steps; the policy it asks, [`CallerPolicy`], hands each
 //! exchange to the caller and waits for the caller's action. Nothing here
 //! knows Python.
 
@@ -183,7 +183,7 @@ enum Event {
 
 /// The policy the co-simulation asks: each exchange goes to the caller, and
 /// the caller's action comes back through the rules.
-struct Handoff {
+struct CallerPolicy {
     encoder: StateEncoder,
     /// Each value's physical bounds, when the caller wants physical units
     /// (the encoder normalises to [0, 1]).
@@ -196,7 +196,7 @@ struct Handoff {
     stop: Arc<AtomicBool>,
 }
 
-impl Policy for Handoff {
+impl Policy for CallerPolicy {
     fn cancelled(&self) -> bool {
         self.stop.load(Ordering::Relaxed)
     }
@@ -224,14 +224,14 @@ impl Policy for Handoff {
     }
 }
 
-/// A running episode: its thread, and the two ends of the handoff.
+/// A running episode: its thread, and the two ends of the exchange with the caller.
 struct Episode {
     replies: mpsc::Sender<Reply>,
     events: mpsc::Receiver<Event>,
     /// Fires when the episode must end without its EnergyPlus answering
     /// (one that hangs before it connects).
     cancel: Option<tokio::sync::oneshot::Sender<()>>,
-    /// [`Handoff::stop`], for the API's blocking exchange, which the
+    /// [`CallerPolicy::stop`], for the API's blocking exchange, which the
     /// cancel above cannot interrupt.
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
@@ -248,7 +248,7 @@ impl Episode {
         let _ = self.replies.send(Reply::Stop);
         let Some(thread) = self.thread.take() else { return };
         // An EnergyPlus that is simulating sends its next exchange within
-        // milliseconds, the handoff answers it with the stop, and the runner
+        // milliseconds, the caller's policy answers it with the stop, and the runner
         // kills and reaps EnergyPlus; one that never does is cancelled. An
         // interrupted episode (the stop already asked) gets no grace: its
         // step may be hung.
@@ -460,7 +460,7 @@ impl Env {
         let thread = std::thread::Builder::new()
             .name("octopus-env".into())
             .spawn(move || {
-                let handoff = Handoff {
+                let caller = CallerPolicy {
                     encoder,
                     physical,
                     rules,
@@ -471,7 +471,7 @@ impl Env {
                 let result = runtime().and_then(|runtime| {
                     runtime.block_on(async move {
                         tokio::select! {
-                            result = episode(simulation, &model_name, keep_output, handoff) => result,
+                            result = episode(simulation, &model_name, keep_output, caller) => result,
                             _ = cancelled => Err(anyhow::anyhow!("the episode was cancelled")),
                         }
                     })
@@ -630,16 +630,16 @@ async fn episode(
     simulation: Simulation,
     model_name: &str,
     keep_output: bool,
-    mut handoff: Handoff,
+    mut caller: CallerPolicy,
 ) -> Result<serde_json::Value> {
     let started = std::time::Instant::now();
     let prepared = prepare(simulation, None).await?;
     // t = 0 is the period's first midnight, and its last exchange ends its last day.
-    let _ = handoff.events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
-    handoff.encoder.set_forecast(Some(prepared.forecast.clone()));
-    // No fallback: the handoff's error is the caller's stop (or its
+    let _ = caller.events.send(Event::EndTime(prepared.period.days() as f64 * 86_400.0));
+    caller.encoder.set_forecast(Some(prepared.forecast.clone()));
+    // No fallback: the caller policy's error is the caller's stop (or its
     // absence), which must end the run, not be answered by the rule book.
-    let mut controller = BuildingController::new(prepared.setup()?, handoff).without_fallback();
+    let mut controller = BuildingController::new(prepared.setup()?, caller).without_fallback();
     let prepare_s = started.elapsed().as_secs_f64();
     let report = execute(&prepared, &mut controller, crate::simulation::Company::Shared).await?;
     let timing = Timing::of(prepare_s, &report, &prepared);
@@ -738,7 +738,7 @@ fn continuous_actuation(roles: &octopus_building::RoleMap, action: &[f64]) -> st
     Ok(actuation)
 }
 
-/// How long a side of the handoff keeps looking for the other's answer
+/// How long a side of the exchange with the caller keeps looking for the other's answer
 /// before it sleeps: the caller's turn takes microseconds, EnergyPlus's a
 /// fraction of a millisecond, and a sleeping thread woken from another CPU
 /// costs tens of microseconds each time. Measured on Chicago's January with

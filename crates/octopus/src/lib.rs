@@ -7,13 +7,13 @@
 //! `report` start in milliseconds. The agent commands (`train`, `eval`,
 //! `compare`, and `run`/`serve` with a trained agent) live in the
 //! `octopus-agents` crate; the `octopus` binary hands them to the
-//! `octopus-agents` binary ([`handoff`]).
+//! `octopus-agents` binary ([`delegate`]).
 
 pub mod calibrate;
 pub mod cli;
 pub mod config;
 pub mod env;
-pub mod handoff;
+pub mod shared_page;
 pub mod replay;
 pub mod report;
 pub mod results;

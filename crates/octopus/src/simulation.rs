@@ -638,7 +638,7 @@ struct Placement {
     session_cpu: Option<usize>,
     /// None: EnergyPlus inherits the session's CPU.
     energyplus_cpu: Option<usize>,
-    handoff: octopus_cosim::api::Handoff,
+    waiting: octopus_cosim::api::Waiting,
 }
 
 /// Pinned and through the API, a run alone takes two CPUs, EnergyPlus one
@@ -646,11 +646,11 @@ struct Placement {
 /// else both ends share the pinned CPU (the learner or the Python caller
 /// has the others) and sleep between turns.
 fn placement(pinning: &Pinning, transport: &Transport, company: Company) -> Placement {
-    use octopus_cosim::api::Handoff;
-    let shared_cpu = Placement { session_cpu: pinning.cpu, energyplus_cpu: None, handoff: Handoff::Sleep };
+    use octopus_cosim::api::Waiting;
+    let shared_cpu = Placement { session_cpu: pinning.cpu, energyplus_cpu: None, waiting: Waiting::Sleep };
     match (pinning.cpu, pinning.others.first(), transport, company) {
         (Some(cpu), Some(&other), Transport::Api { .. }, Company::Alone) => {
-            Placement { session_cpu: Some(other), energyplus_cpu: Some(cpu), handoff: Handoff::Spin(SPIN) }
+            Placement { session_cpu: Some(other), energyplus_cpu: Some(cpu), waiting: Waiting::Spin(SPIN) }
         }
         _ => shared_cpu,
     }
@@ -695,7 +695,7 @@ pub async fn execute<P: Policy>(
                 prepared.read_timeout_s.or(config.timeouts.read_s),
             )?,
             fault: injected_fault()?,
-            handoff: placement.handoff,
+            waiting: placement.waiting,
             worker_cpu: placement.energyplus_cpu,
         };
         // The exchange blocks (or spins): this thread is the session's.
@@ -779,7 +779,7 @@ pub async fn simulate(simulation: Simulation, controller: ControllerEntry) -> Re
 #[cfg(test)]
 mod tests {
     use super::*;
-    use octopus_cosim::api::Handoff;
+    use octopus_cosim::api::Waiting;
 
     /// Guards the walk over wrappers: `--set … --heating-setback` dropped the
     /// fixed warm-up, which the other rules kept.
@@ -827,8 +827,8 @@ mod tests {
         let pinned = Pinning { cpu: Some(1), others: vec![0], reason: "on" };
         let one_cpu = Pinning { cpu: Some(0), others: vec![], reason: "on" };
         let unpinned = Pinning { cpu: None, others: vec![0, 1], reason: "off" };
-        let spin = Placement { session_cpu: Some(0), energyplus_cpu: Some(1), handoff: Handoff::Spin(SPIN) };
-        let shared = |cpu| Placement { session_cpu: cpu, energyplus_cpu: None, handoff: Handoff::Sleep };
+        let spin = Placement { session_cpu: Some(0), energyplus_cpu: Some(1), waiting: Waiting::Spin(SPIN) };
+        let shared = |cpu| Placement { session_cpu: cpu, energyplus_cpu: None, waiting: Waiting::Sleep };
         let cases = [
             (&pinned, &api, Company::Alone, spin),
             (&pinned, &api, Company::Shared, shared(Some(1))),

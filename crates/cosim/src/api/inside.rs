@@ -1,6 +1,6 @@
 //! The worker's side: one `energyplus()` run on a fresh state, its
 //! callbacks, and each exchange handed to a [`Peer`] (the parent, through
-//! the shared page of `handoff`).
+//! the shared page of `waiting`).
 //!
 //! What the peer sees is what an ExternalInterface exchange sends
 //! (EnergyPlus's `ExternalInterface.cc`, `SimulationManager.cc`):

@@ -11,13 +11,13 @@
 //! `stateReset` instead corrupted the heap at the third. A fresh process
 //! per run has a fresh heap, and a crash of EnergyPlus ends the worker, not
 //! the training run: the episode is retried as a BCVTB one is. Each step
-//! is handed over in shared memory ([`handoff`]).
+//! is handed over in shared memory ([`shared_page`]).
 //!
 //! - [`library`] loads the API; [`inside`] is the worker's side (the
 //!   callbacks, and the values as ExternalInterface would send them);
-//!   [`wire`] the worker's configuration; [`handoff`] the exchange.
+//!   [`wire`] the worker's configuration; [`shared_page`] the exchange.
 
-pub mod handoff;
+pub mod shared_page;
 pub mod inside;
 pub mod library;
 pub mod wire;
@@ -31,8 +31,8 @@ use octopus_bcvtb::config::Input;
 use octopus_control::{Controller, SessionEnd, Step};
 use octopus_idf::Reporting;
 
-pub use handoff::Handoff;
-use handoff::{FromWorker, Shared, Waited};
+pub use shared_page::Waiting;
+use shared_page::{FromWorker, Shared, Waited};
 pub use library::{ApiError, Library};
 use wire::WorkerConfig;
 
@@ -76,7 +76,7 @@ pub struct ApiPlan {
     /// A fault to inject, for the tests of what a failure leaves behind.
     pub fault: Option<Fault>,
     /// How each end waits for the other.
-    pub handoff: Handoff,
+    pub waiting: Waiting,
     /// The CPU the worker is kept on; None: the spawning thread's.
     pub worker_cpu: Option<usize>,
 }
@@ -156,7 +156,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
             Some(Fault::NonFinite { at_exchange }) => Some(at_exchange),
             _ => None,
         },
-        handoff: plan.handoff,
+        waiting: plan.waiting,
     };
     let (shared, shared_fd) = Shared::create(plan.spec.outputs.len(), plan.spec.inputs.len())
         .map_err(|source| RunError::Io { what: "cannot share memory with the worker", path: dir.clone(), source })?;
@@ -166,12 +166,12 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
     command.env_remove("OCTOPUS_INJECT_FAULT");
     crate::energyplus::end_with_parent(&mut command);
     hand_over(&mut command, shared_fd.as_raw_fd(), plan.worker_cpu);
-    tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), handoff = plan.handoff.name(), "running EnergyPlus through its API");
+    tracing::info!(worker = %plan.worker.display(), library = %plan.library.display(), dir = %dir.display(), waiting = plan.waiting.name(), "running EnergyPlus through its API");
     let started = Instant::now();
     let mut child =
         command.spawn().map_err(|source| RunError::Io { what: "cannot start", path: plan.worker.clone(), source })?;
     drop(shared_fd);
-    let mut worker = Worker { shared, child: &mut child, handoff: plan.handoff, outputs: Vec::new() };
+    let mut worker = Worker { shared, child: &mut child, waiting: plan.waiting, outputs: Vec::new() };
     let mut loop_state = Loop::new(plan);
     let outcome = loop_state.exchange_until_end(&mut worker, controller, &plan.session);
     let summary = loop_state.summary(started);
@@ -197,7 +197,7 @@ pub fn run_through_api(plan: &ApiPlan, controller: &mut (dyn Controller + '_)) -
                         wall: started.elapsed(),
                         until_connected,
                         after_session: ended.duration_since(loop_state.last.unwrap_or(ended)),
-                        handoff: plan.handoff.name(),
+                        handoff: plan.waiting.name(),
                     })
                 }
                 (0, _) if summary.exchanges == 0 => {
@@ -259,7 +259,7 @@ fn kill(child: &mut Child) -> Option<ExitStatus> {
 }
 
 /// What a worker needs of the command that starts it: the shared page as
-/// its [`handoff::WORKER_FD`], and a CPU of its own if `cpu` names one.
+/// its [`shared_page::WORKER_FD`], and a CPU of its own if `cpu` names one.
 pub fn hand_over(command: &mut Command, shared: std::os::fd::RawFd, cpu: Option<usize>) {
     use std::os::unix::process::CommandExt;
     // SAFETY: dup2 and sched_setaffinity are async-signal-safe and allocate
@@ -267,10 +267,10 @@ pub fn hand_over(command: &mut Command, shared: std::os::fd::RawFd, cpu: Option<
     unsafe {
         command.pre_exec(move || {
             // dup2 onto itself would keep close-on-exec set.
-            let moved = if shared == handoff::WORKER_FD {
+            let moved = if shared == shared_page::WORKER_FD {
                 libc::fcntl(shared, libc::F_SETFD, 0)
             } else {
-                libc::dup2(shared, handoff::WORKER_FD)
+                libc::dup2(shared, shared_page::WORKER_FD)
             };
             if moved < 0 {
                 return Err(std::io::Error::last_os_error());
@@ -287,7 +287,7 @@ pub fn hand_over(command: &mut Command, shared: std::os::fd::RawFd, cpu: Option<
 struct Worker<'c> {
     shared: Shared,
     child: &'c mut Child,
-    handoff: Handoff,
+    waiting: Waiting,
     outputs: Vec<f64>,
 }
 
@@ -321,7 +321,7 @@ impl Worker<'_> {
                 Err(error) => Some(format!("cannot tell whether it runs: {error}")),
             }
         };
-        let waited = self.shared.wait_frame(self.handoff, Instant::now() + wait, gone);
+        let waited = self.shared.wait_frame(self.waiting, Instant::now() + wait, gone);
         if was_cancelled {
             return Err(Ended::Session(SessionErrorKind::Cancelled));
         }

@@ -1,12 +1,12 @@
 //! The worker's configuration, as its arguments (the exchange itself is in
-//! shared memory: `handoff`).
+//! shared memory: `waiting`).
 
 use std::path::PathBuf;
 use std::time::Duration;
 
 use octopus_idf::Reporting;
 
-use super::handoff::Handoff;
+use super::shared_page::Waiting;
 
 /// What a worker runs, passed as its arguments.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,7 +25,7 @@ pub struct WorkerConfig {
     /// Send NaN as the first output at this exchange (tests).
     pub nan_at: Option<u64>,
     /// How the worker waits for the parent's answers.
-    pub handoff: Handoff,
+    pub waiting: Waiting,
 }
 
 impl WorkerConfig {
@@ -50,7 +50,7 @@ impl WorkerConfig {
         if let Some(at) = self.nan_at {
             args.extend(["--nan-at".into(), at.to_string()]);
         }
-        if let Handoff::Spin(spin) = self.handoff {
+        if let Waiting::Spin(spin) = self.waiting {
             args.extend(["--spin-ns".into(), spin.as_nanos().to_string()]);
         }
         args.push("--".into());
@@ -69,7 +69,7 @@ impl WorkerConfig {
             inputs: Vec::new(),
             abort_at: None,
             nan_at: None,
-            handoff: Handoff::Sleep,
+            waiting: Waiting::Sleep,
         };
         loop {
             match next("--")?.as_str() {
@@ -95,7 +95,7 @@ impl WorkerConfig {
                 }
                 "--spin-ns" => {
                     let nanos = next("the spin")?.parse().map_err(|e| format!("--spin-ns: {e}"))?;
-                    config.handoff = Handoff::Spin(Duration::from_nanos(nanos));
+                    config.waiting = Waiting::Spin(Duration::from_nanos(nanos));
                 }
                 "--" => break,
                 other => return Err(format!("unknown argument {other:?}")),
@@ -123,10 +123,10 @@ mod tests {
             inputs: vec!["HtgSP".into(), "Slat Angle".into()],
             abort_at: Some(50),
             nan_at: Some(7),
-            handoff: Handoff::Spin(Duration::from_micros(2500)),
+            waiting: Waiting::Spin(Duration::from_micros(2500)),
         };
         assert_eq!(WorkerConfig::from_args(config.to_args()).unwrap(), config);
-        let sleeping = WorkerConfig { handoff: Handoff::Sleep, abort_at: None, nan_at: None, ..config };
+        let sleeping = WorkerConfig { waiting: Waiting::Sleep, abort_at: None, nan_at: None, ..config };
         assert_eq!(WorkerConfig::from_args(sleeping.to_args()).unwrap(), sleeping);
         assert!(WorkerConfig::from_args(["--frob".to_owned()]).unwrap_err().contains("--frob"));
     }

@@ -1,13 +1,13 @@
 //! One EnergyPlus run through its C API, for the Octopus that started this
 //! process: the configuration comes as arguments, the exchanges through the
-//! shared page on file descriptor 3 (`octopus_cosim::api::handoff`);
+//! shared page on file descriptor 3 (`octopus_cosim::api::shared_page`);
 //! EnergyPlus's messages go to the log file named. A process per run:
 //! EnergyPlus 25.2 does not survive a second state in one process (see
 //! `octopus_cosim::api`), and a crash of it ends this process only.
 
 use std::process::ExitCode;
 
-use octopus_cosim::api::handoff::{Handoff, Shared, Waited, WORKER_FD};
+use octopus_cosim::api::shared_page::{Waiting, Shared, Waited, WORKER_FD};
 use octopus_cosim::api::inside::{self, Peer};
 use octopus_cosim::api::wire::WorkerConfig;
 use octopus_cosim::api::Library;
@@ -15,7 +15,7 @@ use octopus_cosim::api::Library;
 /// The parent, through the shared page.
 struct Parent {
     shared: Shared,
-    handoff: Handoff,
+    waiting: Waiting,
     /// The parent when this process started: another one means it is gone.
     parent: libc::pid_t,
 }
@@ -26,7 +26,7 @@ impl Peer for Parent {
         let parent = self.parent;
         // SAFETY: getppid cannot fail.
         let gone = || (unsafe { libc::getppid() } != parent).then_some("the parent is gone");
-        match self.shared.wait_answer(self.handoff, inputs, gone) {
+        match self.shared.wait_answer(self.waiting, inputs, gone) {
             Ok(true) => Ok(()),
             Ok(false) => Err("the parent stopped the run".into()),
             Err(Waited::GaveUp(why)) => Err(why.into()),
@@ -65,7 +65,7 @@ fn main() -> ExitCode {
         }
     };
     // SAFETY: getppid cannot fail.
-    let mut parent = Parent { shared, handoff: config.handoff, parent: unsafe { libc::getppid() } };
+    let mut parent = Parent { shared, waiting: config.waiting, parent: unsafe { libc::getppid() } };
     let ended = inside::run(&library, &config, &mut parent, log);
     if let Some(why) = &ended.stopped {
         eprintln!("octopus-energyplus-worker: stopped: {why}");

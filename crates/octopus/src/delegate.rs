@@ -1,4 +1,4 @@
-//! The hand-off to `octopus-agents`. Loading libtorch costs every process
+//! Delegation to `octopus-agents`. Loading libtorch costs every process
 //! about 0.2 s at start and 0.08 s at exit, a third of a co-simulated month,
 //! so the `octopus` binary links none; a command that runs a trained agent
 //! replaces this process (exec) with the `octopus-agents` binary beside it,

@@ -6,9 +6,9 @@
 //! four system calls and two context switches, about 16 µs a step on the
 //! 2-CPU VM this was measured on (a January's session 0.168 s against 0.12
 //! s with EnergyPlus in-process). Here an end that has a CPU of its own
-//! spins while the other computes ([`Handoff::Spin`]), so a step's handoff
+//! spins while the other computes ([`Waiting::Spin`]), so a step's waiting
 //! is a cache line crossing CPUs and no system call; ends that share one
-//! CPU sleep at once ([`Handoff::Sleep`]), since a spinning end would only
+//! CPU sleep at once ([`Waiting::Sleep`]), since a spinning end would only
 //! keep the other from running.
 //!
 //! Each direction has its counter and a "sleeping" flag. The sender writes
@@ -30,7 +30,7 @@ pub const WORKER_FD: RawFd = 3;
 
 /// How an end waits for the other's turn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Handoff {
+pub enum Waiting {
     /// Sleep on the futex at once: for two ends on one CPU.
     Sleep,
     /// Spin up to this long, then sleep: for ends on CPUs of their own,
@@ -38,19 +38,19 @@ pub enum Handoff {
     Spin(Duration),
 }
 
-impl Handoff {
+impl Waiting {
     /// How long to spin before sleeping.
     fn spin(self) -> Duration {
         match self {
-            Handoff::Sleep => Duration::ZERO,
-            Handoff::Spin(spin) => spin,
+            Waiting::Sleep => Duration::ZERO,
+            Waiting::Spin(spin) => spin,
         }
     }
 
     pub fn name(self) -> &'static str {
         match self {
-            Handoff::Sleep => "sleep",
-            Handoff::Spin(_) => "spin",
+            Waiting::Sleep => "sleep",
+            Waiting::Spin(_) => "spin",
         }
     }
 }
@@ -207,11 +207,11 @@ impl Shared {
     /// Waits for the parent's answer: the inputs (true) or a stop (false).
     pub fn wait_answer<E>(
         &mut self,
-        handoff: Handoff,
+        waiting: Waiting,
         inputs: &mut [f64],
         give_up: impl FnMut() -> Option<E>,
     ) -> Result<bool, Waited<E>> {
-        self.wait(PARENT_TURN, handoff, None, give_up)?;
+        self.wait(PARENT_TURN, waiting, None, give_up)?;
         let at = self.answer_at();
         if self.word(at).load(Ordering::Relaxed) == STOP {
             return Ok(false);
@@ -228,11 +228,11 @@ impl Shared {
     /// asked while sleeping (is the worker still there?).
     pub fn wait_frame<E>(
         &mut self,
-        handoff: Handoff,
+        waiting: Waiting,
         deadline: Instant,
         give_up: impl FnMut() -> Option<E>,
     ) -> Result<FromWorker, Waited<E>> {
-        self.wait(WORKER_TURN, handoff, Some(deadline), give_up)?;
+        self.wait(WORKER_TURN, waiting, Some(deadline), give_up)?;
         match self.word(FRAME).load(Ordering::Relaxed) {
             FINISHED => Ok(FromWorker::Finished {
                 code: self.word(FRAME + 2).load(Ordering::Relaxed) as i64 as i32,
@@ -276,14 +276,14 @@ impl Shared {
     fn wait<E>(
         &mut self,
         at: usize,
-        handoff: Handoff,
+        waiting: Waiting,
         deadline: Option<Instant>,
         mut give_up: impl FnMut() -> Option<E>,
     ) -> Result<(), Waited<E>> {
         let (turn, sleeping) = self.turn(at);
         let seen = self.seen;
         let moved = |now: u32| now != seen;
-        let spin = handoff.spin();
+        let spin = waiting.spin();
         if !spin.is_zero() {
             let started = Instant::now();
             'spin: loop {
@@ -363,8 +363,8 @@ mod tests {
 
     #[test]
     fn steps_answers_and_the_end_go_across_whichever_way_the_ends_wait() {
-        for handoff in
-            [Handoff::Sleep, Handoff::Spin(Duration::from_millis(5)), Handoff::Spin(Duration::from_micros(1))]
+        for waiting in
+            [Waiting::Sleep, Waiting::Spin(Duration::from_millis(5)), Waiting::Spin(Duration::from_micros(1))]
         {
             let (mut parent, mut worker) = ends(3, 2);
             let far = Instant::now() + Duration::from_secs(20);
@@ -373,7 +373,7 @@ mod tests {
                 let mut seen = Vec::new();
                 for step in 0..1000 {
                     worker.send_step(step as f64 * 900.0, &[step as f64, -1.5, f64::MAX]);
-                    assert!(worker.wait_answer(handoff, &mut inputs, never).unwrap());
+                    assert!(worker.wait_answer(waiting, &mut inputs, never).unwrap());
                     seen.push(inputs);
                 }
                 worker.send_finished(-3, false);
@@ -381,14 +381,14 @@ mod tests {
             });
             let mut outputs = Vec::new();
             for step in 0..1000 {
-                assert_eq!(parent.wait_frame(handoff, far, never), Ok(FromWorker::Step { time: step as f64 * 900.0 }));
+                assert_eq!(parent.wait_frame(waiting, far, never), Ok(FromWorker::Step { time: step as f64 * 900.0 }));
                 parent.outputs(&mut outputs);
                 assert_eq!(outputs, [step as f64, -1.5, f64::MAX]);
                 parent.answer(Some(&[outputs[0] * 2.0, 21.5]));
             }
-            assert_eq!(parent.wait_frame(handoff, far, never), Ok(FromWorker::Finished { code: -3, clean: false }));
+            assert_eq!(parent.wait_frame(waiting, far, never), Ok(FromWorker::Finished { code: -3, clean: false }));
             let seen = worker.join().unwrap();
-            assert!(seen.iter().enumerate().all(|(step, answer)| *answer == [step as f64 * 2.0, 21.5]), "{handoff:?}");
+            assert!(seen.iter().enumerate().all(|(step, answer)| *answer == [step as f64 * 2.0, 21.5]), "{waiting:?}");
         }
     }
 
@@ -396,10 +396,10 @@ mod tests {
     fn a_stop_reaches_the_worker_as_no_answer() {
         let (mut parent, mut worker) = ends(1, 1);
         worker.send_step(0.0, &[1.0]);
-        parent.wait_frame(Handoff::Sleep, Instant::now() + Duration::from_secs(5), never).unwrap();
+        parent.wait_frame(Waiting::Sleep, Instant::now() + Duration::from_secs(5), never).unwrap();
         parent.answer(None);
         let mut inputs = [7.0];
-        assert_eq!(worker.wait_answer(Handoff::Sleep, &mut inputs, never), Ok(false));
+        assert_eq!(worker.wait_answer(Waiting::Sleep, &mut inputs, never), Ok(false));
         assert_eq!(inputs, [7.0], "a stop sets no input");
     }
 
@@ -407,10 +407,10 @@ mod tests {
     fn a_silent_worker_is_a_timeout_and_a_gone_one_is_what_the_check_says() {
         let (mut parent, _worker) = ends(1, 1);
         let soon = Instant::now() + Duration::from_millis(30);
-        assert_eq!(parent.wait_frame(Handoff::Spin(Duration::from_millis(1)), soon, never), Err(Waited::Timeout));
+        assert_eq!(parent.wait_frame(Waiting::Spin(Duration::from_millis(1)), soon, never), Err(Waited::Timeout));
         let far = Instant::now() + Duration::from_secs(20);
         let mut asked = 0;
-        let gone = parent.wait_frame(Handoff::Sleep, far, || {
+        let gone = parent.wait_frame(Waiting::Sleep, far, || {
             asked += 1;
             (asked == 3).then_some("the worker exited")
         });
