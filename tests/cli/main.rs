@@ -1,6 +1,7 @@
 //! The `octopus` binary as a person runs it (the agent commands' tests are
 //! under tests/agents, in octopus-agents).
 
+mod epjson;
 mod model_errors;
 mod pinning;
 mod serve;

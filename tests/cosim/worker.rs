@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use octopus_cosim::api::shared_page::{FromWorker, Waiting, Shared};
+use octopus_cosim::api::shared_page::{FromWorker, Shared, Waiting};
 use octopus_cosim::api::{hand_over, library_beside, WORKER_NAME};
 use octopus_cosim::EnergyPlus;
 

@@ -12,8 +12,8 @@
 pub mod calibrate;
 pub mod cli;
 pub mod config;
+pub mod delegate;
 pub mod env;
-pub mod shared_page;
 pub mod replay;
 pub mod report;
 pub mod results;

@@ -17,9 +17,9 @@
 //!   callbacks, and the values as ExternalInterface would send them);
 //!   [`wire`] the worker's configuration; [`shared_page`] the exchange.
 
-pub mod shared_page;
 pub mod inside;
 pub mod library;
+pub mod shared_page;
 pub mod wire;
 
 use std::os::fd::AsRawFd;
@@ -31,9 +31,9 @@ use octopus_bcvtb::config::Input;
 use octopus_control::{Controller, SessionEnd, Step};
 use octopus_idf::Reporting;
 
+pub use library::{ApiError, Library};
 pub use shared_page::Waiting;
 use shared_page::{FromWorker, Shared, Waited};
-pub use library::{ApiError, Library};
 use wire::WorkerConfig;
 
 use crate::energyplus::{count_warnings, severe_and_fatal, RunError, RunReport};

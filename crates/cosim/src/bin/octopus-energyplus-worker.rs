@@ -7,8 +7,8 @@
 
 use std::process::ExitCode;
 
-use octopus_cosim::api::shared_page::{Waiting, Shared, Waited, WORKER_FD};
 use octopus_cosim::api::inside::{self, Peer};
+use octopus_cosim::api::shared_page::{Shared, Waited, Waiting, WORKER_FD};
 use octopus_cosim::api::wire::WorkerConfig;
 use octopus_cosim::api::Library;
 

@@ -9,6 +9,7 @@ use octopus_bcvtb::config::OutputVariable;
 use octopus_building::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
 use octopus_cosim::{InputSpec, SessionSpec};
 use serde::Deserialize;
+use sha2::Digest as _;
 
 /// The bundled default building, relative to the checkout.
 pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
@@ -129,7 +130,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
     Ok(Model {
         name,
-        idf: base.join(file.idf),
+        idf: model_input(&base.join(file.idf))?,
         roles,
         north_axis_deg: file.window_azimuth_deg,
         design_illuminance_lux: file
@@ -137,4 +138,40 @@ pub fn load_model(path: &Path) -> Result<Model> {
             .unwrap_or(octopus_building::reward::DEFAULT_DESIGN_ILLUMINANCE_LUX),
         check_variable_names: file.check_variable_names.unwrap_or(true),
     })
+}
+
+/// The IDF a model description's `idf` names: that file, or for an epJSON
+/// model (`.epJSON`), the IDF the shipped `ConvertInputFormat` writes for
+/// it, so that everything downstream (the mapping's checks, the edits, the
+/// copy that runs, over either transport) reads an IDF. The conversion is
+/// kept by content in the temporary folder, so it runs once per model
+/// version, and uses the EnergyPlus found as `run` finds it by default
+/// (`$ENERGYPLUS`, the project venv, `PATH`).
+fn model_input(path: &Path) -> Result<PathBuf> {
+    let epjson = path.extension().is_some_and(|ext| ext.eq_ignore_ascii_case("epjson"));
+    if !epjson {
+        return Ok(path.to_owned());
+    }
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read the epJSON model {}", path.display()))?;
+    let digest = sha2::Sha256::digest(text.as_bytes());
+    let hex: String = digest.iter().take(8).map(|byte| format!("{byte:02x}")).collect();
+    let folder = std::env::temp_dir().join("octopus-epjson").join(hex);
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
+    let converted = folder.join(format!("{stem}.idf"));
+    if converted.is_file() {
+        return Ok(converted);
+    }
+    let (binary, _) = octopus_cosim::energyplus::find_binary(None).with_context(|| {
+        format!("{} is an epJSON model, which ConvertInputFormat (beside EnergyPlus) converts", path.display())
+    })?;
+    let idf = octopus_cosim::energyplus::convert_epjson(&binary, &text)
+        .with_context(|| format!("cannot convert {}", path.display()))?;
+    std::fs::create_dir_all(&folder).with_context(|| format!("cannot create {}", folder.display()))?;
+    // Written aside and renamed, so that a process reading it meanwhile
+    // never sees half a file.
+    let partial = folder.join(format!("{stem}.idf.{}", std::process::id()));
+    std::fs::write(&partial, idf).with_context(|| format!("cannot write {}", partial.display()))?;
+    std::fs::rename(&partial, &converted).with_context(|| format!("cannot write {}", converted.display()))?;
+    Ok(converted)
 }
