@@ -21,6 +21,18 @@ def test_gymnasium_env_checker_passes(action_space):
         env.close()
 
 
+def test_a_bundled_model_is_chosen_by_name_and_an_unknown_one_is_named_with_those_it_knows():
+    env = OctopusEnv(model="test_zone", period=ONE_DAY)
+    try:
+        assert env.action_names == ["heating_setpoint", "cooling_setpoint"]
+        observation, _ = env.reset()
+        assert observation.shape == env.observation_space.shape
+    finally:
+        env.close()
+    with pytest.raises(octopus_gym.OctopusError, match=r"no bundled model of that name \(bundled: .*test_zone"):
+        OctopusEnv(model="tset_zone")
+
+
 def test_the_office_declares_the_papers_spaces_by_role_name():
     env = gymnasium.make("octopus/Office-v0", period=ONE_DAY)
     try:

@@ -3,6 +3,7 @@
 
 mod epjson;
 mod model_errors;
+mod models;
 mod pinning;
 mod serve;
 mod stalls;

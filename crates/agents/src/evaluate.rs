@@ -26,7 +26,8 @@ struct ScenarioChoice {
 fn scenario(scenario: &Scenario) -> Result<ScenarioChoice> {
     let (mut config, model) = load_config_and_model(scenario.config.as_deref(), scenario.model.as_deref())?;
     config.choose(scenario.exchange.choices(), octopus::config::TransportChoice::Auto);
-    let weather = scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let weather =
+        scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| model.default_weather.clone());
     let period = scenario.period.clone().or_else(|| config.period.clone());
     let weather_variation = match scenario.weather_seed {
         None => None,

@@ -34,6 +34,16 @@ pub enum Command {
     Export(ExportArgs),
     /// Write the results README and figures from training runs and comparisons.
     Report(ReportArgs),
+    /// List the bundled models (`--model NAME` runs one): zones, what is
+    /// actuated, default weather.
+    Models(ModelsArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ModelsArgs {
+    /// One JSON array instead of the table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]

@@ -293,7 +293,10 @@ impl Env {
     /// Reads the model, finds EnergyPlus and checks every setting, so that
     /// a wrong one fails here with the text the command line gives.
     pub fn new(env: EnvConfig) -> Result<Env> {
-        let model_path = env.model.clone().unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
+        let model_path = match &env.model {
+            Some(named) => config::resolve_model(named)?,
+            None => config::project_root().join(config::DEFAULT_MODEL),
+        };
         let model = load_model(&model_path)?;
         let mut config = ConfigFile { reward: env.reward.clone(), ..ConfigFile::default() };
         config.reward.build()?;
@@ -315,7 +318,7 @@ impl Env {
         if let Some(period) = &env.period {
             parse_period(period)?;
         }
-        let weather = env.weather.clone().unwrap_or_else(|| "chicago".into());
+        let weather = env.weather.clone().unwrap_or_else(|| model.default_weather.clone());
         // What `run` would refuse, refused here first.
         config::check_weather(&weather)?;
         let energyplus = runtime()?.block_on(EnergyPlus::locate(env.energyplus.as_deref()))?;

@@ -14,6 +14,7 @@ pub mod cli;
 pub mod config;
 pub mod delegate;
 pub mod env;
+pub mod models;
 pub mod replay;
 pub mod report;
 pub mod results;
@@ -65,6 +66,7 @@ pub async fn run_command(command: Command) -> Result<()> {
         Command::Replay(args) => replay::command(args).await,
         Command::Calibrate(args) => calibrate::command(args).await,
         Command::Report(args) => results::command(args),
+        Command::Models(args) => models::command(args),
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {
             bail!(
                 "train, eval, compare and export use trained agents: they are octopus-agents' commands (it links libtorch)"

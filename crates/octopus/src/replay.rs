@@ -46,7 +46,8 @@ pub async fn command(args: ReplayArgs) -> Result<()> {
     let idf =
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
     let period = run_period(&model, &idf, args.common.period.as_deref().or(config.period.as_deref()))?;
-    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let weather =
+        args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| model.default_weather.clone());
     config::check_weather(&weather)?;
     let (weather, _) = config::weather(&weather, &config::project_root());
     let forecast = HourlyTemperature(weather_file(&weather)?.dry_bulb());

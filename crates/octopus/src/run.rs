@@ -34,11 +34,10 @@ pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
         Some(path) => load_config(path)?,
         None => base,
     };
-    let model_path = common
-        .model
-        .clone()
-        .or_else(|| config.model.clone())
-        .unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL));
+    let model_path = match &common.model {
+        Some(named) => config::resolve_model(named)?,
+        None => config.model.clone().unwrap_or_else(|| config::project_root().join(config::DEFAULT_MODEL)),
+    };
     let model = load_model(&model_path)?;
     if let Some(seconds) = common.first_message_timeout {
         config.timeouts.first_message_s = Some(seconds);
@@ -114,7 +113,8 @@ fn parse_set(pairs: &[String]) -> Result<BTreeMap<String, f64>> {
 
 pub async fn command(args: RunArgs) -> Result<()> {
     let Resolved { config, model, model_path, controller } = resolve(&args.common)?;
-    let weather = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let weather =
+        args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| model.default_weather.clone());
     let period = args.common.period.clone().or_else(|| config.period.clone());
     let model_name = model.name.clone();
     let record = recording(&args.common, &model_path, &model, &weather, period.as_deref(), &controller, &config)?;

@@ -73,7 +73,8 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     let dir = prepared.dir.clone();
     let idf = dir.join("in.idf");
     std::fs::write(&idf, copy).with_context(|| format!("cannot write {}", idf.display()))?;
-    let choice = args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| "chicago".into());
+    let choice =
+        args.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| model.default_weather.clone());
     config::check_weather(&choice)?;
     let (weather, _) = config::weather(&choice, &config::project_root());
     let weather = weather.canonicalize().with_context(|| format!("cannot resolve {}", weather.display()))?;

@@ -377,10 +377,10 @@ pub fn load_config_and_model(config: Option<&Path>, model: Option<&Path>) -> Res
         Some(path) => load_config(path)?,
         None => ConfigFile::default(),
     };
-    let model_path = model
-        .map(Path::to_owned)
-        .or_else(|| config.model.clone())
-        .unwrap_or_else(|| project_root().join(DEFAULT_MODEL));
+    let model_path = match model {
+        Some(named) => resolve_model(named)?,
+        None => config.model.clone().unwrap_or_else(|| project_root().join(DEFAULT_MODEL)),
+    };
     let model = load_model(&model_path)?;
     Ok((config, model))
 }

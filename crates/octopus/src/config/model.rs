@@ -14,6 +14,9 @@ use sha2::Digest as _;
 /// The bundled default building, relative to the checkout.
 pub const DEFAULT_MODEL: &str = "energyplus_models/octopus_office/octopus_office.toml";
 
+/// The weather of a run whose model, configuration and command line name none.
+pub const DEFAULT_WEATHER: &str = "chicago";
+
 /// A model description (`energyplus_models/*/*.toml`, or a user's mapping).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -28,6 +31,9 @@ struct ModelFile {
     sensors: BTreeMap<String, SensorEntry>,
     /// Check sensor variable names against EnergyPlus's list (default true).
     check_variable_names: Option<bool>,
+    /// The weather a run of this model takes unless told otherwise: a
+    /// bundled name or an EPW path (default chicago).
+    weather: Option<String>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -58,6 +64,9 @@ pub struct Model {
     pub north_axis_deg: Option<f64>,
     pub design_illuminance_lux: f64,
     pub check_variable_names: bool,
+    /// The weather runs of it take unless told otherwise (`weather` in its
+    /// description): a bundled name, or an EPW path relative to it.
+    pub default_weather: String,
 }
 
 impl Model {
@@ -137,6 +146,9 @@ pub fn load_model(path: &Path) -> Result<Model> {
             .design_illuminance_lux
             .unwrap_or(octopus_building::reward::DEFAULT_DESIGN_ILLUMINANCE_LUX),
         check_variable_names: file.check_variable_names.unwrap_or(true),
+        default_weather: file
+            .weather
+            .map_or_else(|| DEFAULT_WEATHER.to_owned(), |w| super::weather_relative_to(base, &w)),
     })
 }
 
@@ -174,4 +186,40 @@ fn model_input(path: &Path) -> Result<PathBuf> {
     std::fs::write(&partial, idf).with_context(|| format!("cannot write {}", partial.display()))?;
     std::fs::rename(&partial, &converted).with_context(|| format!("cannot write {}", converted.display()))?;
     Ok(converted)
+}
+
+/// The bundled model descriptions, by name (a description's file stem):
+/// every `energyplus_models/*/*.toml` that reads as one.
+pub fn bundled_models(root: &Path) -> Vec<(String, PathBuf)> {
+    let mut found = Vec::new();
+    let Ok(folders) = std::fs::read_dir(root.join("energyplus_models")) else { return found };
+    for folder in folders.flatten() {
+        let Ok(files) = std::fs::read_dir(folder.path()) else { continue };
+        for file in files.flatten() {
+            let path = file.path();
+            let is_toml = path.extension().is_some_and(|ext| ext == "toml");
+            let describes_a_model =
+                || std::fs::read_to_string(&path).is_ok_and(|text| toml::from_str::<ModelFile>(&text).is_ok());
+            if is_toml && describes_a_model() {
+                let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+                found.push((name, path));
+            }
+        }
+    }
+    found.sort();
+    found
+}
+
+/// The model description `--model` names: a file, or a bundled model by
+/// name (`octopus models` lists them); an error lists those otherwise.
+pub fn resolve_model(named: &Path) -> Result<PathBuf> {
+    if named.is_file() {
+        return Ok(named.to_owned());
+    }
+    let bundled = bundled_models(&super::project_root());
+    if let Some((_, path)) = bundled.iter().find(|(name, _)| Path::new(name) == named) {
+        return Ok(path.clone());
+    }
+    let names: Vec<&str> = bundled.iter().map(|(name, _)| name.as_str()).collect();
+    bail!("no model description {} and no bundled model of that name (bundled: {})", named.display(), names.join(", "))
 }

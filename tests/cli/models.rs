@@ -1,0 +1,88 @@
+//! The bundled models by name: `octopus models` lists them, `--model NAME`
+//! runs one, and a model description's `weather` is its runs' default.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn octopus(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_octopus")).args(args).current_dir(repo()).output().expect("octopus runs")
+}
+
+fn last_json(output: &std::process::Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON value")
+}
+
+#[test]
+fn models_lists_the_bundled_models_and_model_runs_one_by_name() {
+    let listed = last_json(&octopus(&["models", "--json"]));
+    let office =
+        listed.as_array().unwrap().iter().find(|m| m["name"] == "octopus_office").expect("the office is listed");
+    assert_eq!(office["zones"], 1);
+    assert_eq!(office["weather"], "chicago");
+    assert_eq!(
+        office["actuated"],
+        serde_json::json!(["heating_setpoint", "cooling_setpoint", "dimming", "slat_angle", "window_opening"])
+    );
+    assert!(listed.as_array().unwrap().iter().all(|m| m["name"] != "calibration"), "a calibration file is no model");
+
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("run");
+    let run = last_json(&octopus(&[
+        "run",
+        "--model",
+        "test_zone",
+        "--period",
+        "1/9-1/9",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert_eq!((run["model"].as_str(), run["steps"].as_u64()), (Some("test_zone"), Some(96)), "{run}");
+
+    let unknown = octopus(&["run", "--model", "tset_zone", "--period", "1/9-1/9"]);
+    let said = String::from_utf8_lossy(&unknown.stderr);
+    assert!(!unknown.status.success() && said.contains("no bundled model of that name (bundled: "), "{said}");
+    assert!(said.contains("test_zone"), "the names it knows: {said}");
+}
+
+#[test]
+fn a_model_descriptions_weather_is_its_runs_default() {
+    let scratch = tempfile::tempdir().unwrap();
+    for file in ["lab.idf", "lab.toml"] {
+        std::fs::copy(repo().join("tests/models").join(file), scratch.path().join(file)).unwrap();
+    }
+    let mapping = std::fs::read_to_string(scratch.path().join("lab.toml")).unwrap();
+    std::fs::write(scratch.path().join("lab.toml"), format!("weather = \"merced\"\n{mapping}")).unwrap();
+    let model = scratch.path().join("lab.toml");
+    let out = scratch.path().join("run");
+    let run = last_json(&octopus(&[
+        "run",
+        "--model",
+        model.to_str().unwrap(),
+        "--period",
+        "1/9-1/9",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(run["weather"].as_str().unwrap().starts_with("Travis AFB"), "{run}");
+    let chosen = last_json(&octopus(&[
+        "run",
+        "--model",
+        model.to_str().unwrap(),
+        "--weather",
+        "chicago",
+        "--period",
+        "1/9-1/9",
+        "--json",
+        "--out",
+        scratch.path().join("chosen").to_str().unwrap(),
+    ]));
+    assert!(chosen["weather"].as_str().unwrap().starts_with("Chicago"), "--weather still chooses: {chosen}");
+}
