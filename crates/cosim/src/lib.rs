@@ -5,6 +5,7 @@
 //! - [`connection`] owns a socket and yields framed lines.
 //! - [`session`] is the lock-step loop over one connection.
 //! - [`energyplus`] finds EnergyPlus, prepares a run directory and runs it.
+//! - [`preprocess`] runs its ExpandObjects and ConvertInputFormat on a model.
 //! - [`api`] runs EnergyPlus through its C API instead, in a worker process.
 //! - [`affinity`] pins threads to CPUs, and measures whether that pays.
 //! - [`trace`] records and reads the lines a session exchanged.
@@ -18,6 +19,7 @@ pub mod api;
 pub mod bcvtb_home;
 pub mod connection;
 pub mod energyplus;
+pub mod preprocess;
 pub mod replay;
 pub mod session;
 pub mod trace;

@@ -49,7 +49,7 @@ pub fn command(args: ModelsArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&listed)?);
         return Ok(());
     }
-    println!("{:<26} {:>5}  {:<9} {}", "model", "zones", "weather", "actuated");
+    println!("{:<26} {:>5}  {:<9} actuated", "model", "zones", "weather");
     for model in &listed {
         println!("{:<26} {:>5}  {:<9} {}", model.name, model.zones, model.weather, model.actuated.join(", "));
     }

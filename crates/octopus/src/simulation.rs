@@ -71,7 +71,7 @@ pub(crate) fn controllable_model(
         .with_context(|| format!("cannot read the objects of {}", model.idf.display()))?;
     let text = match (templates, energyplus) {
         (false, _) => text,
-        (true, Some(energyplus)) => octopus_cosim::energyplus::expand_objects(energyplus, &text)
+        (true, Some(energyplus)) => octopus_cosim::preprocess::expand_objects(energyplus, &text)
             .with_context(|| format!("cannot expand {}", model.idf.display()))?,
         (true, None) => bail!(
             "{} has HVACTemplate objects, which ExpandObjects expands, and no EnergyPlus was found to run it",

@@ -177,7 +177,7 @@ fn model_input(path: &Path) -> Result<PathBuf> {
     let (binary, _) = octopus_cosim::energyplus::find_binary(None).with_context(|| {
         format!("{} is an epJSON model, which ConvertInputFormat (beside EnergyPlus) converts", path.display())
     })?;
-    let idf = octopus_cosim::energyplus::convert_epjson(&binary, &text)
+    let idf = octopus_cosim::preprocess::convert_epjson(&binary, &text)
         .with_context(|| format!("cannot convert {}", path.display()))?;
     std::fs::create_dir_all(&folder).with_context(|| format!("cannot create {}", folder.display()))?;
     // Written aside and renamed, so that a process reading it meanwhile
