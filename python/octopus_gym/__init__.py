@@ -6,11 +6,27 @@ the model mapping, the controllable copy, the BCVTB server, the EnergyPlus
 runner, the observation, the reward and the metrics. See ``OctopusEnv``.
 """
 
+import json
+
 import gymnasium
 
+from octopus_gym import _core
 from octopus_gym._core import OctopusError, rule_names
 from octopus_gym.env import OctopusEnv, checkpoint_settings
 
-__all__ = ["OctopusEnv", "OctopusError", "checkpoint_settings", "rule_names"]
+__all__ = ["OctopusEnv", "OctopusError", "bundled_models", "checkpoint_settings", "rule_names"]
 
-gymnasium.register(id="octopus/Office-v0", entry_point="octopus_gym.env:OctopusEnv")
+
+def bundled_models() -> list[dict]:
+    """The bundled models, as ``octopus models --json`` lists them: name, zones,
+    actuated roles, default weather and Gymnasium id, from the core."""
+    return json.loads(_core.bundled_models())
+
+
+# One id per bundled model (``octopus/Office-v0``, ``octopus/TestZone-v0``, …);
+# the office's also where no checkout's models are found.
+_listed = bundled_models()
+for _model in _listed:
+    gymnasium.register(id=_model["gym_id"], entry_point="octopus_gym.env:OctopusEnv", kwargs={"model": _model["name"]})
+if "octopus/Office-v0" not in {model["gym_id"] for model in _listed}:
+    gymnasium.register(id="octopus/Office-v0", entry_point="octopus_gym.env:OctopusEnv")

@@ -33,6 +33,23 @@ def test_a_bundled_model_is_chosen_by_name_and_an_unknown_one_is_named_with_thos
         OctopusEnv(model="tset_zone")
 
 
+@pytest.mark.parametrize("model", octopus_gym.bundled_models(), ids=lambda model: model["gym_id"])
+def test_every_bundled_model_is_a_gymnasium_id_that_runs_a_winter_day_of_random_actions(model):
+    env = gymnasium.make(model["gym_id"], period=ONE_DAY)
+    try:
+        assert env.unwrapped.action_names == model["actuated"]
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        steps, truncated = 0, False
+        while not truncated:
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            steps += 1
+            assert not terminated
+        assert steps == 96 and info["episode"]["energy_kwh"] > 0, info["episode"]
+    finally:
+        env.close()
+
+
 def test_the_office_declares_the_papers_spaces_by_role_name():
     env = gymnasium.make("octopus/Office-v0", period=ONE_DAY)
     try:

@@ -182,11 +182,20 @@ fn checkpoint_rules(state: &str) -> PyResult<String> {
     Ok(serde_json::to_string(&rules).expect("the rules serialise"))
 }
 
+/// The bundled models as `octopus models --json` lists them (name,
+/// zones, actuated roles, default weather, Gymnasium id), as JSON.
+#[pyfunction]
+fn bundled_models() -> PyResult<String> {
+    let listed = octopus::models::listings().map_err(|error| OctopusError::new_err(format!("{error:#}")))?;
+    Ok(serde_json::to_string(&listed).expect("the listing serialises"))
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Core>()?;
     m.add_function(wrap_pyfunction!(rule_names, m)?)?;
     m.add_function(wrap_pyfunction!(checkpoint_rules, m)?)?;
+    m.add_function(wrap_pyfunction!(bundled_models, m)?)?;
     m.add("OctopusError", m.py().get_type::<OctopusError>())?;
     Ok(())
 }

@@ -20,6 +20,21 @@ pub struct ModelListing {
     /// How many sensor roles it maps.
     pub sensors: usize,
     pub weather: String,
+    /// Its Gymnasium id (`octopus_gym` registers it): `octopus/<Name>-v0`.
+    pub gym_id: String,
+}
+
+/// `octopus/<Name>-v0` for the model `name`: its words in CamelCase, the
+/// project's own `octopus_` prefix dropped (`octopus_office`: `Office`).
+pub fn gym_id(name: &str) -> String {
+    let words = name.strip_prefix("octopus_").unwrap_or(name).split(['_', '-']);
+    let camel: String = words
+        .map(|word| {
+            let mut letters = word.chars();
+            letters.next().map(|first| first.to_uppercase().chain(letters).collect::<String>()).unwrap_or_default()
+        })
+        .collect();
+    format!("octopus/{camel}-v0")
 }
 
 /// Every bundled model, by name.
@@ -32,6 +47,7 @@ pub fn listings() -> Result<Vec<ModelListing>> {
             std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
         let objects = octopus_idf::objects(&idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
         listed.push(ModelListing {
+            gym_id: gym_id(&name),
             name,
             description: path.strip_prefix(&root).unwrap_or(&path).display().to_string(),
             zones: objects.iter().filter(|object| object.is("Zone")).count(),
@@ -54,4 +70,21 @@ pub fn command(args: ModelsArgs) -> Result<()> {
         println!("{:<26} {:>5}  {:<9} {}", model.name, model.zones, model.weather, model.actuated.join(", "));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gym_ids_are_the_names_in_camel_case_without_the_projects_prefix() {
+        for (name, id) in [
+            ("octopus_office", "octopus/Office-v0"),
+            ("octopus_office_literal", "octopus/OfficeLiteral-v0"),
+            ("test_zone", "octopus/TestZone-v0"),
+            ("5zone", "octopus/5zone-v0"),
+        ] {
+            assert_eq!(gym_id(name), id);
+        }
+    }
 }
