@@ -118,36 +118,12 @@ seeded() {
 }
 
 # rank_snapshots TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." [SECOND "JANUARY_..." "JULY_..."]
-# prints select's ranking of TABLE's snapshots as CSV, best first: by how
-# far they are outside the comfort limits in all (0 for those within them),
-# on the validation weather and, for those SECOND (the same columns, on the
-# second validation weather) holds, there too; then by their mean energy
-# relative to rule-based's on the validation weather.
+# prints select's ranking of TABLE's snapshots as CSV, best first
+# (`octopus select`, crates/octopus/src/select.rs, which states the rule).
 rank_snapshots() {
-  echo "rank,run,episodes,january_kwh,july_kwh,january_pmv_violation,july_pmv_violation,january_illuminance_violation,july_illuminance_violation,co2_violation,energy_vs_rule_based,outside_limits,second_outside_limits"
-  awk -F, -v jan="$2" -v jul="$3" -v jan2="${5:-0 0}" -v jul2="${6:-0 0}" '
-    function max0(x) { return x > 0 ? x : 0 }
-    BEGIN { split(jan, j, " "); split(jul, u, " "); pmv[1, "january"] = j[2]; pmv[1, "july"] = u[2]
-            rule["january"] = j[1]; rule["july"] = u[1]
-            split(jan2, j, " "); split(jul2, u, " "); pmv[2, "january"] = j[2]; pmv[2, "july"] = u[2] }
-    FNR == 1 { weather++; next }
-    {
-      gsub(/"/, ""); key = $1 "," $2
-      w = weather; outside = max0($5 - pmv[w, $3]) + max0($6 - 0.02) + max0($7 - 0.02)
-      if (w == 2) { second[key] += outside; seconds[key]++; next }
-      kwh[key, $3] = $4; pmvv[key, $3] = $5; lux[key, $3] = $6; if ($7 > co2[key]) co2[key] = $7
-      score[key] += $4 / rule[$3] / 2; months[key]++
-      excess[key] += outside
-    }
-    END {
-      for (key in score) {
-        if (months[key] != 2) continue
-        both = seconds[key] == 2 ? second[key] : ""
-        printf "%.4f,%s,%.1f,%.1f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%s\n", excess[key] + both, key, kwh[key, "january"],
-          kwh[key, "july"], pmvv[key, "january"], pmvv[key, "july"], lux[key, "january"], lux[key, "july"], co2[key],
-          score[key], excess[key], both == "" ? "" : sprintf("%.4f", both)
-      }
-    }' "$1" ${4:+"$4"} | sort -t, -k1,1g -k11,11g | cut -d, -f2- | awk '{ print NR "," $0 }'
+  local args=("$1" --january "$2" --july "$3")
+  [ -z "${4:-}" ] || args+=(--second "$4" --second-january "$5" --second-july "$6")
+  "$octopus" select "${args[@]}"
 }
 
 # eval_snapshot SNAPSHOT CONFIG CITY PERIOD SEED: one line of select's

@@ -37,6 +37,10 @@ pub enum Command {
     /// List the bundled models (`--model NAME` runs one): zones, what is
     /// actuated, default weather.
     Models(ModelsArgs),
+    /// Rank a run's snapshots by the pre-registered rule (comfort limits
+    /// first, then energy against the rule-based baseline) from their greedy
+    /// rows on the validation weather: the ranking CSV, best first.
+    Select(crate::select::SelectArgs),
 }
 
 #[derive(Debug, Args)]

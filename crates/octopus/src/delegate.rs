@@ -25,7 +25,7 @@ pub fn needs_agents(command: &Command) -> bool {
         Command::Replay(args) => controller_is_an_agent(&args.common),
         Command::Serve(args) => controller_is_an_agent(&args.common),
         Command::Calibrate(args) => crate::calibrate::runs_an_agent(&args.file),
-        Command::Report(_) | Command::Models(_) => false,
+        Command::Report(_) | Command::Models(_) | Command::Select(_) => false,
     }
 }
 

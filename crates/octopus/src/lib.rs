@@ -19,6 +19,7 @@ pub mod replay;
 pub mod report;
 pub mod results;
 pub mod run;
+pub mod select;
 pub mod serve;
 pub mod simulation;
 pub mod stats;
@@ -67,6 +68,7 @@ pub async fn run_command(command: Command) -> Result<()> {
         Command::Calibrate(args) => calibrate::command(args).await,
         Command::Report(args) => results::command(args),
         Command::Models(args) => models::command(args),
+        Command::Select(args) => select::command(args),
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {
             bail!(
                 "train, eval, compare and export use trained agents: they are octopus-agents' commands (it links libtorch)"
