@@ -9,24 +9,32 @@
 //! `octopus-agents` crate; the `octopus` binary hands them to the
 //! `octopus-agents` binary ([`delegate`]).
 
+#[cfg(feature = "cli")]
 pub mod calibrate;
+#[cfg(feature = "cli")]
 pub mod cli;
 pub mod config;
+#[cfg(feature = "cli")]
 pub mod delegate;
 pub mod env;
 pub mod models;
+#[cfg(feature = "cli")]
 pub mod replay;
 pub mod report;
+#[cfg(feature = "cli")]
 pub mod results;
+#[cfg(feature = "cli")]
 pub mod run;
 pub mod select;
+#[cfg(feature = "cli")]
 pub mod serve;
 pub mod simulation;
 pub mod stats;
 pub mod trace_context;
 
-use anyhow::{bail, Result};
+use anyhow::Result;
 
+#[cfg(feature = "cli")]
 pub use cli::{Cli, Command};
 pub use simulation::{execute, prepare, simulate, Outcome, Prepared, Simulation};
 
@@ -55,11 +63,13 @@ pub fn exit_code(result: Result<()>) -> std::process::ExitCode {
     }
 }
 
+#[cfg(feature = "cli")]
 pub async fn run(cli: Cli) -> Result<()> {
     run_command(cli.command).await
 }
 
 /// Runs one command; the agent commands only through `octopus-agents`.
+#[cfg(feature = "cli")]
 pub async fn run_command(command: Command) -> Result<()> {
     match command {
         Command::Run(args) => run::command(args).await,
@@ -70,7 +80,7 @@ pub async fn run_command(command: Command) -> Result<()> {
         Command::Models(args) => models::command(args),
         Command::Select(args) => select::command(args),
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {
-            bail!(
+            anyhow::bail!(
                 "train, eval, compare and export use trained agents: they are octopus-agents' commands (it links libtorch)"
             )
         }

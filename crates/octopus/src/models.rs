@@ -4,7 +4,6 @@
 use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::cli::ModelsArgs;
 use crate::config::{bundled_models, load_model, project_root};
 
 /// One bundled model, as listed.
@@ -59,7 +58,8 @@ pub fn listings() -> Result<Vec<ModelListing>> {
     Ok(listed)
 }
 
-pub fn command(args: ModelsArgs) -> Result<()> {
+#[cfg(feature = "cli")]
+pub fn command(args: crate::cli::ModelsArgs) -> Result<()> {
     let listed = listings()?;
     if args.json {
         println!("{}", serde_json::to_string(&listed)?);

@@ -11,10 +11,9 @@
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use clap::Args;
 use serde::Deserialize;
 
 /// The illuminance and CO2 violation rates a snapshot may have at most.
@@ -191,11 +190,12 @@ pub fn read_rows(path: &Path) -> Result<Vec<SnapshotRow>> {
         .with_context(|| format!("invalid selection table {}", path.display()))
 }
 
-#[derive(Debug, Args)]
+#[cfg(feature = "cli")]
+#[derive(Debug, clap::Args)]
 pub struct SelectArgs {
     /// The snapshots' greedy rows on the validation weather
     /// (run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation).
-    pub table: PathBuf,
+    pub table: std::path::PathBuf,
     /// The rule-based baseline's January energy and the PMV violation
     /// limit there, on the validation weather: `KWH,LIMIT`.
     #[arg(long, value_parser = month_limits)]
@@ -205,13 +205,14 @@ pub struct SelectArgs {
     pub july: MonthLimits,
     /// The rows of the snapshots also measured on a second validation weather.
     #[arg(long, requires_all = ["second_january", "second_july"])]
-    pub second: Option<PathBuf>,
+    pub second: Option<std::path::PathBuf>,
     #[arg(long, value_parser = month_limits)]
     pub second_january: Option<MonthLimits>,
     #[arg(long, value_parser = month_limits)]
     pub second_july: Option<MonthLimits>,
 }
 
+#[cfg(feature = "cli")]
 fn month_limits(text: &str) -> std::result::Result<MonthLimits, String> {
     let parts: Vec<&str> = text.split([',', ' ']).filter(|part| !part.is_empty()).collect();
     let number = |part: &str| part.parse::<f64>().map_err(|e| format!("{part:?}: {e}"));
@@ -221,6 +222,7 @@ fn month_limits(text: &str) -> std::result::Result<MonthLimits, String> {
     }
 }
 
+#[cfg(feature = "cli")]
 pub fn command(args: SelectArgs) -> Result<()> {
     let rows = read_rows(&args.table)?;
     let limits = Limits { january: args.january, july: args.july };
