@@ -481,20 +481,9 @@ case "${1:-}" in
         mkdir -p "$target"
         cp "$summary" "$target/$(basename "$(dirname "$summary")").json"
       done
-      # Energy per calendar day: a step is stamped with its end, so the one
-      # ending at 0:00 belongs to the day before.
+      # Energy per calendar day (`octopus report --daily`).
       case "$(basename "$comparison")" in
-        main-*)
-          echo "controller,day,energy_kwh" > "$target/daily.csv"
-          for steps in "$comparison"/*/steps.csv; do
-            awk -F, -v controller="$(basename "$(dirname "$steps")")" '
-              NR == 1 { for (i = 1; i <= NF; i++) { if ($i == "datetime") d = i; if ($i == "energy_kwh") e = i }; next }
-              { day = substr($d, 1, 10); if (substr($d, 12) == "00:00:00" && last != "") day = last
-                if (day != last && last != "") { printf "%s,%s,%.6f\n", controller, last, total; total = 0 }
-                total += $e; last = day }
-              END { if (last != "") printf "%s,%s,%.6f\n", controller, last, total }' "$steps" >> "$target/daily.csv"
-          done
-          ;;
+        main-*) "$octopus" report --daily "$comparison" > "$target/daily.csv" ;;
       esac
     done
     "$octopus" report "$results/data" --template "$results/README.template.md" --out "$results" --update README.md \

@@ -55,14 +55,20 @@ pub struct ReportArgs {
     /// The data folder (`results/data`: training/, selection/,
     /// comparisons/, seeds.csv), which `scripts/experiments.sh report`
     /// exports from the run folders.
-    pub data: PathBuf,
+    #[arg(required_unless_present = "daily")]
+    pub data: Option<PathBuf>,
     /// The README's template: Markdown with `{{block}}` placeholders for
     /// the generated tables (`seeds-table`, `main-table`, `selection`, …).
-    #[arg(long)]
-    pub template: PathBuf,
+    #[arg(long, required_unless_present = "daily")]
+    pub template: Option<PathBuf>,
     /// Where README.md and the PNG figures go.
-    #[arg(long)]
-    pub out: PathBuf,
+    #[arg(long, required_unless_present = "daily")]
+    pub out: Option<PathBuf>,
+    /// Instead: print the `daily.csv` of a comparison folder (each
+    /// controller's energy per calendar day, from its `steps.csv`), as the
+    /// data folder holds it for the main cases.
+    #[arg(long, value_name = "COMPARISON", conflicts_with_all = ["data", "template", "out", "update"])]
+    pub daily: Option<PathBuf>,
     /// Another document whose `<!-- report: BLOCK -->` … `<!-- /report -->`
     /// regions get the same blocks (repeatable).
     #[arg(long)]

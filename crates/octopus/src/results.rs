@@ -22,6 +22,7 @@
 //! replaced by a generated table or line; everything else is the
 //! experimenter's prose.
 
+pub mod daily;
 mod figures;
 pub mod january;
 pub mod seeds;
@@ -199,20 +200,27 @@ pub fn saving(ours_kwh: f64, baseline_kwh: f64) -> Option<f64> {
 }
 
 pub fn command(args: ReportArgs) -> Result<()> {
-    let data = read_data(&args.data)?;
-    let template = std::fs::read_to_string(&args.template)
-        .with_context(|| format!("cannot read the template {}", args.template.display()))?;
-    let readme = readme(&data, &template).with_context(|| format!("in {}", args.template.display()))?;
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
-    let figures = draw_figures(&data, &args.out)?;
-    let path = args.out.join("README.md");
+    if let Some(comparison) = &args.daily {
+        print!("{}", daily::daily_csv(comparison)?);
+        return Ok(());
+    }
+    let (Some(data), Some(template_path), Some(out)) = (&args.data, &args.template, &args.out) else {
+        bail!("octopus report needs DATA, --template and --out (or --daily COMPARISON)");
+    };
+    let data = read_data(data)?;
+    let template = std::fs::read_to_string(template_path)
+        .with_context(|| format!("cannot read the template {}", template_path.display()))?;
+    let readme = readme(&data, &template).with_context(|| format!("in {}", template_path.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let figures = draw_figures(&data, out)?;
+    let path = out.join("README.md");
     std::fs::write(&path, readme).with_context(|| format!("cannot write {}", path.display()))?;
     for document in &args.update {
         let text = std::fs::read_to_string(document).with_context(|| format!("cannot read {}", document.display()))?;
         let updated = update_regions(&data, &text).with_context(|| format!("in {}", document.display()))?;
         std::fs::write(document, updated).with_context(|| format!("cannot write {}", document.display()))?;
     }
-    println!("octopus report: {} and {} figures in {}", path.display(), figures.len(), args.out.display());
+    println!("octopus report: {} and {} figures in {}", path.display(), figures.len(), out.display());
     Ok(())
 }
 
