@@ -153,10 +153,9 @@ ensembles() {
     for run in "$runs/$name" "$runs/$name"-seed*; do
       [ -d "$run/snapshots" ] || continue
       [ -f "$run/snapshots/$episode/state.json" ] || continue 2
-      members+=("\"$(realpath "$run/snapshots/$episode")\"")
+      members+=("$run/snapshots/$episode")
     done
-    mkdir -p "$runs/$name-ensemble/snapshots/$episode"
-    (IFS=,; echo "members = [${members[*]}]") > "$runs/$name-ensemble/snapshots/$episode/ensemble.toml"
+    "$octopus" ensemble --out "$runs/$name-ensemble/snapshots/$episode" "${members[@]}" > /dev/null
   done
 }
 

@@ -47,3 +47,26 @@ fn an_ensemble_of_agents_trained_unalike_or_of_none_is_refused() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(stderr.contains("ensemble.toml names no members"), "{stderr}");
 }
+
+#[test]
+fn ensemble_names_members_trained_alike_and_refuses_others_before_writing_anything() {
+    let scratch = tempfile::tempdir().unwrap();
+    let make = |out: &Path, members: &[PathBuf]| {
+        Command::new(octopus()).current_dir(repo()).args(["ensemble", "--out"]).arg(out).args(members).output().unwrap()
+    };
+    let bdq = agents("chicago").join("bdq");
+    let two = scratch.path().join("two");
+    let made = make(&two, &[bdq.clone(), bdq.clone()]);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let written = std::fs::read_to_string(two.join("ensemble.toml")).unwrap();
+    let member = bdq.canonicalize().unwrap().display().to_string();
+    assert_eq!(written.matches(&member).count(), 2, "{written}");
+    let output = eval(&two, "chicago", &scratch.path().join("two-run"));
+    assert!(output.status.success(), "the file runs: {}", String::from_utf8_lossy(&output.stderr));
+
+    let mixed = scratch.path().join("mixed");
+    let refused = make(&mixed, &[bdq, agents("merced").join("bdq")]);
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success() && stderr.contains("window.prevailing_c: 15 against none"), "{stderr}");
+    assert!(!mixed.exists(), "nothing is written for members trained unalike");
+}

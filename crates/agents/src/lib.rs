@@ -30,6 +30,7 @@ pub async fn run(cli: octopus::Cli) -> Result<()> {
         octopus::Command::Eval(args) => evaluate::eval_command(args).await,
         octopus::Command::Compare(args) => evaluate::compare_command(args).await,
         octopus::Command::Export(args) => export(&args),
+        octopus::Command::Ensemble(args) => write_ensemble(&args.out, &args.members),
         command => octopus::run_command(command).await,
     }
 }
@@ -134,10 +135,51 @@ pub use octopus::config::action_config;
 /// folders relative to it.
 pub const ENSEMBLE_FILE: &str = "ensemble.toml";
 
-#[derive(Debug, serde::Deserialize)]
+#[derive(Debug, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 struct EnsembleFile {
     members: Vec<std::path::PathBuf>,
+}
+
+/// Writes `out/ensemble.toml` naming `members` (as absolute paths, so that
+/// the file reads the same wherever it is copied from), once every member
+/// loads and is trained like the first; nothing is written otherwise.
+pub fn write_ensemble(out: &Path, members: &[std::path::PathBuf]) -> Result<()> {
+    let Some((first, rest)) = members.split_first() else { bail!("an ensemble needs members") };
+    let state =
+        |dir: &Path| checkpoint::read_state(dir).with_context(|| format!("cannot read the agent in {}", dir.display()));
+    let reference = trained_alike(&state(first)?);
+    for member in rest {
+        let differences = differences(&trained_alike(&state(member)?), &reference);
+        ensure!(
+            differences.is_empty(),
+            "the ensemble's member {} was not trained like {}: {}",
+            member.display(),
+            first.display(),
+            differences.join(", ")
+        );
+    }
+    let members = members
+        .iter()
+        .map(|member| member.canonicalize().with_context(|| format!("cannot resolve {}", member.display())))
+        .collect::<Result<Vec<_>>>()?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let file = out.join(ENSEMBLE_FILE);
+    let count = members.len();
+    std::fs::write(&file, toml::to_string(&EnsembleFile { members })?)
+        .with_context(|| format!("cannot write {}", file.display()))?;
+    println!("octopus ensemble: {count} members in {}", file.display());
+    Ok(())
+}
+
+/// A checkpoint's state without what tells members of one ensemble apart
+/// (their seed, their counters, where each started from).
+fn trained_alike(state: &checkpoint::CheckpointState) -> checkpoint::CheckpointState {
+    let mut state = state.clone();
+    (state.hyperparameters.seed, state.env_steps, state.learn_steps, state.episodes, state.optimizer_steps) =
+        Default::default();
+    state.warm_started_from = None;
+    state
 }
 
 /// The greedy policy of a saved agent, for `run --controller agent` and
@@ -155,20 +197,13 @@ pub fn greedy_policy(dir: &Path, model: &Model) -> Result<(AgentPolicy, String)>
         bail!("{} names no members", file.display());
     };
     let (mut policy, first_state) = single_greedy_policy(&dir.join(first), model)?;
-    let alike = |state: &checkpoint::CheckpointState| {
-        let mut state = state.clone();
-        (state.hyperparameters.seed, state.env_steps, state.learn_steps, state.episodes, state.optimizer_steps) =
-            Default::default();
-        state.warm_started_from = None;
-        state
-    };
-    let reference = alike(&first_state);
+    let reference = trained_alike(&first_state);
     let mut members = Vec::with_capacity(rest.len());
     for member in rest {
         let path = dir.join(member);
         let (agent, state) =
             checkpoint::load(&path).with_context(|| format!("cannot load the agent in {}", path.display()))?;
-        let differences = differences(&alike(&state), &reference);
+        let differences = differences(&trained_alike(&state), &reference);
         ensure!(
             differences.is_empty(),
             "the ensemble's member {} was not trained like {}: {}",

@@ -32,6 +32,10 @@ pub enum Command {
     /// Write a trained agent's greedy network as TorchScript, for Python
     /// (`torch.jit.load`): state in, each branch's advantages out.
     Export(ExportArgs),
+    /// Make an ensemble of trained agents: OUT/ensemble.toml naming them,
+    /// once they are found trained alike; OUT then runs wherever one
+    /// agent's checkpoint folder does, on the members' mean Q-values.
+    Ensemble(EnsembleArgs),
     /// Write the results README and figures from training runs and comparisons.
     Report(ReportArgs),
     /// List the bundled models (`--model NAME` runs one): zones, what is
@@ -202,6 +206,17 @@ pub struct ExportArgs {
     /// The TorchScript file to write.
     #[arg(long)]
     pub out: PathBuf,
+}
+
+#[derive(Debug, Args)]
+pub struct EnsembleArgs {
+    /// The folder to write `ensemble.toml` into (made if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The members: checkpoint folders, trained alike (kind, building,
+    /// state, actions and the rules around them).
+    #[arg(required = true, num_args = 1..)]
+    pub members: Vec<PathBuf>,
 }
 
 #[derive(Debug, Args)]

@@ -20,7 +20,7 @@ pub const AGENTS_BINARY: &str = "octopus-agents";
 /// configuration, and calibrate when its file's is.
 pub fn needs_agents(command: &Command) -> bool {
     match command {
-        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => true,
+        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) | Command::Ensemble(_) => true,
         Command::Run(args) => controller_is_an_agent(&args.common),
         Command::Replay(args) => controller_is_an_agent(&args.common),
         Command::Serve(args) => controller_is_an_agent(&args.common),

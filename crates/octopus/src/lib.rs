@@ -79,9 +79,9 @@ pub async fn run_command(command: Command) -> Result<()> {
         Command::Report(args) => results::command(args),
         Command::Models(args) => models::command(args),
         Command::Select(args) => select::command(args),
-        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) => {
+        Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) | Command::Ensemble(_) => {
             anyhow::bail!(
-                "train, eval, compare and export use trained agents: they are octopus-agents' commands (it links libtorch)"
+                "train, eval, compare, export and ensemble use trained agents: they are octopus-agents' commands (it links libtorch)"
             )
         }
     }

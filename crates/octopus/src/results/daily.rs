@@ -14,7 +14,8 @@ use anyhow::{bail, Context, Result};
 pub fn daily_energy(steps_csv: &str) -> Result<Vec<(String, f64)>> {
     let mut lines = steps_csv.lines();
     let header: Vec<&str> = lines.next().context("steps.csv is empty")?.split(',').collect();
-    let column = |name: &str| header.iter().position(|&c| c == name).with_context(|| format!("steps.csv has no {name}"));
+    let column =
+        |name: &str| header.iter().position(|&c| c == name).with_context(|| format!("steps.csv has no {name}"));
     let (at, energy) = (column("datetime")?, column("energy_kwh")?);
     let mut days: Vec<(String, f64)> = Vec::new();
     for (number, line) in lines.enumerate() {
@@ -24,7 +25,9 @@ pub fn daily_energy(steps_csv: &str) -> Result<Vec<(String, f64)>> {
         };
         let kwh: f64 = kwh.parse().with_context(|| format!("steps.csv line {}: energy_kwh {kwh:?}", number + 2))?;
         let day = match (stamp.get(..10), stamp.get(11..)) {
-            (Some(_), Some("00:00:00")) if !days.is_empty() => days.last().map(|(day, _)| day.clone()).unwrap_or_default(),
+            (Some(_), Some("00:00:00")) if !days.is_empty() => {
+                days.last().map(|(day, _)| day.clone()).unwrap_or_default()
+            }
             (Some(day), _) => day.to_owned(),
             _ => bail!("steps.csv line {}: datetime {stamp:?}", number + 2),
         };
