@@ -86,3 +86,27 @@ fn a_model_descriptions_weather_is_its_runs_default() {
     ]));
     assert!(chosen["weather"].as_str().unwrap().starts_with("Chicago"), "--weather still chooses: {chosen}");
 }
+
+#[test]
+fn a_bundled_model_that_does_not_load_is_left_out_with_why_and_the_others_listed() {
+    let home = tempfile::tempdir().unwrap();
+    let zone = home.path().join("energyplus_models/test_zone");
+    std::fs::create_dir_all(&zone).unwrap();
+    for file in ["test_zone.toml", "test_zone.idf"] {
+        std::fs::copy(repo().join("energyplus_models/test_zone").join(file), zone.join(file)).unwrap();
+    }
+    let broken = home.path().join("energyplus_models/broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    let mapping = std::fs::read_to_string(zone.join("test_zone.toml")).unwrap();
+    std::fs::write(broken.join("broken.toml"), mapping.replace("test_zone.idf", "missing.idf")).unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
+        .args(["models", "--json"])
+        .env("OCTOPUS_HOME", home.path())
+        .output()
+        .expect("octopus runs");
+    let listed = last_json(&output);
+    let names: Vec<&str> = listed.as_array().unwrap().iter().map(|m| m["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["test_zone"]);
+    let said = String::from_utf8_lossy(&output.stderr);
+    assert!(said.contains("broken.toml is left out") && said.contains("missing.idf"), "{said}");
+}

@@ -36,26 +36,34 @@ pub fn gym_id(name: &str) -> String {
     format!("octopus/{camel}-v0")
 }
 
-/// Every bundled model, by name.
+/// Every bundled model that loads, by name. One that does not is left
+/// out with a warning that says why, so that a broken model never hides
+/// the others (the Python front lists them when it is imported).
 pub fn listings() -> Result<Vec<ModelListing>> {
     let root = project_root();
     let mut listed = Vec::new();
     for (name, path) in bundled_models(&root) {
-        let model = load_model(&path)?;
-        let idf =
-            std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
-        let objects = octopus_idf::objects(&idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
-        listed.push(ModelListing {
-            gym_id: gym_id(&name),
-            name,
-            description: path.strip_prefix(&root).unwrap_or(&path).display().to_string(),
-            zones: objects.iter().filter(|object| object.is("Zone")).count(),
-            actuated: model.roles.actuators.iter().map(|actuator| actuator.role.name()).collect(),
-            sensors: model.roles.sensors.len(),
-            weather: model.default_weather.clone(),
-        });
+        match listing(&root, name, &path) {
+            Ok(listing) => listed.push(listing),
+            Err(error) => tracing::warn!("the bundled model {} is left out: {error:#}", path.display()),
+        }
     }
     Ok(listed)
+}
+
+fn listing(root: &std::path::Path, name: String, path: &std::path::Path) -> Result<ModelListing> {
+    let model = load_model(path)?;
+    let idf = std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    let objects = octopus_idf::objects(&idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
+    Ok(ModelListing {
+        gym_id: gym_id(&name),
+        name,
+        description: path.strip_prefix(root).unwrap_or(path).display().to_string(),
+        zones: objects.iter().filter(|object| object.is("Zone")).count(),
+        actuated: model.roles.actuators.iter().map(|actuator| actuator.role.name()).collect(),
+        sensors: model.roles.sensors.len(),
+        weather: model.default_weather.clone(),
+    })
 }
 
 #[cfg(feature = "cli")]
