@@ -2,40 +2,19 @@
 //! IDF they stand for by the shipped ConvertInputFormat, then mapped, edited
 //! and run as any IDF is, over either transport.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn run_one_day(model: &Path, transport: &str, out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_octopus"))
-        .args(["run", "--period", "1/9-1/9", "--json", "--transport", transport, "--model"])
-        .arg(model)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .expect("octopus runs")
-}
-
-fn summary(output: &std::process::Output) -> serde_json::Value {
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON object")
-}
+use crate::{last_json, repo, run_one_day};
 
 #[test]
 fn an_epjson_model_runs_on_both_transports_as_the_idf_it_was_written_from() {
     let scratch = tempfile::tempdir().unwrap();
     let mut energies = Vec::new();
     for transport in ["bcvtb", "api"] {
-        let json = summary(&run_one_day(
+        let json = last_json(&run_one_day(
             &repo().join("tests/models/lab_epjson.toml"),
             transport,
             &scratch.path().join(transport),
         ));
-        let idf = summary(&run_one_day(
+        let idf = last_json(&run_one_day(
             &repo().join("tests/models/lab.toml"),
             transport,
             &scratch.path().join(format!("{transport}-idf")),

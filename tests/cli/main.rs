@@ -11,8 +11,34 @@ mod templates;
 mod traces;
 
 use std::io::Read;
-use std::process::Child;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
 use std::time::{Duration, Instant};
+
+/// The checkout.
+pub(crate) fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// `octopus run --json` of `model` over one winter day (9 January) on
+/// `transport`, into `out`.
+pub(crate) fn run_one_day(model: &Path, transport: &str, out: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_octopus"))
+        .args(["run", "--period", "1/9-1/9", "--json", "--transport", transport, "--model"])
+        .arg(model)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("octopus runs")
+}
+
+/// The last line of a command's stdout as JSON (its `--json` line), once
+/// it is seen to have succeeded; its stderr in the failure otherwise.
+pub(crate) fn last_json(output: &Output) -> serde_json::Value {
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
+    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON value")
+}
 
 /// Waits for `child` to exit, at most `limit`: its status, how long it took
 /// and what it printed on stderr.

@@ -1,12 +1,8 @@
 //! A model EnergyPlus refuses: the error quotes EnergyPlus's own reason,
 //! the same lines over either transport.
 
-use std::path::{Path, PathBuf};
+use crate::repo;
 use std::process::Command;
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// The lines of `stderr` that quote EnergyPlus's `.err` file.
 fn quoted(stderr: &str) -> Vec<String> {

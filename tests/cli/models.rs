@@ -1,21 +1,12 @@
 //! The bundled models by name: `octopus models` lists them, `--model NAME`
 //! runs one, and a model description's `weather` is its runs' default.
 
-use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use crate::{last_json, repo};
 
 fn octopus(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_octopus")).args(args).current_dir(repo()).output().expect("octopus runs")
-}
-
-fn last_json(output: &std::process::Output) -> serde_json::Value {
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{}\n{stdout}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON value")
 }
 
 #[test]

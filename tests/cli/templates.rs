@@ -3,25 +3,13 @@
 //! transport, so that a mapping may name the objects the templates make;
 //! and a template named only in a comment is none.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use crate::{last_json, repo, run_one_day};
 
 /// `run --json` of `model` over one winter day on `transport`: its summary.
 fn one_day(model: &Path, transport: &str, out: &Path) -> serde_json::Value {
-    let output = Command::new(env!("CARGO_BIN_EXE_octopus"))
-        .args(["run", "--period", "1/9-1/9", "--json", "--transport", transport, "--model"])
-        .arg(model)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .expect("octopus runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{transport}: {}\n{stdout}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_str(stdout.lines().last().expect("a JSON line")).expect("one JSON object")
+    last_json(&run_one_day(model, transport, out))
 }
 
 #[test]

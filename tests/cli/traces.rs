@@ -4,14 +4,12 @@
 //! without it.
 
 use std::path::{Path, PathBuf};
+
+use crate::repo;
 use std::process::{Command, Output};
 
 fn octopus(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_octopus")).current_dir(dir).args(args).output().expect("octopus runs")
-}
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 /// `run --period 1/9-1/10 --record` of `extra`'s building: the trace.
