@@ -119,7 +119,7 @@ seeded() {
 
 # rank_snapshots TABLE "JANUARY_RULE_KWH JANUARY_PMV_LIMIT" "JULY_..." [SECOND "JANUARY_..." "JULY_..."]
 # prints select's ranking of TABLE's snapshots as CSV, best first
-# (`octopus select`, crates/octopus/src/select.rs, which states the rule).
+# (`octopus select`, crates/results/src/select.rs, which states the rule).
 rank_snapshots() {
   local args=("$1" --january "$2" --july "$3")
   [ -z "${4:-}" ] || args+=(--second "$4" --second-january "$5" --second-july "$6")

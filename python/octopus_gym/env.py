@@ -22,7 +22,7 @@ from gymnasium import spaces
 from octopus_gym import _core
 
 # Training episodes' weather seeds stay below the held-out ones
-# (octopus::config::HELD_OUT_SEEDS_FROM), as `octopus train`'s do.
+# (octopus_env::config::HELD_OUT_SEEDS_FROM), as `octopus train`'s do.
 HELD_OUT_SEEDS_FROM = 1_000_000
 
 _RESET_OPTIONS = ("weather", "period", "weather_seed", "warm_up")

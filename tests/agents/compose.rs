@@ -152,9 +152,10 @@ fn every_compose_service_runs_a_command_the_binary_accepts() {
         assert!(out.starts_with("runs/sweep"), "{name}: {} is on the volume", out.display());
         assert!(outs.insert(out), "{name} shares its run folder");
         let config = train.config.expect("each service names its configuration");
-        let loaded = octopus::config::load_config(&root().join(&config)).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let loaded =
+            octopus_env::config::load_config(&root().join(&config)).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         let model = loaded.model.clone().expect("the configuration names the model");
-        let model = octopus::config::load_model(&model).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        let model = octopus_env::config::load_model(&model).unwrap_or_else(|e| panic!("{name}: {e:#}"));
         // The DDQN-HVAC baseline's files are ddqn-*.toml; every other one is BDQ's.
         let file = config.file_name().unwrap().to_str().unwrap();
         let kind = if file.starts_with("ddqn-") { "ddqn-hvac" } else { "bdq" };

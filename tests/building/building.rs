@@ -6,10 +6,10 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::{simulate, Outcome, Simulation};
 use octopus_building::{Actuator, Policy, Sensor};
 use octopus_building_tests::repo_root;
+use octopus_env::config::{load_model, ConfigFile, ControllerEntry};
+use octopus_env::{simulate, Outcome, Simulation};
 
 fn office() -> PathBuf {
     repo_root().join("energyplus_models/octopus_office/octopus_office.toml")
@@ -574,7 +574,7 @@ async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
         for minute in [0, 45] {
             let name = format!("{}-{minute}", model.file_stem().unwrap().to_string_lossy());
             let switch_at = chrono::NaiveDate::from_ymd_opt(2017, 1, 10).unwrap().and_hms_opt(10, minute, 0).unwrap();
-            let prepared = octopus::prepare(
+            let prepared = octopus_env::prepare(
                 Simulation {
                     config: ConfigFile::default(),
                     model: load_model(&model).unwrap(),
@@ -593,7 +593,7 @@ async fn daylight_follows_a_slat_change_by_the_next_full_hour() {
             .unwrap();
             let setup = prepared.setup().unwrap();
             let mut controller = octopus_building::BuildingController::new(setup, SlatSwitch { at: switch_at });
-            octopus::execute(&prepared, &mut controller, octopus::simulation::Company::Alone)
+            octopus_env::execute(&prepared, &mut controller, octopus_env::simulation::Company::Alone)
                 .await
                 .unwrap_or_else(|e| panic!("{name}: {e:#}"));
             let daylight = series(controller.records(), &roles, Sensor::DaylightIlluminance);

@@ -6,10 +6,10 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use octopus::calibrate::{calibrate, CalibrateRequest};
-use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::{simulate, Simulation};
 use octopus_building::Sensor;
 use octopus_building_tests::repo_root;
+use octopus_env::config::{load_model, ConfigFile, ControllerEntry};
+use octopus_env::{simulate, Simulation};
 
 /// A free-floating week in May: heating at 15 °C, cooling at 30 °C, so that
 /// the zone temperature answers to the envelope and the infiltration.

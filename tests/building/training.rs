@@ -5,13 +5,13 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::config::{Rules, TrainingEntry, TransportChoice};
-use octopus::{simulate, Simulation};
 use octopus_agents::train::{self, TrainRequest};
 use octopus_agents::{self as agent, Kind};
 use octopus_bdq::checkpoint;
 use octopus_building_tests::repo_root;
+use octopus_env::config::{load_model, ConfigFile, ControllerEntry};
+use octopus_env::config::{Rules, TrainingEntry, TransportChoice};
+use octopus_env::{simulate, Simulation};
 
 /// A network small enough for CI, learning from the first steps, on one
 /// January day per episode.
@@ -71,7 +71,7 @@ fn request(kind: Kind, episodes: u64, out: &Path, resume: bool) -> TrainRequest 
 
 /// A greedy run of the agent in `checkpoint` on the office, January 10,
 /// through the same path as `octopus eval`.
-async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus::Outcome<Box<dyn octopus_building::Policy>> {
+async fn greedy_day(checkpoint: &Path, dir: &Path) -> octopus_env::Outcome<Box<dyn octopus_building::Policy>> {
     octopus_agents::register();
     simulate(
         Simulation {
@@ -100,7 +100,7 @@ async fn greedy_day_without(
     checkpoint: &Path,
     rules: &[&str],
     dir: &Path,
-) -> octopus::Outcome<Box<dyn octopus_building::Policy>> {
+) -> octopus_env::Outcome<Box<dyn octopus_building::Policy>> {
     let copy = dir.join("checkpoint-without-rules");
     std::fs::create_dir_all(&copy).unwrap();
     for entry in std::fs::read_dir(checkpoint).unwrap() {

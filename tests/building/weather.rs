@@ -1,10 +1,10 @@
 //! Varied weather on the real EnergyPlus: the written file is what
 //! EnergyPlus runs, hour for hour.
 
-use octopus::config::{load_model, ConfigFile, ControllerEntry};
-use octopus::{simulate, Simulation};
 use octopus_building::Sensor;
 use octopus_building_tests::repo_root;
+use octopus_env::config::{load_model, ConfigFile, ControllerEntry};
+use octopus_env::{simulate, Simulation};
 use octopus_weather::{Epw, Field, OrnsteinUhlenbeck, Variation};
 
 #[tokio::test]

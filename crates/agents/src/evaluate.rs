@@ -8,11 +8,11 @@ use anyhow::{Context, Result};
 use octopus_building::{RuleBasedSetback, Summary};
 
 use octopus::cli::{CompareArgs, EvalArgs, Scenario};
-use octopus::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, HELD_OUT_SEEDS_FROM};
-use octopus::report::{self, RunInfo};
-use octopus::results::saving;
 use octopus::run::{default_run_dir, finish};
-use octopus::simulation::{simulate, Simulation};
+use octopus_env::config::{load_config_and_model, ConfigFile, ControllerEntry, Model, HELD_OUT_SEEDS_FROM};
+use octopus_env::report::{self, RunInfo};
+use octopus_env::simulation::{simulate, Simulation};
+use octopus_results::saving;
 
 /// A scenario with its defaults filled in.
 struct ScenarioChoice {
@@ -25,7 +25,7 @@ struct ScenarioChoice {
 
 fn scenario(scenario: &Scenario) -> Result<ScenarioChoice> {
     let (mut config, model) = load_config_and_model(scenario.config.as_deref(), scenario.model.as_deref())?;
-    config.choose(scenario.exchange.choices(), octopus::config::TransportChoice::Auto);
+    config.choose(scenario.exchange.choices(), octopus_env::config::TransportChoice::Auto);
     let weather =
         scenario.weather.clone().or_else(|| config.weather.clone()).unwrap_or_else(|| model.default_weather.clone());
     let period = scenario.period.clone().or_else(|| config.period.clone());

@@ -14,11 +14,11 @@ pub mod train;
 use std::path::Path;
 
 use anyhow::{bail, ensure, Context, Result};
-use octopus::config::{state_items, ConfigFile, Model, TrainingEntry};
 use octopus_bdq::checkpoint;
 use octopus_bdq::policy::shapes;
 use octopus_bdq::{AgentPolicy, Exploration, Hyperparameters};
 use octopus_building::{Branch, HourlyTemperature, Policy};
+use octopus_env::config::{state_items, ConfigFile, Model, TrainingEntry};
 use serde::Deserialize as _;
 
 /// Runs a parsed command line with the agents available: the agent commands
@@ -38,7 +38,7 @@ pub async fn run(cli: octopus::Cli) -> Result<()> {
 /// Lets the `octopus` library run trained agents (`run --controller bdq`,
 /// `ControllerEntry::Agent`); idempotent.
 pub fn register() {
-    octopus::simulation::register_agent_loader(load_greedy);
+    octopus_env::simulation::register_agent_loader(load_greedy);
 }
 
 fn load_greedy(
@@ -53,7 +53,7 @@ fn load_greedy(
     if !rule_branches.is_empty() {
         let branches = rule_branches
             .iter()
-            .map(|name| octopus::config::branch(name).context("--rule-branch"))
+            .map(|name| octopus_env::config::branch(name).context("--rule-branch"))
             .collect::<Result<Vec<Branch>>>()?;
         policy.rule_branches(&branches).map_err(|why| anyhow::anyhow!("--rule-branch: {why}"))?;
         label.push_str(&format!(", {} by the rule book", rule_branches.join(" and ")));
@@ -129,7 +129,7 @@ impl Kind {
     }
 }
 
-pub use octopus::config::action_config;
+pub use octopus_env::config::action_config;
 
 /// An ensemble's file in its folder: `members = ["DIR", ...]`, checkpoint
 /// folders relative to it.

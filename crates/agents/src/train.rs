@@ -15,14 +15,14 @@ use octopus_bdq::{Agent, AgentPolicy};
 use octopus_building::{BuildingController, Policy, Rules, Summary};
 
 use octopus::cli::TrainArgs;
-use octopus::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
-use octopus::simulation::{execute, prepare, Simulation};
+use octopus_env::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
+use octopus_env::simulation::{execute, prepare, Simulation};
 
 use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
     let (mut config, model) = load_config_and_model(args.config.as_deref(), args.model.as_deref())?;
-    config.choose(args.exchange.choices(), octopus::config::TransportChoice::Auto);
+    config.choose(args.exchange.choices(), octopus_env::config::TransportChoice::Auto);
     if let Some(seed) = args.seed {
         config.agent.get_or_insert_with(Default::default).insert("seed".into(), toml::Value::Integer(seed.into()));
     }
@@ -231,7 +231,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     policy.set_learner_beside(training.learner_sync_steps);
     // The exchange keeps to one CPU where that pays; the learner, spawned
     // from it, would inherit that CPU and compete with EnergyPlus there.
-    let pinning = octopus::simulation::pinning(config.energyplus.pin.unwrap_or_default());
+    let pinning = octopus_env::simulation::pinning(config.energyplus.pin.unwrap_or_default());
     if pinning.cpu.is_some() && !pinning.others.is_empty() {
         let others = pinning.others.clone();
         policy.set_learner_placement(std::sync::Arc::new(move || {
@@ -289,7 +289,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             policy.set_forecast(Some(prepared.forecast.clone()));
             let started = Instant::now();
             let mut controller = prepared.config.with_fallback(BuildingController::new(prepared.setup()?, policy));
-            let result = execute(&prepared, &mut controller, octopus::simulation::Company::Shared).await;
+            let result = execute(&prepared, &mut controller, octopus_env::simulation::Company::Shared).await;
             let summary = controller.summary();
             policy = controller.into_policy();
             policy.end_of_episode();
@@ -301,7 +301,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
                 Ok(report) => break (prepared, summary, report, started),
                 // The agent's own failure (with `fallback = "none"`) comes
                 // again on a fresh folder: only EnergyPlus's is retried.
-                Err(error) if attempt == 1 && !octopus::simulation::the_controller_failed(&error) => {
+                Err(error) if attempt == 1 && !octopus_env::simulation::the_controller_failed(&error) => {
                     let _ = policy.take_stats();
                     bars.suspend(|| {
                         tracing::warn!("episode {done} failed; retrying it once on a fresh folder: {error:#}");

@@ -1,4 +1,4 @@
-//! `octopus_gym._core`: the binding of `octopus::env` for Python. It turns
+//! `octopus_gym._core`: the binding of `octopus_env::env` for Python. It turns
 //! arguments into the core's types and results into Python's, and nothing
 //! else: the spaces, the episode, the reward and the metrics are the Rust
 //! core's, and `octopus_gym.OctopusEnv` (Python) declares the Gymnasium
@@ -15,7 +15,7 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use octopus::env::{Env, EnvConfig, EnvError, ResetOptions, StepView};
+use octopus_env::env::{Env, EnvConfig, EnvError, ResetOptions, StepView};
 
 pyo3::create_exception!(
     _core,
@@ -95,7 +95,7 @@ type Stepped<'py> = (Bound<'py, PyArray1<f32>>, f64, bool, Bound<'py, PyDict>);
 
 #[pymethods]
 impl Core {
-    /// `config`: `octopus::env::EnvConfig` as JSON.
+    /// `config`: `octopus_env::env::EnvConfig` as JSON.
     #[new]
     fn new(py: Python<'_>, config: &str) -> PyResult<Core> {
         let config: EnvConfig = serde_json::from_str(config)
@@ -121,7 +121,7 @@ impl Core {
     }
 
     /// A fresh episode up to its first exchange; `options`:
-    /// `octopus::env::ResetOptions` as JSON.
+    /// `octopus_env::env::ResetOptions` as JSON.
     fn reset<'py>(&self, py: Python<'py>, options: &str) -> PyResult<(Bound<'py, PyArray1<f32>>, Bound<'py, PyDict>)> {
         let options: ResetOptions = serde_json::from_str(options)
             .map_err(|error| PyValueError::new_err(format!("invalid reset options: {error}")))?;
@@ -168,7 +168,7 @@ impl Core {
 /// window's parts as `window.NAME`), from the core's one definition of them.
 #[pyfunction]
 fn rule_names() -> Vec<&'static str> {
-    octopus::env::Rules::names()
+    octopus_env::env::Rules::names()
 }
 
 /// The rules a checkpoint's state (`state.json`'s text) records, as JSON
@@ -178,7 +178,7 @@ fn rule_names() -> Vec<&'static str> {
 fn checkpoint_rules(state: &str) -> PyResult<String> {
     let invalid = |error: serde_json::Error| PyValueError::new_err(format!("invalid checkpoint state: {error}"));
     let state: serde_json::Value = serde_json::from_str(state).map_err(invalid)?;
-    let rules = octopus::env::rules_of_state(&state).map_err(invalid)?;
+    let rules = octopus_env::env::rules_of_state(&state).map_err(invalid)?;
     Ok(serde_json::to_string(&rules).expect("the rules serialise"))
 }
 
@@ -186,7 +186,7 @@ fn checkpoint_rules(state: &str) -> PyResult<String> {
 /// zones, actuated roles, default weather, Gymnasium id), as JSON.
 #[pyfunction]
 fn bundled_models() -> PyResult<String> {
-    let listed = octopus::models::listings().map_err(|error| OctopusError::new_err(format!("{error:#}")))?;
+    let listed = octopus_env::models::listings().map_err(|error| OctopusError::new_err(format!("{error:#}")))?;
     Ok(serde_json::to_string(&listed).expect("the listing serialises"))
 }
 

@@ -15,8 +15,10 @@ use octopus_calibrate::{FieldRef, Fit, Outcome, Parameter, Score, Target, HOURLY
 use serde::Deserialize;
 
 use crate::cli::{CalibrateArgs, ExchangeArgs};
-use crate::config::{load_model, weather_relative_to, ConfigFile, ControllerEntry, Model, PinChoice, TransportChoice};
-use crate::simulation::{simulate, Simulation};
+use octopus_env::config::{
+    load_model, weather_relative_to, ConfigFile, ControllerEntry, Model, PinChoice, TransportChoice,
+};
+use octopus_env::simulation::{simulate, Simulation};
 
 /// The calibration file.
 #[derive(Debug, Deserialize)]
@@ -274,7 +276,7 @@ pub async fn calibrate(request: CalibrateRequest) -> Result<Calibrated> {
             let result = tokio::task::spawn_blocking(move || {
                 let (_permit, point) = (permit, job_point);
                 let cpu = free_cpus.lock().unwrap_or_else(|p| p.into_inner()).pop();
-                let _pinned = cpu.and_then(crate::simulation::PinnedThread::to);
+                let _pinned = cpu.and_then(octopus_env::simulation::PinnedThread::to);
                 let result = tokio::runtime::Builder::new_current_thread()
                     .enable_all()
                     .build()
@@ -367,8 +369,8 @@ async fn run_point(shared: &Shared, index: usize, point: &[usize]) -> Result<Sco
         // Each point's runs say what `run` would of them, the fallback's
         // steps included, beside EnergyPlus's output.
         let period = outcome.period_label();
-        let info = crate::report::RunInfo::of(&outcome, &shared.model.name, &period, "calibrate");
-        let json = crate::report::summary_json(&info, &summary, &outcome.session);
+        let info = octopus_env::report::RunInfo::of(&outcome, &shared.model.name, &period, "calibrate");
+        let json = octopus_env::report::summary_json(&info, &summary, &outcome.session);
         write(&outcome.dir.join("summary.json"), &(serde_json::to_string_pretty(&json)? + "\n"))?;
         for criterion in &case.criteria {
             let name = format!("{} {}", case.label, criterion.name);

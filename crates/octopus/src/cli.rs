@@ -44,7 +44,28 @@ pub enum Command {
     /// Rank a run's snapshots by the pre-registered rule (comfort limits
     /// first, then energy against the rule-based baseline) from their greedy
     /// rows on the validation weather: the ranking CSV, best first.
-    Select(crate::select::SelectArgs),
+    Select(SelectArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct SelectArgs {
+    /// The snapshots' greedy rows on the validation weather
+    /// (run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation).
+    pub table: std::path::PathBuf,
+    /// The rule-based baseline's January energy and the PMV violation
+    /// limit there, on the validation weather: `KWH,LIMIT`.
+    #[arg(long)]
+    pub january: octopus_results::select::MonthLimits,
+    /// The same for July.
+    #[arg(long)]
+    pub july: octopus_results::select::MonthLimits,
+    /// The rows of the snapshots also measured on a second validation weather.
+    #[arg(long, requires_all = ["second_january", "second_july"])]
+    pub second: Option<std::path::PathBuf>,
+    #[arg(long)]
+    pub second_january: Option<octopus_results::select::MonthLimits>,
+    #[arg(long)]
+    pub second_july: Option<octopus_results::select::MonthLimits>,
 }
 
 #[derive(Debug, Args)]
@@ -133,23 +154,23 @@ pub struct ExchangeArgs {
     /// spawned energyplus over the BCVTB socket; auto: the API where the
     /// EnergyPlus found has it. Default bcvtb for run, auto elsewhere.
     #[arg(long, value_enum)]
-    pub transport: Option<crate::config::TransportChoice>,
+    pub transport: Option<octopus_env::config::TransportChoice>,
     /// Pin the exchange to CPUs (one shared by both ends, a learner off it;
     /// or, for a run alone through the API, one each): auto (where a quick
     /// probe finds crossing CPUs slow), on, off.
     #[arg(long, value_enum)]
-    pub pin: Option<crate::config::PinChoice>,
+    pub pin: Option<octopus_env::config::PinChoice>,
     /// What answers a step the controller fails (an error, a non-finite
     /// action, a panic): rule-based (default; logged once and counted as
     /// fallback_steps) or none (the failure ends the run).
     #[arg(long, value_enum)]
-    pub fallback: Option<crate::config::FallbackChoice>,
+    pub fallback: Option<octopus_env::config::FallbackChoice>,
 }
 
 impl ExchangeArgs {
     /// What these flags chose, for the configuration to take over its own.
-    pub fn choices(&self) -> crate::config::ExchangeChoices {
-        crate::config::ExchangeChoices { transport: self.transport, pin: self.pin, fallback: self.fallback }
+    pub fn choices(&self) -> octopus_env::config::ExchangeChoices {
+        octopus_env::config::ExchangeChoices { transport: self.transport, pin: self.pin, fallback: self.fallback }
     }
 }
 

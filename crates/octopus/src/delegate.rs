@@ -10,7 +10,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Error};
 
 use crate::cli::{Command, Common};
-use crate::config::load_config;
+use octopus_env::config::load_config;
 
 /// The binary with the agent commands, built beside `octopus`.
 pub const AGENTS_BINARY: &str = "octopus-agents";

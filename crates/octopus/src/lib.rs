@@ -1,7 +1,8 @@
 //! The `octopus` command: one module per command, each parsing nothing
 //! itself (that is `cli`) and handing plain runtime types to the library
-//! crates. `config` holds the configuration types and depends on no command;
-//! `simulation` is the one co-simulation every command runs.
+//! crates: `octopus-env` (configuration, the one co-simulation every
+//! command runs, the environment core) and `octopus-results` (the study's
+//! report and statistics).
 //!
 //! This crate links no libtorch, so that `run`, `serve`, `calibrate` and
 //! `report` start in milliseconds. The agent commands (`train`, `eval`,
@@ -9,34 +10,17 @@
 //! `octopus-agents` crate; the `octopus` binary hands them to the
 //! `octopus-agents` binary ([`delegate`]).
 
-#[cfg(feature = "cli")]
 pub mod calibrate;
-#[cfg(feature = "cli")]
 pub mod cli;
-pub mod config;
-#[cfg(feature = "cli")]
 pub mod delegate;
-pub mod env;
-pub mod models;
-#[cfg(feature = "cli")]
 pub mod replay;
-pub mod report;
-#[cfg(feature = "cli")]
-pub mod results;
-#[cfg(feature = "cli")]
 pub mod run;
-pub mod select;
-#[cfg(feature = "cli")]
 pub mod serve;
-pub mod simulation;
-pub mod stats;
-pub mod trace_context;
+pub mod study;
 
 use anyhow::Result;
 
-#[cfg(feature = "cli")]
 pub use cli::{Cli, Command};
-pub use simulation::{execute, prepare, simulate, Outcome, Prepared, Simulation};
 
 /// Tracing to stderr as both binaries start it: `OCTOPUS_LOG` filters
 /// (default `warn`), colours only on a terminal.
@@ -63,22 +47,20 @@ pub fn exit_code(result: Result<()>) -> std::process::ExitCode {
     }
 }
 
-#[cfg(feature = "cli")]
 pub async fn run(cli: Cli) -> Result<()> {
     run_command(cli.command).await
 }
 
 /// Runs one command; the agent commands only through `octopus-agents`.
-#[cfg(feature = "cli")]
 pub async fn run_command(command: Command) -> Result<()> {
     match command {
         Command::Run(args) => run::command(args).await,
         Command::Serve(args) => serve::command(args).await,
         Command::Replay(args) => replay::command(args).await,
         Command::Calibrate(args) => calibrate::command(args).await,
-        Command::Report(args) => results::command(args),
-        Command::Models(args) => models::command(args),
-        Command::Select(args) => select::command(args),
+        Command::Report(args) => study::report(args),
+        Command::Models(args) => study::models(args),
+        Command::Select(args) => study::select(args),
         Command::Train(_) | Command::Eval(_) | Command::Compare(_) | Command::Export(_) | Command::Ensemble(_) => {
             anyhow::bail!(
                 "train, eval, compare, export and ensemble use trained agents: they are octopus-agents' commands (it links libtorch)"

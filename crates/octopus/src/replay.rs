@@ -21,11 +21,11 @@ use octopus_cosim::session::run_session;
 use octopus_cosim::trace::{read_trace, Direction};
 
 use crate::cli::ReplayArgs;
-use crate::config::{self, session_options, Model, Period};
-use crate::report::{self, RunInfo};
 use crate::run::{resolve_over, Resolved};
-use crate::simulation::{building_setup, policy, run_period, warm_up_at_fixed_values, weather_file};
-use crate::trace_context::{model_hash, TraceContext};
+use octopus_env::config::{self, session_options, Model, Period};
+use octopus_env::report::{self, RunInfo};
+use octopus_env::simulation::{building_setup, policy, run_period, warm_up_at_fixed_values, weather_file};
+use octopus_env::trace_context::{model_hash, TraceContext};
 
 pub async fn command(args: ReplayArgs) -> Result<()> {
     let trace = read_trace(&args.trace)?;

@@ -10,10 +10,10 @@ use octopus_building::{BuildingController, Policy, RuleBasedSetback};
 use octopus_control::Setback;
 
 use crate::cli::{Common, RunArgs};
-use crate::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model};
-use crate::report::{self, RunInfo};
-use crate::simulation::{simulate, Simulation};
-use crate::trace_context::TraceContext;
+use octopus_env::config::{self, load_config, load_model, ConfigFile, ControllerEntry, Model};
+use octopus_env::report::{self, RunInfo};
+use octopus_env::simulation::{simulate, Simulation};
+use octopus_env::trace_context::TraceContext;
 
 pub struct Resolved {
     pub config: ConfigFile,
@@ -46,7 +46,7 @@ pub fn resolve_over(common: &Common, base: ConfigFile) -> Result<Resolved> {
         config.energyplus.keep_output = Some(true);
     }
     // `run` speaks the protocol this project exists for unless told otherwise.
-    config.choose(common.exchange.choices(), crate::config::TransportChoice::Bcvtb);
+    config.choose(common.exchange.choices(), octopus_env::config::TransportChoice::Bcvtb);
     let controller = match common.controller.as_deref() {
         Some("rule-based") => ControllerEntry::RuleBased,
         // A building with both setpoint roles gets the rule-based baseline
@@ -152,7 +152,7 @@ pub(crate) fn recording(
     let Some(path) = &common.record else { return Ok(None) };
     let idf =
         std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read the IDF {}", model.idf.display()))?;
-    let period = crate::simulation::run_period(model, &idf, period)?;
+    let period = octopus_env::simulation::run_period(model, &idf, period)?;
     let context = TraceContext::of(model_path, model, weather, &period, controller, config)?;
     Ok(Some(octopus_cosim::trace::Recording {
         path: path.clone(),
@@ -235,7 +235,7 @@ mod tests {
             "--window-lockout=10",
             "--window-lockout-margin=1",
         ]);
-        let (mut policy, _) = crate::simulation::policy(&controller, &model, None).unwrap();
+        let (mut policy, _) = octopus_env::simulation::policy(&controller, &model, None).unwrap();
         // A Saturday night: the cap holds heating at 16 °C; the room at 18 °C
         // is more than 1 K above that (not above 21 + 1), and 12 °C outdoors
         // is above the lockout and cooler than the room.

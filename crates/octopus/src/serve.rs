@@ -9,10 +9,10 @@ use octopus_cosim::energyplus::{locate_validator_python, prepare_dir, serve_prep
 use octopus_cosim::EnergyPlus;
 
 use crate::cli::{Common, ServeArgs};
-use crate::config::{self, seconds, session_options, ConfigFile, CALENDAR_YEAR};
-use crate::report::RunInfo;
 use crate::run::{finish, resolve, Resolved};
-use crate::simulation::{building_setup, controllable_model, policy, wiring};
+use octopus_env::config::{self, seconds, session_options, ConfigFile, CALENDAR_YEAR};
+use octopus_env::report::RunInfo;
+use octopus_env::simulation::{building_setup, controllable_model, policy, wiring};
 
 /// In serve mode a person starts EnergyPlus, so wait longer.
 const DEFAULT_SERVE_CONNECT_TIMEOUT_S: f64 = 3600.0;
@@ -42,7 +42,7 @@ fn serve_command(dir: &Path, weather: &Path, cpu: Option<usize>) -> String {
 
 pub async fn command(args: ServeArgs) -> Result<()> {
     ensure!(
-        args.common.exchange.transport.is_none_or(|t| t == crate::config::TransportChoice::Bcvtb),
+        args.common.exchange.transport.is_none_or(|t| t == octopus_env::config::TransportChoice::Bcvtb),
         "serve speaks BCVTB to an EnergyPlus you start (which may be one without the API): --transport does not apply"
     );
     let resolved = resolve(&args.common)?;
@@ -97,9 +97,9 @@ pub async fn command(args: ServeArgs) -> Result<()> {
     .with_context(|| format!("cannot write {}", env_file.display()))?;
     // This session runs on this thread; the EnergyPlus the user starts keeps
     // to the same CPU through the printed command's taskset, where there is one.
-    let pinning = crate::simulation::pinning(config.energyplus.pin.unwrap_or_default());
+    let pinning = octopus_env::simulation::pinning(config.energyplus.pin.unwrap_or_default());
     let cpu = pinning.cpu.filter(|_| octopus_cosim::energyplus::find_on_path("taskset").is_some());
-    let _pinned = cpu.and_then(crate::simulation::PinnedThread::to);
+    let _pinned = cpu.and_then(octopus_env::simulation::PinnedThread::to);
     println!("octopus: listening on {} for {}", prepared.address, model.name);
     println!("octopus: port {}", prepared.address.port());
     println!(

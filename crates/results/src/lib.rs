@@ -1,5 +1,5 @@
-//! `octopus report`: the results README and its figures, from the committed
-//! data folder (`results/data`) and a hand-written template, beside the
+//! The study's report (`octopus report`): the results README and its
+//! figures, from the committed data folder (`results/data`) and a hand-written template, beside the
 //! OCTOPUS paper's numbers. It runs nothing: every figure is read back from
 //! the data, so the README can be checked against what is committed.
 //!
@@ -21,22 +21,29 @@
 //! The template is Markdown with `{{block}}` placeholders ([`BLOCKS`]), each
 //! replaced by a generated table or line; everything else is the
 //! experimenter's prose.
+//!
+//! Beside it: [`stats`], the seeds' intervals (rliable's stratified
+//! bootstrap), and [`select`], the pre-registered rule that picks the agent
+//! to ship (`octopus select`).
 
 pub mod daily;
+mod error;
 mod figures;
 pub mod january;
 pub mod seeds;
+pub mod select;
+pub mod stats;
 mod tables;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
 use serde::Deserialize;
 
-use crate::cli::ReportArgs;
 use seeds::SeedRow;
 
+use error::invalid;
+pub use error::{Error, Result};
 pub use figures::draw_figures;
 
 /// The OCTOPUS paper's figures (Ding, Du and Cerpa, BuildSys 2019) that the
@@ -199,31 +206,6 @@ pub fn saving(ours_kwh: f64, baseline_kwh: f64) -> Option<f64> {
     (baseline_kwh > 0.0).then(|| (baseline_kwh - ours_kwh) / baseline_kwh)
 }
 
-pub fn command(args: ReportArgs) -> Result<()> {
-    if let Some(comparison) = &args.daily {
-        print!("{}", daily::daily_csv(comparison)?);
-        return Ok(());
-    }
-    let (Some(data), Some(template_path), Some(out)) = (&args.data, &args.template, &args.out) else {
-        bail!("octopus report needs DATA, --template and --out (or --daily COMPARISON)");
-    };
-    let data = read_data(data)?;
-    let template = std::fs::read_to_string(template_path)
-        .with_context(|| format!("cannot read the template {}", template_path.display()))?;
-    let readme = readme(&data, &template).with_context(|| format!("in {}", template_path.display()))?;
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    let figures = draw_figures(&data, out)?;
-    let path = out.join("README.md");
-    std::fs::write(&path, readme).with_context(|| format!("cannot write {}", path.display()))?;
-    for document in &args.update {
-        let text = std::fs::read_to_string(document).with_context(|| format!("cannot read {}", document.display()))?;
-        let updated = update_regions(&data, &text).with_context(|| format!("in {}", document.display()))?;
-        std::fs::write(document, updated).with_context(|| format!("cannot write {}", document.display()))?;
-    }
-    println!("octopus report: {} and {} figures in {}", path.display(), figures.len(), out.display());
-    Ok(())
-}
-
 /// Reads the data folder; the main cases and the seeds must be there, the
 /// sweeps may be absent.
 pub fn read_data(folder: &Path) -> Result<Data> {
@@ -239,7 +221,7 @@ pub fn read_data(folder: &Path) -> Result<Data> {
                 }
             }
             if runs.is_empty() {
-                bail!("{}: no training runs of {city}-{agent}", folder.join("training").display());
+                invalid!("{}: no training runs of {city}-{agent}", folder.join("training").display());
             }
             // Seed 0 first, then by seed.
             runs.sort_by_key(|run| run.name.rsplit_once("-seed").and_then(|(_, n)| n.parse::<u64>().ok()).unwrap_or(0));
@@ -248,7 +230,7 @@ pub fn read_data(folder: &Path) -> Result<Data> {
             if ranking.is_file() {
                 let candidates = csv::Reader::from_path(&ranking)
                     .and_then(|mut reader| reader.deserialize().collect::<Result<Vec<Candidate>, _>>())
-                    .with_context(|| format!("cannot read {}", ranking.display()))?;
+                    .map_err(Error::table(&ranking))?;
                 data.selection.insert(key, candidates);
             }
         }
@@ -266,7 +248,7 @@ pub fn read_data(folder: &Path) -> Result<Data> {
             data.held_out.push(comparison);
         } else if name.starts_with("main-") {
             if let Some(run) = comparison.controllers.iter().find(|c| c.daily_kwh.is_empty()) {
-                bail!(
+                invalid!(
                     "{}: {} has no daily energy in daily.csv, which the daily figure needs",
                     path.display(),
                     run.name
@@ -274,11 +256,11 @@ pub fn read_data(folder: &Path) -> Result<Data> {
             }
             data.main.push(comparison);
         } else {
-            bail!("{}: a comparison is named main-, heldout-, ablation-, rho- or settings-…", path.display());
+            invalid!("{}: a comparison is named main-, heldout-, ablation-, rho- or settings-…", path.display());
         }
     }
     if data.main.is_empty() {
-        bail!("{}: no main comparisons (comparisons/main-CITY-PERIOD)", folder.display());
+        invalid!("{}: no main comparisons (comparisons/main-CITY-PERIOD)", folder.display());
     }
     data.seeds = seeds::read_seeds(&folder.join("seeds.csv"))?;
     data.budget = january::read_optional(&folder.join("budget.csv"))?;
@@ -289,9 +271,8 @@ pub fn read_data(folder: &Path) -> Result<Data> {
 /// The entries of `folder` whose name ends in `.ext`, sorted.
 fn files(folder: &Path, ext: &str) -> Result<Vec<PathBuf>> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(folder)
-        .with_context(|| format!("cannot read {}", folder.display()))?
-        .map(|entry| entry.map(|e| e.path()))
-        .collect::<Result<_, _>>()?;
+        .and_then(|entries| entries.map(|entry| entry.map(|e| e.path())).collect())
+        .map_err(Error::read(folder))?;
     paths.retain(|p| p.extension().is_some_and(|e| e == ext));
     paths.sort();
     Ok(paths)
@@ -300,9 +281,8 @@ fn files(folder: &Path, ext: &str) -> Result<Vec<PathBuf>> {
 /// The folders in `folder`, sorted.
 fn folders(folder: &Path) -> Result<Vec<PathBuf>> {
     let mut paths: Vec<PathBuf> = std::fs::read_dir(folder)
-        .with_context(|| format!("cannot read {}", folder.display()))?
-        .map(|entry| entry.map(|e| e.path()))
-        .collect::<Result<_, _>>()?;
+        .and_then(|entries| entries.map(|entry| entry.map(|e| e.path())).collect())
+        .map_err(Error::read(folder))?;
     paths.retain(|p| p.is_dir());
     paths.sort();
     Ok(paths)
@@ -312,20 +292,22 @@ fn stem(path: &Path) -> Result<String> {
     path.file_stem()
         .and_then(|n| n.to_str())
         .map(str::to_owned)
-        .with_context(|| format!("{}: not a UTF-8 name", path.display()))
+        .ok_or_else(|| Error::Invalid(format!("{}: not a UTF-8 name", path.display())))
 }
 
 fn read_training(path: &Path, name: String) -> Result<TrainingRun> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let headers = reader.headers()?.clone();
+    let mut reader = csv::Reader::from_path(path).map_err(Error::table(path))?;
+    let headers = reader.headers().map_err(Error::table(path))?.clone();
     let column = |wanted: &str| column(&headers, wanted, path);
     let (episode, period, reward, energy, wall) =
         (column("episode")?, column("period")?, column("total_reward")?, column("energy_kwh")?, column("wall_s")?);
     let mut episodes = Vec::new();
     for (line, record) in reader.records().enumerate() {
-        let record = record.with_context(|| format!("{}: row {}", path.display(), line + 2))?;
+        let record = record.map_err(|source| Error::Row { path: path.to_owned(), row: line + 2, source })?;
         let number = |i: usize| -> Result<f64> {
-            record[i].parse().with_context(|| format!("{}: row {}: {:?}", path.display(), line + 2, &record[i]))
+            record[i].parse().map_err(|error| {
+                Error::Invalid(format!("{}: row {}: {:?}: {error}", path.display(), line + 2, &record[i]))
+            })
         };
         episodes.push(Episode {
             episode: number(episode)? as u64,
@@ -350,27 +332,26 @@ fn read_comparison(folder: &Path, name: String) -> Result<Comparison> {
             day: String,
             energy_kwh: f64,
         }
-        let mut reader =
-            csv::Reader::from_path(&daily_path).with_context(|| format!("cannot read {}", daily_path.display()))?;
+        let mut reader = csv::Reader::from_path(&daily_path).map_err(Error::table(&daily_path))?;
         for row in reader.deserialize() {
-            let day: Day = row.with_context(|| format!("cannot read {}", daily_path.display()))?;
+            let day: Day = row.map_err(Error::table(&daily_path))?;
             daily.entry(day.controller).or_default().push((day.day, day.energy_kwh));
         }
     }
     let mut controllers = Vec::new();
     for path in files(folder, "json")? {
-        let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let text = std::fs::read_to_string(&path).map_err(Error::read(&path))?;
         let summary: RunSummary =
-            serde_json::from_str(&text).with_context(|| format!("{}: not a run summary", path.display()))?;
+            serde_json::from_str(&text).map_err(|source| Error::Summary { path: path.clone(), source })?;
         let name = stem(&path)?;
         let daily_kwh = daily.remove(&name).unwrap_or_default();
         controllers.push(ControllerRun { name, summary, daily_kwh });
     }
     if controllers.is_empty() {
-        bail!("{}: a comparison has one CONTROLLER.json per controller, and this has none", folder.display());
+        invalid!("{}: a comparison has one CONTROLLER.json per controller, and this has none", folder.display());
     }
     if let Some(stray) = daily.keys().next() {
-        bail!("{}: daily energy of {stray}, which has no summary", daily_path.display());
+        invalid!("{}: daily energy of {stray}, which has no summary", daily_path.display());
     }
     controllers.sort_by_key(|c| controller_order(&c.name));
     Ok(Comparison { name, controllers })
@@ -384,7 +365,10 @@ fn controller_order(name: &str) -> (usize, String) {
 
 /// The position of the `wanted` column of the CSV file at `path`.
 fn column(headers: &csv::StringRecord, wanted: &str, path: &Path) -> Result<usize> {
-    headers.iter().position(|h| h == wanted).with_context(|| format!("{}: no {wanted} column", path.display()))
+    headers
+        .iter()
+        .position(|h| h == wanted)
+        .ok_or_else(|| Error::Invalid(format!("{}: no {wanted} column", path.display())))
 }
 
 /// The template's placeholders and what each becomes.
@@ -420,8 +404,7 @@ pub fn readme(data: &Data, template: &str) -> Result<String> {
     while let Some(start) = rest.find("{{") {
         text.push_str(&rest[..start]);
         let after = &rest[start + 2..];
-        let end =
-            after.find("}}").with_context(|| format!("an unclosed {{{{ at {:?}", &after[..after.len().min(30)]))?;
+        let Some(end) = after.find("}}") else { invalid!("an unclosed {{{{ at {:?}", &after[..after.len().min(30)]) };
         text.push_str(&block(data, &cases, &after[..end])?);
         rest = &after[end + 2..];
     }
@@ -449,7 +432,7 @@ pub fn update_regions(data: &Data, document: &str) -> Result<String> {
         text.push_str(&block(data, &cases, name.trim())?);
         text.push('\n');
         loop {
-            let Some(inner) = lines.next() else { bail!("the region {} has no {REGION_END}", name.trim()) };
+            let Some(inner) = lines.next() else { invalid!("the region {} has no {REGION_END}", name.trim()) };
             if inner.trim() == REGION_END {
                 text.push_str(inner);
                 break;
@@ -481,7 +464,7 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "branch-swap" => tables::block(|t| january::branch_table(t, &data.branches, &data.seeds, &data.main)),
         "budget-table" => tables::block(|t| january::budget_table(t, &january::budget_curve(&data.budget))),
         "budget-verdict" => january::budget_verdict(&january::budget_curve(&data.budget)),
-        other => bail!(
+        other => invalid!(
             "no block {{{{{other}}}}}; the blocks are {}",
             BLOCKS.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(", ")
         ),

@@ -49,7 +49,7 @@ pub struct ConfigFile {
 
 /// `fallback`, `--fallback`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum FallbackChoice {
     #[default]
@@ -193,7 +193,7 @@ impl ControllerEntry {
     }
 
     /// The trained agent's checkpoint folder, if an agent chooses.
-    pub(crate) fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
+    pub fn checkpoint_mut(&mut self) -> Option<&mut PathBuf> {
         let mut entry = self;
         loop {
             if let ControllerEntry::Agent { checkpoint, .. } = entry {
@@ -303,7 +303,7 @@ pub struct EnergyPlusEntry {
 
 /// `[energyplus] transport`, `--transport`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum TransportChoice {
     Auto,
@@ -313,7 +313,7 @@ pub enum TransportChoice {
 
 /// `[energyplus] pin`, `--pin`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
-#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum PinChoice {
     #[default]

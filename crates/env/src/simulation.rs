@@ -25,7 +25,7 @@ use crate::config::{
 /// day run before it does.
 const DEFAULT_CONNECT_TIMEOUT_S: f64 = 300.0;
 
-pub(crate) fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
+pub fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus_cosim::Version>) -> Wiring {
     let schedule_suffix = config
         .energyplus
         .schedule_suffix
@@ -36,7 +36,7 @@ pub(crate) fn wiring(model: &Model, config: &ConfigFile, version: Option<octopus
 
 /// The run period: the one asked for, else the IDF's first `RunPeriod`,
 /// placed in [`CALENDAR_YEAR`].
-pub(crate) fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
+pub fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Result<Period> {
     if let Some(asked) = asked {
         return parse_period(asked);
     }
@@ -55,7 +55,7 @@ pub(crate) fn run_period(model: &Model, idf: &str, asked: Option<&str>) -> Resul
 }
 
 /// The model's controllable copy (see `octopus_idf::controllable_copy`).
-pub(crate) fn controllable_model(
+pub fn controllable_model(
     model: &Model,
     period: Option<&str>,
     energyplus: Option<&EnergyPlus>,
@@ -153,7 +153,7 @@ impl Transport {
 
 /// The transport `choice` makes of `energyplus` for `model`: `auto` takes
 /// the API where it can be had, and says why not where it cannot.
-pub(crate) fn transport(
+pub fn transport(
     choice: TransportChoice,
     energyplus: &EnergyPlus,
     model: &Model,
@@ -228,7 +228,7 @@ fn read_once<T>(cache: &'static ReadOnce<T>, path: &Path, read: impl FnOnce(&Pat
 }
 
 /// A weather file (1.6 MB of EPW).
-pub(crate) fn weather_file(path: &Path) -> Result<Arc<octopus_weather::Epw>> {
+pub fn weather_file(path: &Path) -> Result<Arc<octopus_weather::Epw>> {
     static READ: ReadOnce<octopus_weather::Epw> = std::sync::OnceLock::new();
     read_once(&READ, path, |path| {
         octopus_weather::Epw::read(path).context("cannot read the weather file (choose one with --weather)")
@@ -271,7 +271,7 @@ fn slat_needs_timestep_shading(model: &Model, text: &str) -> Result<bool> {
 /// A fixed controller's values (and held ones) are also the warm-up values: EnergyPlus
 /// settles the building before the first exchange, and a what-if run should
 /// settle at the values it asks about.
-pub(crate) fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
+pub fn warm_up_at_fixed_values(model: &mut Model, controller: &ControllerEntry) -> Result<()> {
     if let Some(values) = controller.fixed_values() {
         let actuation = fixed_actuation(values)?;
         for wire in &mut model.roles.actuators {
@@ -284,7 +284,7 @@ pub(crate) fn warm_up_at_fixed_values(model: &mut Model, controller: &Controller
 }
 
 /// The policy a controller entry names, with its label for reports.
-pub(crate) fn policy(
+pub fn policy(
     entry: &ControllerEntry,
     model: &Model,
     forecast: Option<&HourlyTemperature>,
@@ -545,7 +545,7 @@ impl Prepared {
 }
 
 /// What a building controller needs of the model, the reward and the period.
-pub(crate) fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Result<BuildingSetup> {
+pub fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Result<BuildingSetup> {
     Ok(BuildingSetup {
         roles: model.roles.clone(),
         reward: config.reward.build()?,
@@ -718,10 +718,10 @@ pub async fn execute<P: Policy>(
 }
 
 /// This thread on one CPU until dropped, then back where it was allowed.
-pub(crate) struct PinnedThread(Vec<usize>);
+pub struct PinnedThread(Vec<usize>);
 
 impl PinnedThread {
-    pub(crate) fn to(cpu: usize) -> Option<PinnedThread> {
+    pub fn to(cpu: usize) -> Option<PinnedThread> {
         let before = octopus_cosim::affinity::allowed_cpus();
         match octopus_cosim::affinity::pin_current_thread(cpu) {
             Ok(()) => Some(PinnedThread(before)),

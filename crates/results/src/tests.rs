@@ -122,6 +122,27 @@ fn the_data_folder_reads_back_savings_days_episodes_and_rankings() {
     assert_eq!(data.seeds.len(), 5);
 }
 
+/// Guards the report's own error type: each error names its file, and
+/// keeps what went wrong underneath as its source, so that the command's
+/// chain reads as it did when these were `anyhow` contexts.
+#[test]
+fn errors_name_the_file_and_keep_their_cause() {
+    let scratch = tempfile::tempdir().unwrap();
+    let missing = read_data(&scratch.path().join("nowhere")).unwrap_err();
+    assert!(matches!(&missing, Error::Read { source, .. } if source.kind() == std::io::ErrorKind::NotFound));
+    assert_eq!(missing.to_string(), format!("cannot read {}", scratch.path().join("nowhere/training").display()));
+
+    data_folder(scratch.path());
+    let summary = scratch.path().join("comparisons/main-chicago-january/bdq.json");
+    std::fs::write(&summary, "{ not json").unwrap();
+    let broken = read_data(scratch.path()).unwrap_err();
+    assert_eq!(broken.to_string(), format!("{}: not a run summary", summary.display()));
+    assert!(std::error::Error::source(&broken).is_some_and(|cause| cause.is::<serde_json::Error>()));
+
+    let unnamed = readme(&Data::default(), "{{nothing").unwrap_err();
+    assert!(matches!(unnamed, Error::Invalid(_)), "{unnamed:?}");
+}
+
 #[test]
 fn the_template_gets_every_block_and_keeps_its_prose() {
     let scratch = tempfile::tempdir().unwrap();

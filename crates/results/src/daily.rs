@@ -6,30 +6,34 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result};
 
 /// (day, kWh) in order, from `steps.csv`'s `datetime` and `energy_kwh`
 /// columns. A step is stamped with its end, so the one ending at 0:00
 /// belongs to the day before.
 pub fn daily_energy(steps_csv: &str) -> Result<Vec<(String, f64)>> {
     let mut lines = steps_csv.lines();
-    let header: Vec<&str> = lines.next().context("steps.csv is empty")?.split(',').collect();
-    let column =
-        |name: &str| header.iter().position(|&c| c == name).with_context(|| format!("steps.csv has no {name}"));
+    let header: Vec<&str> =
+        lines.next().ok_or_else(|| Error::Invalid("steps.csv is empty".to_owned()))?.split(',').collect();
+    let column = |name: &str| {
+        header.iter().position(|&c| c == name).ok_or_else(|| Error::Invalid(format!("steps.csv has no {name}")))
+    };
     let (at, energy) = (column("datetime")?, column("energy_kwh")?);
     let mut days: Vec<(String, f64)> = Vec::new();
     for (number, line) in lines.enumerate() {
         let fields: Vec<&str> = line.split(',').collect();
         let (Some(stamp), Some(kwh)) = (fields.get(at), fields.get(energy)) else {
-            bail!("steps.csv line {} has {} fields", number + 2, fields.len());
+            invalid!("steps.csv line {} has {} fields", number + 2, fields.len());
         };
-        let kwh: f64 = kwh.parse().with_context(|| format!("steps.csv line {}: energy_kwh {kwh:?}", number + 2))?;
+        let kwh: f64 = kwh
+            .parse()
+            .map_err(|error| Error::Invalid(format!("steps.csv line {}: energy_kwh {kwh:?}: {error}", number + 2)))?;
         let day = match (stamp.get(..10), stamp.get(11..)) {
             (Some(_), Some("00:00:00")) if !days.is_empty() => {
                 days.last().map(|(day, _)| day.clone()).unwrap_or_default()
             }
             (Some(day), _) => day.to_owned(),
-            _ => bail!("steps.csv line {}: datetime {stamp:?}", number + 2),
+            _ => invalid!("steps.csv line {}: datetime {stamp:?}", number + 2),
         };
         match days.last_mut() {
             Some((last, total)) if *last == day => *total += kwh,
@@ -43,7 +47,7 @@ pub fn daily_energy(steps_csv: &str) -> Result<Vec<(String, f64)>> {
 /// `steps.csv`, its days in order, controllers by name.
 pub fn daily_csv(comparison: &Path) -> Result<String> {
     let mut controllers: Vec<_> = std::fs::read_dir(comparison)
-        .with_context(|| format!("cannot read {}", comparison.display()))?
+        .map_err(Error::read(comparison))?
         .flatten()
         .map(|entry| entry.path())
         .filter(|path| path.join("steps.csv").is_file())
@@ -52,9 +56,11 @@ pub fn daily_csv(comparison: &Path) -> Result<String> {
     let mut text = String::from("controller,day,energy_kwh\n");
     for controller in controllers {
         let steps = controller.join("steps.csv");
-        let csv = std::fs::read_to_string(&steps).with_context(|| format!("cannot read {}", steps.display()))?;
+        let csv = std::fs::read_to_string(&steps).map_err(Error::read(&steps))?;
         let name = controller.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-        for (day, kwh) in daily_energy(&csv).with_context(|| format!("in {}", steps.display()))? {
+        for (day, kwh) in
+            daily_energy(&csv).map_err(|error| Error::Steps { path: steps.clone(), source: Box::new(error) })?
+        {
             let _ = writeln!(text, "{name},{day},{kwh:.6}");
         }
     }

@@ -66,20 +66,6 @@ fn listing(root: &std::path::Path, name: String, path: &std::path::Path) -> Resu
     })
 }
 
-#[cfg(feature = "cli")]
-pub fn command(args: crate::cli::ModelsArgs) -> Result<()> {
-    let listed = listings()?;
-    if args.json {
-        println!("{}", serde_json::to_string(&listed)?);
-        return Ok(());
-    }
-    println!("{:<26} {:>5}  {:<9} actuated", "model", "zones", "weather");
-    for model in &listed {
-        println!("{:<26} {:>5}  {:<9} {}", model.name, model.zones, model.weather, model.actuated.join(", "));
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

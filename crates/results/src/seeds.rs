@@ -8,7 +8,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result};
 use serde::Deserialize;
 
 use super::{paper, Comparison, RunSummary, TARGET_OTHER_VIOLATION, TARGET_PMV_POINTS, TARGET_VS_DDQN};
@@ -37,7 +37,7 @@ pub struct SeedRow {
 pub fn read_seeds(path: &Path) -> Result<Vec<SeedRow>> {
     csv::Reader::from_path(path)
         .and_then(|mut reader| reader.deserialize().collect::<Result<Vec<SeedRow>, _>>())
-        .with_context(|| format!("cannot read {}", path.display()))
+        .map_err(Error::table(path))
 }
 
 /// Whether `run` is one of the main table's runs of `city` and `agent`:
@@ -127,7 +127,7 @@ pub fn cases(seeds: &[SeedRow], main: &[Comparison]) -> Result<Vec<CaseSeeds>> {
     let mut cases = Vec::new();
     for comparison in main {
         let Some((city, period)) = comparison.name.strip_prefix("main-").and_then(|rest| rest.split_once('-')) else {
-            bail!("{}: a main comparison is named main-CITY-PERIOD", comparison.name);
+            invalid!("{}: a main comparison is named main-CITY-PERIOD", comparison.name);
         };
         let rows = |agent: Agent| -> Vec<SeedRow> {
             let mut rows: Vec<SeedRow> = seeds
@@ -142,11 +142,11 @@ pub fn cases(seeds: &[SeedRow], main: &[Comparison]) -> Result<Vec<CaseSeeds>> {
             comparison
                 .get(name)
                 .map(|run| run.summary.clone())
-                .with_context(|| format!("{}: no {name} run", comparison.name))
+                .ok_or_else(|| Error::Invalid(format!("{}: no {name} run", comparison.name)))
         };
         let (bdq, ddqn) = (rows(Agent::Bdq), rows(Agent::DdqnHvac));
         if bdq.is_empty() || ddqn.is_empty() {
-            bail!(
+            invalid!(
                 "seeds.csv has no last agents of {city}'s main runs in {period} (runs {city}-bdq*, {city}-ddqn-hvac*)"
             );
         }

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use crate::error::{Error, Result};
 use serde::Deserialize;
 
 use super::seeds::{capitalised, SeedRow};
@@ -93,7 +93,7 @@ pub fn read_optional<T: serde::de::DeserializeOwned>(path: &Path) -> Result<Vec<
     }
     csv::Reader::from_path(path)
         .and_then(|mut reader| reader.deserialize().collect::<Result<Vec<T>, _>>())
-        .with_context(|| format!("cannot read {}", path.display()))
+        .map_err(Error::table(path))
 }
 
 /// The main cases' chosen agents and baselines, energy by end use (one

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use crate::error::{invalid, Error, Result};
 use serde::Deserialize;
 
 /// The illuminance and CO2 violation rates a snapshot may have at most.
@@ -51,7 +51,7 @@ impl Limits {
         match period {
             "january" => Ok(&self.january),
             "july" => Ok(&self.july),
-            other => bail!("a selection row's period is january or july, not {other:?}"),
+            other => invalid!("a selection row's period is january or july, not {other:?}"),
         }
     }
 
@@ -183,56 +183,25 @@ pub fn table(ranked: &[Ranked]) -> String {
 
 /// `selection.csv`'s rows.
 pub fn read_rows(path: &Path) -> Result<Vec<SnapshotRow>> {
-    let mut reader = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut reader = csv::Reader::from_path(path).map_err(Error::table(path))?;
     reader
         .deserialize()
         .collect::<std::result::Result<Vec<SnapshotRow>, _>>()
-        .with_context(|| format!("invalid selection table {}", path.display()))
+        .map_err(|source| Error::Selection { path: path.to_owned(), source })
 }
 
-#[cfg(feature = "cli")]
-#[derive(Debug, clap::Args)]
-pub struct SelectArgs {
-    /// The snapshots' greedy rows on the validation weather
-    /// (run,episodes,period,energy_kwh,pmv_violation,illuminance_violation,co2_violation).
-    pub table: std::path::PathBuf,
-    /// The rule-based baseline's January energy and the PMV violation
-    /// limit there, on the validation weather: `KWH,LIMIT`.
-    #[arg(long, value_parser = month_limits)]
-    pub january: MonthLimits,
-    /// The same for July.
-    #[arg(long, value_parser = month_limits)]
-    pub july: MonthLimits,
-    /// The rows of the snapshots also measured on a second validation weather.
-    #[arg(long, requires_all = ["second_january", "second_july"])]
-    pub second: Option<std::path::PathBuf>,
-    #[arg(long, value_parser = month_limits)]
-    pub second_january: Option<MonthLimits>,
-    #[arg(long, value_parser = month_limits)]
-    pub second_july: Option<MonthLimits>,
-}
+/// `KWH,LIMIT`, as `octopus select --january` takes it.
+impl std::str::FromStr for MonthLimits {
+    type Err = String;
 
-#[cfg(feature = "cli")]
-fn month_limits(text: &str) -> std::result::Result<MonthLimits, String> {
-    let parts: Vec<&str> = text.split([',', ' ']).filter(|part| !part.is_empty()).collect();
-    let number = |part: &str| part.parse::<f64>().map_err(|e| format!("{part:?}: {e}"));
-    match parts.as_slice() {
-        [kwh, pmv] => Ok(MonthLimits { rule_based_kwh: number(kwh)?, pmv_violation: number(pmv)? }),
-        _ => Err(format!("KWH,PMV_LIMIT (two numbers), not {text:?}")),
+    fn from_str(text: &str) -> std::result::Result<MonthLimits, String> {
+        let parts: Vec<&str> = text.split([',', ' ']).filter(|part| !part.is_empty()).collect();
+        let number = |part: &str| part.parse::<f64>().map_err(|e| format!("{part:?}: {e}"));
+        match parts.as_slice() {
+            [kwh, pmv] => Ok(MonthLimits { rule_based_kwh: number(kwh)?, pmv_violation: number(pmv)? }),
+            _ => Err(format!("KWH,PMV_LIMIT (two numbers), not {text:?}")),
+        }
     }
-}
-
-#[cfg(feature = "cli")]
-pub fn command(args: SelectArgs) -> Result<()> {
-    let rows = read_rows(&args.table)?;
-    let limits = Limits { january: args.january, july: args.july };
-    let second = match (&args.second, args.second_january, args.second_july) {
-        (Some(path), Some(january), Some(july)) => Some((read_rows(path)?, Limits { january, july })),
-        _ => None,
-    };
-    let ranked = rank(&rows, &limits, second.as_ref().map(|(rows, limits)| (rows.as_slice(), limits)))?;
-    print!("{}", table(&ranked));
-    Ok(())
 }
 
 #[cfg(test)]

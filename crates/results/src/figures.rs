@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use crate::error::{Error, Result};
 use plotters::prelude::*;
 
 use super::{Comparison, Data, CITIES};
@@ -325,13 +325,12 @@ const PALETTE: [RGBColor; 10] = [
 ];
 
 fn register_font() -> Result<()> {
-    static DEJAVU: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
-    plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU)
-        .map_err(|_| anyhow::anyhow!("the bundled DejaVu Sans font does not load"))
+    static DEJAVU: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+    plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU).map_err(|_| Error::Font)
 }
 
-fn plot_error<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> anyhow::Error + '_ {
-    move |error| anyhow::anyhow!("cannot draw {}: {error:?}", path.display())
+fn plot_error<E: std::fmt::Debug>(path: &Path) -> impl FnOnce(E) -> Error + '_ {
+    move |error| Error::Figure { path: path.to_owned(), message: format!("{error:?}") }
 }
 
 /// A line chart's caption, axes and legend corner.
