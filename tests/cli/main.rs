@@ -2,6 +2,7 @@
 //! under tests/agents, in octopus-agents).
 
 mod epjson;
+mod kpis;
 mod model_errors;
 mod models;
 mod pinning;

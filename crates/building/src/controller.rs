@@ -6,7 +6,9 @@ use chrono::{Duration, NaiveDateTime};
 use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Instant;
 
+use crate::kpi::{KpiSite, KpiStep, Kpis};
 use crate::observation::Observation;
 use crate::policy::{Context, Policy, RuleBased};
 use crate::reward::{kwh, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
@@ -21,6 +23,8 @@ pub struct BuildingSetup {
     pub design_illuminance_lux: f64,
     /// The wall-clock start of the run period (t = 0).
     pub start: NaiveDateTime,
+    /// What the run's KPIs measure against.
+    pub kpi_site: KpiSite,
 }
 
 /// One zone time step, as the per-step CSV shows it.
@@ -49,6 +53,8 @@ pub struct BuildingController<P> {
     /// Answers a step the policy fails (None: a failure ends the run).
     fallback: Option<RuleBased>,
     fallback_steps: u64,
+    /// Seconds the policy (or its fallback) took to choose, for `time_rat`.
+    choosing_s: f64,
 }
 
 impl<P: Policy> BuildingController<P> {
@@ -64,6 +70,7 @@ impl<P: Policy> BuildingController<P> {
             records: Vec::new(),
             fallback: Some(RuleBased::default()),
             fallback_steps: 0,
+            choosing_s: 0.0,
         }
     }
 
@@ -75,7 +82,25 @@ impl<P: Policy> BuildingController<P> {
     }
 
     pub fn summary(&self) -> Summary {
-        Summary { fallback_steps: self.fallback_steps, ..self.metrics.summary() }
+        Summary { fallback_steps: self.fallback_steps, kpis: Some(self.kpis()), ..self.metrics.summary() }
+    }
+
+    /// BOPTEST's KPIs of the steps so far.
+    pub fn kpis(&self) -> Kpis {
+        let temperature = self.setup.roles.sensor_index(Sensor::IndoorTemperature);
+        let steps: Vec<KpiStep> = self
+            .records
+            .iter()
+            .map(|record| KpiStep {
+                end_s: record.time,
+                clock: record.clock,
+                occupied: record.measures.occupied,
+                zone_temperature_c: temperature.map(|i| record.outputs[i]),
+                co2_ppm: record.measures.co2,
+                electricity_kwh: record.measures.energy_kwh(),
+            })
+            .collect();
+        Kpis::of(&steps, &self.setup.kpi_site, self.choosing_s)
     }
 
     pub fn records(&self) -> &[StepRecord] {
@@ -141,6 +166,7 @@ impl<P: Policy> Controller for BuildingController<P> {
         self.applied = roles.actuators.iter().map(|a| a.initial).collect();
         self.metrics = Metrics::new(self.setup.reward.ranges);
         self.records.clear();
+        self.choosing_s = 0.0;
         Ok(())
     }
 
@@ -167,6 +193,7 @@ impl<P: Policy> Controller for BuildingController<P> {
             (None, None)
         };
         let context = Context { time: step.time, clock, observation, reward, measures };
+        let choosing = Instant::now();
         let actuation = match catch_unwind(AssertUnwindSafe(|| self.policy.act(&context))) {
             Ok(Ok(actuation)) if actuation.is_finite() => actuation,
             failed => {
@@ -188,6 +215,7 @@ impl<P: Policy> Controller for BuildingController<P> {
                 fallback.act(&context)?
             }
         };
+        self.choosing_s += choosing.elapsed().as_secs_f64();
         for ((input, wire), previous) in inputs.iter_mut().zip(&self.setup.roles.actuators).zip(&self.applied) {
             *input = actuation.get(wire.role).unwrap_or(*previous).clamp(wire.min, wire.max);
         }
@@ -246,6 +274,11 @@ mod tests {
             reward: RewardConfig::default(),
             design_illuminance_lux: 500.0,
             start: NaiveDate::from_ymd_opt(2017, 1, 2).unwrap().and_hms_opt(0, 0, 0).unwrap(),
+            kpi_site: crate::kpi::KpiSite {
+                comfort: Default::default(),
+                tariff: Default::default(),
+                floor_area_m2: 100.0,
+            },
         }
     }
 

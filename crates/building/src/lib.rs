@@ -10,6 +10,8 @@
 //! - [`wrappers`]: policies that wrap another (held values, a rule put on it).
 //! - [`rules`]: the [`Rules`] around an agent's choices, one checked value,
 //!   and [`AgentRules`], which applies them.
+//! - [`kpi`]: BOPTEST's core KPIs of a run ([`Kpis`]) and what they measure
+//!   against ([`KpiSite`]: comfort bands, tariff, floor area).
 //! - [`controller`]: [`BuildingController`], which makes any policy a
 //!   wire-level `octopus_control::Controller`.
 //!
@@ -18,6 +20,7 @@
 
 pub mod actions;
 pub mod controller;
+pub mod kpi;
 pub mod observation;
 pub mod policy;
 pub mod reward;
@@ -27,6 +30,7 @@ pub mod wrappers;
 
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
+pub use kpi::{ComfortBands, KpiSettingError, KpiSite, KpiStep, Kpis, Tariff};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};

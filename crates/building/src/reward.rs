@@ -24,6 +24,7 @@
 //! and an agent learns to sit there; the comfort the paper reports is the
 //! share of such steps. κ = 0 (the default) is the paper's reward.
 
+use crate::kpi::Kpis;
 use crate::roles::Sensor;
 
 /// Comfort ranges.
@@ -216,6 +217,9 @@ pub struct Summary {
     /// Steps the rule-based policy answered because the run's own failed
     /// (an error, a non-finite action, a panic).
     pub fallback_steps: u64,
+    /// BOPTEST's KPIs, where the run's steps are known (a building
+    /// controller's summary; metrics alone do not keep them).
+    pub kpis: Option<Kpis>,
 }
 
 impl Metrics {
@@ -263,6 +267,7 @@ impl Metrics {
             co2: self.co2.stats(),
             total_reward: self.reward,
             fallback_steps: 0,
+            kpis: None,
         }
     }
 }

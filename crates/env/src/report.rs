@@ -70,6 +70,7 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
         "co2": comfort_json(&summary.co2),
         "total_reward": summary.total_reward,
         "fallback_steps": summary.fallback_steps,
+        "kpis": summary.kpis,
         "exchanges": session.exchanges,
         "clamped": session.clamped,
         "session_wall_s": session.wall.as_secs_f64(),
@@ -111,15 +112,22 @@ pub fn table(info: &RunInfo<'_>, summary: &Summary, session: &SessionSummary) ->
     text.push_str(&row("illuminance", "lux", &summary.illuminance, 0));
     text.push_str(&row("CO2", "ppm", &summary.co2, 0));
     text.push_str(&format!(
-        "  energy       {:.1} kWh (HVAC {:.1}: heating {:.1}, cooling {:.1}, fans {:.1}; lights {:.1})\n  output in {}\n",
+        "  energy       {:.1} kWh (HVAC {:.1}: heating {:.1}, cooling {:.1}, fans {:.1}; lights {:.1})\n",
         summary.energy_kwh,
         summary.hvac_kwh,
         summary.heating_kwh,
         summary.cooling_kwh,
         summary.fans_kwh,
         summary.lights_kwh,
-        info.dir.display()
     ));
+    if let Some(k) = &summary.kpis {
+        text.push_str(&format!(
+            "  BOPTEST KPIs tdis {:.2} K h, idis {:.0} ppm h, ener {:.3} kWh/m2, cost {:.3}/m2, emis {:.3} kg/m2, \
+             pele {:.4} kW/m2, time_rat {:.1e}\n",
+            k.tdis_kh, k.idis_ppmh, k.ener_kwh_m2, k.cost_per_m2, k.emis_kg_m2, k.pele_kw_m2, k.time_rat
+        ));
+    }
+    text.push_str(&format!("  output in {}\n", info.dir.display()));
     text
 }
 
@@ -258,6 +266,7 @@ mod tests {
             co2: stats(640.0, 20.0, 0.0),
             total_reward: -2.5,
             fallback_steps: 0,
+            kpis: None,
         }
     }
 

@@ -551,6 +551,7 @@ pub fn building_setup(model: &Model, config: &ConfigFile, period: &Period) -> Re
         reward: config.reward.build()?,
         design_illuminance_lux: model.design_illuminance_lux,
         start: period.begin.and_hms_opt(0, 0, 0).expect("midnight exists"),
+        kpi_site: model.kpi_site.clone(),
     })
 }
 

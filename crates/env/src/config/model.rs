@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, ensure, Context, Result};
 use octopus_bcvtb::config::OutputVariable;
-use octopus_building::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
+use octopus_building::{Actuator, ActuatorWire, ComfortBands, Input, KpiSite, RoleMap, Sensor, SensorWire, Tariff};
 use octopus_cosim::{InputSpec, SessionSpec};
 use serde::Deserialize;
 use sha2::Digest as _;
@@ -34,6 +34,23 @@ struct ModelFile {
     /// The weather a run of this model takes unless told otherwise: a
     /// bundled name or an EPW path (default chicago).
     weather: Option<String>,
+    /// The floor area the per-m² KPIs divide by (default: the IDF's floor
+    /// surfaces, [`octopus_idf::floor_area_m2`]).
+    floor_area_m2: Option<f64>,
+    /// The comfort bands of the KPIs (default BOPTEST's).
+    comfort: Option<ComfortBands>,
+    /// The price and emission factor of a kWh (default BOPTEST's constants).
+    tariff: Option<TariffEntry>,
+}
+
+/// `[tariff]`: constant values, or a schedule file of one row per hour of
+/// the day (`hour,price_per_kwh,emission_kg_per_kwh`, 0 to 23).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TariffEntry {
+    price_per_kwh: Option<f64>,
+    emission_kg_per_kwh: Option<f64>,
+    schedule: Option<PathBuf>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -67,6 +84,8 @@ pub struct Model {
     /// The weather runs of it take unless told otherwise (`weather` in its
     /// description): a bundled name, or an EPW path relative to it.
     pub default_weather: String,
+    /// What the KPIs measure against: comfort bands, tariff, floor area.
+    pub kpi_site: KpiSite,
 }
 
 impl Model {
@@ -137,9 +156,27 @@ pub fn load_model(path: &Path) -> Result<Model> {
     roles.validate(&[]).with_context(|| format!("invalid model description {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
+    let idf = model_input(&base.join(&file.idf))?;
+    let kpi_site = KpiSite {
+        comfort: file.comfort.unwrap_or_default(),
+        tariff: tariff(file.tariff.as_ref(), base).with_context(|| format!("{}: [tariff]", path.display()))?,
+        floor_area_m2: match file.floor_area_m2 {
+            Some(area) => {
+                ensure!(
+                    area.is_finite() && area > 0.0,
+                    "{}: floor_area_m2 must be positive, not {area}",
+                    path.display()
+                );
+                area
+            }
+            None => idf_floor_area(&idf).with_context(|| {
+                format!("{}: no floor area for the KPIs (give floor_area_m2 in m²)", path.display())
+            })?,
+        },
+    };
     Ok(Model {
         name,
-        idf: model_input(&base.join(file.idf))?,
+        idf,
         roles,
         north_axis_deg: file.window_azimuth_deg,
         design_illuminance_lux: file
@@ -149,7 +186,50 @@ pub fn load_model(path: &Path) -> Result<Model> {
         default_weather: file
             .weather
             .map_or_else(|| DEFAULT_WEATHER.to_owned(), |w| super::weather_relative_to(base, &w)),
+        kpi_site,
     })
+}
+
+/// The tariff `[tariff]` gives, BOPTEST's constants where it gives none.
+fn tariff(entry: Option<&TariffEntry>, base: &Path) -> Result<Tariff> {
+    let Some(entry) = entry else { return Ok(Tariff::default()) };
+    let default = Tariff::default().at(chrono::NaiveDateTime::default());
+    match &entry.schedule {
+        None => Ok(Tariff::constant(
+            entry.price_per_kwh.unwrap_or(default.0),
+            entry.emission_kg_per_kwh.unwrap_or(default.1),
+        )?),
+        Some(schedule) => {
+            ensure!(
+                entry.price_per_kwh.is_none() && entry.emission_kg_per_kwh.is_none(),
+                "give either a schedule or constant values, not both"
+            );
+            #[derive(Deserialize)]
+            #[serde(deny_unknown_fields)]
+            struct Hour {
+                hour: u32,
+                price_per_kwh: f64,
+                emission_kg_per_kwh: f64,
+            }
+            let path = base.join(schedule);
+            let rows: Vec<Hour> = csv::Reader::from_path(&path)
+                .and_then(|mut reader| reader.deserialize().collect())
+                .with_context(|| format!("cannot read the schedule {}", path.display()))?;
+            if let Some((i, row)) = rows.iter().enumerate().find(|(i, row)| row.hour as usize != *i) {
+                bail!("{}: row {} is hour {}, where hour {i} belongs", path.display(), i + 2, row.hour);
+            }
+            Ok(Tariff::hourly(rows.iter().map(|row| (row.price_per_kwh, row.emission_kg_per_kwh)).collect())?)
+        }
+    }
+}
+
+/// The floor area of the IDF's floor surfaces.
+fn idf_floor_area(idf: &Path) -> Result<f64> {
+    let text = std::fs::read_to_string(idf).with_context(|| format!("cannot read {}", idf.display()))?;
+    let objects = octopus_idf::objects(&text).with_context(|| format!("cannot read {}", idf.display()))?;
+    octopus_idf::floor_area_m2(&objects)
+        .filter(|area| *area > 0.0)
+        .with_context(|| format!("{} has no floor surface given by its vertices", idf.display()))
 }
 
 /// The IDF a model description's `idf` names: that file, or for an epJSON

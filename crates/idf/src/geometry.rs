@@ -1,0 +1,89 @@
+//! What a model's geometry says that the KPIs need: its floor area.
+
+use crate::Object;
+
+/// The floor area of the model's zones, m²: the area of every floor
+/// surface given by its vertices (`BuildingSurface:Detailed` of type
+/// Floor, `Floor:Detailed`), times its zone's multiplier. None when the
+/// model has no such surface (a model drawn with the simple `Floor:*`
+/// objects names its area in its description instead).
+pub fn floor_area_m2(objects: &[Object]) -> Option<f64> {
+    // EnergyPlus 25.2's IDD: `BuildingSurface:Detailed` has its vertices
+    // after field 11 (Number of Vertices), `Floor:Detailed` after field 10;
+    // its Zone Name is field 4 and 3, and a Zone's Multiplier field 7.
+    let multiplier = |zone: Option<&str>| {
+        zone.and_then(|zone| {
+            objects.iter().find(|o| o.is("Zone") && o.name().is_some_and(|n| n.eq_ignore_ascii_case(zone)))
+        })
+        .and_then(|zone| zone.field(6))
+        .and_then(|m| m.parse::<f64>().ok())
+        .unwrap_or(1.0)
+    };
+    let mut area = 0.0;
+    let mut any = false;
+    for object in objects {
+        let (zone, vertices) = if object.is("BuildingSurface:Detailed")
+            && object.field(1).is_some_and(|kind| kind.eq_ignore_ascii_case("Floor"))
+        {
+            (object.field(3), object.fields.get(11..))
+        } else if object.is("Floor:Detailed") {
+            (object.field(2), object.fields.get(10..))
+        } else {
+            continue;
+        };
+        let Some(points) = vertices.and_then(points) else { continue };
+        any = true;
+        area += polygon_area(&points) * multiplier(zone);
+    }
+    any.then_some(area)
+}
+
+fn points(fields: &[String]) -> Option<Vec<[f64; 3]>> {
+    let numbers: Vec<f64> = fields.iter().map(|f| f.trim().parse().ok()).collect::<Option<_>>()?;
+    (numbers.len() >= 9 && numbers.len() % 3 == 0).then(|| numbers.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
+}
+
+/// A planar polygon's area by Newell's method, whatever its orientation.
+fn polygon_area(points: &[[f64; 3]]) -> f64 {
+    let mut normal = [0.0; 3];
+    for (i, a) in points.iter().enumerate() {
+        let b = points[(i + 1) % points.len()];
+        normal[0] += (a[1] - b[1]) * (a[2] + b[2]);
+        normal[1] += (a[2] - b[2]) * (a[0] + b[0]);
+        normal[2] += (a[0] - b[0]) * (a[1] + b[1]);
+    }
+    0.5 * (normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2]).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_areas_are_summed_over_floors_and_zone_multipliers() {
+        for (label, idf, area) in [
+            (
+                "the office's 10 m by 10 m floor",
+                "Zone, OFFICE, 0, 0, 0, 0, 1, 1, 3, 300;\n\
+                 BuildingSurface:Detailed, Office Floor, Floor, Floor, OFFICE, , Adiabatic, , NoSun, NoWind, , 4,\n\
+                 0, 0, 0,   0, 10, 0,   10, 10, 0,   10, 0, 0;\n\
+                 BuildingSurface:Detailed, Office Roof, Roof, Roof, OFFICE, , Outdoors, , SunExposed, WindExposed, , 4,\n\
+                 0, 0, 3,   10, 0, 3,   10, 10, 3,   0, 10, 3;",
+                Some(100.0),
+            ),
+            (
+                "a triangle and a 3-times zone",
+                "Zone, A, 0, 0, 0, 0, 1, 3;\n\
+                 Floor:Detailed, A Floor, Floor, A, , Ground, , NoSun, NoWind, , 3,  0, 0, 0,  4, 0, 0,  0, 2, 0;\n\
+                 Zone, B;\n\
+                 BuildingSurface:Detailed, B Floor, floor, Floor, B, , Ground, , NoSun, NoWind, , autocalculate,\n\
+                 0, 0, 0,  0, 5, 0,  2, 5, 0,  2, 0, 0;",
+                Some(4.0 * 3.0 + 10.0),
+            ),
+            ("no floor given by its vertices", "Zone, A;\nFloor:Adiabatic, A Floor, Floor, A, , 0, 0, 0, 0, 0, 10, 10;", None),
+        ] {
+            let objects = crate::objects(idf).unwrap();
+            assert_eq!(floor_area_m2(&objects), area, "{label}");
+        }
+    }
+}

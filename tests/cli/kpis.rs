@@ -1,0 +1,93 @@
+//! BOPTEST's KPIs on a run: `run --json`'s `kpis`, recomputed here from
+//! the run's own `steps.csv`, and the comfort bands and tariff a model's
+//! description gives.
+
+use std::path::Path;
+use std::process::Command;
+
+use crate::{last_json, repo};
+
+/// A cold day for the office (heating held at 19 °C, the window half open)
+/// on the model description `model`, over the API: its `--json`.
+fn cold_day(model: &Path, out: &Path) -> serde_json::Value {
+    last_json(
+        &Command::new(env!("CARGO_BIN_EXE_octopus"))
+            .args(["run", "--period", "1/9-1/9", "--json", "--transport", "api", "--controller", "fixed"])
+            .args(["--set", "heating_setpoint=19", "--set", "cooling_setpoint=26", "--set", "window_opening=0.5"])
+            .arg("--model")
+            .arg(model)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .expect("octopus runs"),
+    )
+}
+
+/// BOPTEST's thermal and air-quality discomfort, K h and ppm h, from a
+/// `steps.csv`, as a reader of it would compute them.
+fn discomfort(steps_csv: &Path, occupied_c: [f64; 2], unoccupied_c: [f64; 2], co2_ppm: f64) -> (f64, f64) {
+    let mut reader = csv::Reader::from_path(steps_csv).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let column = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (time, occupied, temperature, co2) =
+        (column("time_s"), column("occupied"), column("indoor_temperature"), column("co2"));
+    let (mut start, mut tdis, mut idis) = (0.0, 0.0, 0.0);
+    for row in reader.records() {
+        let row = row.unwrap();
+        let number = |i: usize| row[i].parse::<f64>().unwrap();
+        let hours = (number(time) - start) / 3600.0;
+        start = number(time);
+        let [low, high] = if &row[occupied] == "1" { occupied_c } else { unoccupied_c };
+        let t = number(temperature);
+        tdis += ((low - t).max(0.0) + (t - high).max(0.0)) * hours;
+        idis += (number(co2) - co2_ppm).max(0.0) * hours;
+    }
+    (tdis, idis)
+}
+
+#[test]
+fn run_json_has_boptests_kpis_which_steps_csv_gives_back() {
+    let scratch = tempfile::tempdir().unwrap();
+    let office = repo().join("energyplus_models/octopus_office/octopus_office.toml");
+    let run = cold_day(&office, &scratch.path().join("default"));
+    let kpis = run["kpis"].as_object().unwrap_or_else(|| panic!("no kpis in {run}"));
+    assert_eq!(
+        kpis.keys().map(String::as_str).collect::<std::collections::BTreeSet<_>>(),
+        ["cost_per_m2", "emis_kg_m2", "ener_kwh_m2", "idis_ppmh", "pele_kw_m2", "tdis_kh", "time_rat"].into(),
+    );
+    let kpi = |name: &str| kpis[name].as_f64().unwrap();
+    // BOPTEST's bands by default: 21-24 °C occupied, 15-30 °C not, 1000 ppm.
+    let (tdis, idis) = discomfort(&scratch.path().join("default/steps.csv"), [21.0, 24.0], [15.0, 30.0], 1000.0);
+    assert!(tdis > 1.0, "a day at 19 °C is outside the occupied band: {tdis}");
+    assert!((kpi("tdis_kh") - tdis).abs() < 1e-6, "{} against {tdis} from steps.csv", kpi("tdis_kh"));
+    assert!((kpi("idis_ppmh") - idis).abs() < 1e-6);
+    // The office's floor, 10 m by 10 m, from its IDF; BOPTEST's constant
+    // tariff (0.2 per kWh, 0.5 kg CO2 per kWh).
+    let energy = run["energy_kwh"].as_f64().unwrap();
+    assert!((kpi("ener_kwh_m2") - energy / 100.0).abs() < 1e-9);
+    assert!((kpi("cost_per_m2") - 0.2 * energy / 100.0).abs() < 1e-9);
+    assert!((kpi("emis_kg_m2") - 0.5 * energy / 100.0).abs() < 1e-9);
+    assert!(kpi("pele_kw_m2") >= energy / 24.0 / 100.0, "the peak is at least the mean");
+    assert!(kpi("time_rat") > 0.0 && kpi("time_rat") < 1.0);
+
+    // A description's own bands, floor area and tariff schedule.
+    let model = scratch.path().join("office.toml");
+    let description = std::fs::read_to_string(&office).unwrap().replace(
+        "idf = \"octopus_office.idf\"",
+        &format!("idf = {:?}\nfloor_area_m2 = 50", office.with_file_name("octopus_office.idf")),
+    );
+    let tables = "\n[comfort]\noccupied_c = [18, 20]\nco2_occupied_ppm = 600\n\n[tariff]\nschedule = \"tariff.csv\"\n";
+    std::fs::write(&model, description + tables).unwrap();
+    let hours: String = (0..24).map(|h| format!("{h},{},0.25\n", if h < 12 { 0.1 } else { 0.4 })).collect();
+    std::fs::write(scratch.path().join("tariff.csv"), format!("hour,price_per_kwh,emission_kg_per_kwh\n{hours}"))
+        .unwrap();
+    let own = cold_day(&model, &scratch.path().join("own"));
+    let own_kpi = |name: &str| own["kpis"][name].as_f64().unwrap();
+    let (tdis, idis) = discomfort(&scratch.path().join("own/steps.csv"), [18.0, 20.0], [15.0, 30.0], 600.0);
+    assert!((own_kpi("tdis_kh") - tdis).abs() < 1e-6 && (own_kpi("idis_ppmh") - idis).abs() < 1e-6, "{own}");
+    assert_ne!(own_kpi("tdis_kh"), kpi("tdis_kh"), "the bands are the description's");
+    assert!((own_kpi("ener_kwh_m2") - own["energy_kwh"].as_f64().unwrap() / 50.0).abs() < 1e-9);
+    assert!((own_kpi("emis_kg_m2") - 0.25 * own_kpi("ener_kwh_m2")).abs() < 1e-9);
+    let cost = own_kpi("cost_per_m2") / own_kpi("ener_kwh_m2");
+    assert!(cost > 0.1 && cost < 0.4, "the price is the schedule's, hour by hour: {cost}");
+}
