@@ -486,7 +486,8 @@ case "${1:-}" in
       esac
     done
     "$octopus" report "$results/data" --template "$results/README.template.md" --out "$results" --update README.md \
-      --update "$results/january.md"
+      --update "$results/january.md" \
+      --update "$results/kpis.md"
     # The report's estimators, checked against rliable's on the same seeds.
     scripts/check-stats.sh
     ;;

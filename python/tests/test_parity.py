@@ -57,6 +57,10 @@ def test_a_constant_action_summed_from_info_equals_run_with_a_fixed_controller(o
     episode = steps[-1]["episode"]
     for key in ("energy_kwh", "hvac_kwh", "lights_kwh", "steps", "occupied_steps"):
         assert episode[key] == pytest.approx(cli[key], rel=1e-12, abs=0), key
+    # BOPTEST's KPIs, the same keys as the command's; all but the timing the same values.
+    assert episode["kpis"].keys() == cli["kpis"].keys()
+    for key in cli["kpis"].keys() - {"time_rat"}:
+        assert episode["kpis"][key] == pytest.approx(cli["kpis"][key], rel=1e-12, abs=0), key
 
 
 def test_the_rule_book_in_python_equals_octopus_runs_table_for_chicagos_january(octopus):

@@ -51,7 +51,9 @@ fn compare_json_runs_the_shipped_agents_beside_the_baselines() {
         let (json, last) = compare_shipped(city, "1/9-1/10", &scratch.path().join(city));
         for controller in ["rule-based", "setback", "ddqn-hvac", "bdq"] {
             let run = &json[controller];
-            for key in ["energy_kwh", "hvac_kwh", "lights_kwh", "pmv", "illuminance", "co2", "steps", "controller"] {
+            for key in
+                ["energy_kwh", "hvac_kwh", "lights_kwh", "pmv", "illuminance", "co2", "steps", "controller", "kpis"]
+            {
                 assert!(!run[key].is_null(), "{city}: {controller} has no {key}: {last}");
             }
             assert_eq!(run["steps"], 192, "{city}: two days of 15-minute steps");

@@ -185,6 +185,19 @@ pub fn comparison_table(rows: &[(String, Summary)]) -> String {
             100.0 * s.co2.violation_rate
         ));
     }
+    // BOPTEST's core KPIs, so that the table can be set beside theirs.
+    text.push_str(&format!(
+        "{:<12} {:>10} {:>10} {:>10} {:>9} {:>9} {:>9} {:>9}\n",
+        "BOPTEST", "tdis K h", "idis ppm h", "ener /m2", "cost /m2", "emis /m2", "pele /m2", "time_rat"
+    ));
+    for (name, s) in rows {
+        if let Some(k) = &s.kpis {
+            text.push_str(&format!(
+                "{name:<12} {:>10.2} {:>10.0} {:>10.3} {:>9.3} {:>9.3} {:>9.4} {:>9.1e}\n",
+                k.tdis_kh, k.idis_ppmh, k.ener_kwh_m2, k.cost_per_m2, k.emis_kg_m2, k.pele_kw_m2, k.time_rat
+            ));
+        }
+    }
     for (name, s) in rows.iter().skip(1) {
         for (baseline, b) in rows.iter().filter(|(other, _)| other != name) {
             if let Some(fraction) = saving(s.energy_kwh, b.energy_kwh) {

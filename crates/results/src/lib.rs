@@ -91,6 +91,22 @@ pub struct RunSummary {
     pub pmv: Comfort,
     pub illuminance: Comfort,
     pub co2: Comfort,
+    /// BOPTEST's KPIs; None in summaries written before they were measured.
+    #[serde(default)]
+    pub kpis: Option<Kpis>,
+}
+
+/// BOPTEST's core KPIs as a run's summary has them (`octopus_building::Kpis`,
+/// read back here without the simulation).
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+pub struct Kpis {
+    pub tdis_kh: f64,
+    pub idis_ppmh: f64,
+    pub ener_kwh_m2: f64,
+    pub cost_per_m2: f64,
+    pub emis_kg_m2: f64,
+    pub pele_kw_m2: f64,
+    pub time_rat: f64,
 }
 
 /// One controller of a comparison: its summary and its daily energy.
@@ -372,7 +388,7 @@ fn column(headers: &csv::StringRecord, wanted: &str, path: &Path) -> Result<usiz
 }
 
 /// The template's placeholders and what each becomes.
-pub const BLOCKS: [(&str, &str); 20] = [
+pub const BLOCKS: [(&str, &str); 21] = [
     ("seeds-table", "the main table over seeds: the last agents' savings with 95 % intervals beside the choice"),
     ("last-vs-rule-based", "the last agents' mean saving against rule-based with its interval"),
     ("last-vs-setback", "the same against the setback"),
@@ -382,6 +398,7 @@ pub const BLOCKS: [(&str, &str); 20] = [
     ("target", "whether the last agents meet the target, and by how much they miss it"),
     ("seeds-per-case", "the fewest seeds of an agent in a case"),
     ("main-table", "the chosen agents' comfort and energy beside the baselines (and the paper's rule-based rows)"),
+    ("kpi-table", "BOPTEST's core KPIs of the main table's runs, where their summaries have them"),
     ("main-savings", "the chosen agents' savings, case by case"),
     ("held-out-table", "the main table on held-out weather"),
     ("held-out-savings", "the savings on held-out weather"),
@@ -453,6 +470,7 @@ fn block(data: &Data, cases: &[seeds::CaseSeeds], name: &str) -> Result<String> 
         "last-vs-ddqn-hvac" => seeds::mean_saving_text(cases, seeds::Baseline::DdqnHvac),
         "last-improvement" => seeds::improvement(&cases.iter().collect::<Vec<_>>()).plain(),
         "main-table" => tables::block(|t| tables::main_table(t, &data.main)),
+        "kpi-table" => tables::block(|t| tables::kpi_table(t, &data.main)),
         "main-savings" => tables::block(|t| tables::savings_table(t, &data.main, tables::PaperRows::Beside)),
         "held-out-table" => tables::block(|t| tables::main_table(t, &data.held_out)),
         "held-out-savings" => tables::block(|t| tables::savings_table(t, &data.held_out, tables::PaperRows::Without)),

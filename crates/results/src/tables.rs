@@ -74,6 +74,27 @@ pub fn main_table(text: &mut String, comparisons: &[Comparison]) {
     }
 }
 
+/// BOPTEST's core KPIs of each main run whose summary has them (the paper
+/// reports none, so no row of it stands beside these).
+pub fn kpi_table(text: &mut String, comparisons: &[Comparison]) {
+    let _ = writeln!(
+        text,
+        "| case | controller | tdis K·h | idis ppm·h | ener kWh/m² | cost /m² | emis kg CO2/m² | pele kW/m² | time_rat |"
+    );
+    let _ = writeln!(text, "|---|---|---|---|---|---|---|---|---|");
+    for comparison in comparisons {
+        let case = comparison.label();
+        for run in &comparison.controllers {
+            let Some(k) = &run.summary.kpis else { continue };
+            let _ = writeln!(
+                text,
+                "| {case} | {} | {:.1} | {:.0} | {:.2} | {:.2} | {:.2} | {:.4} | {:.1e} |",
+                run.name, k.tdis_kh, k.idis_ppmh, k.ener_kwh_m2, k.cost_per_m2, k.emis_kg_m2, k.pele_kw_m2, k.time_rat
+            );
+        }
+    }
+}
+
 /// Whether a savings table ends with the paper's rows: beside the main
 /// table's, not beside held-out weather the paper never ran.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -397,4 +397,24 @@ fn the_committed_readmes_are_what_report_writes_from_the_committed_data() {
     for block in ["energy-breakdown", "branch-swap", "budget-table", "budget-verdict"] {
         assert!(january.contains(&format!("<!-- report: {block} -->")), "january.md shows {block}");
     }
+    let kpis = std::fs::read_to_string(results.join("kpis.md")).unwrap();
+    assert!(update_regions(&data, &kpis).unwrap() == kpis, "kpis.md's table is not the committed data's");
+    let rows = kpis.lines().filter(|line| line.starts_with("| Chicago") || line.starts_with("| Merced")).count();
+    assert_eq!(rows, 16, "kpis.md has the KPIs of the main table's four controllers in four cases");
+}
+
+#[test]
+fn the_kpi_table_has_a_row_for_each_run_whose_summary_has_kpis() {
+    let scratch = tempfile::tempdir().unwrap();
+    data_folder(scratch.path());
+    let path = scratch.path().join("comparisons/main-chicago-january/bdq.json");
+    let mut bdq: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    bdq["kpis"] = serde_json::json!({
+        "tdis_kh": 12.34, "idis_ppmh": 5.6, "ener_kwh_m2": 16.2, "cost_per_m2": 3.24,
+        "emis_kg_m2": 8.1, "pele_kw_m2": 0.0312, "time_rat": 0.00012
+    });
+    std::fs::write(&path, bdq.to_string()).unwrap();
+    let table = readme(&read_data(scratch.path()).unwrap(), "{{kpi-table}}").unwrap();
+    let rows: Vec<&str> = table.lines().filter(|line| line.starts_with("| Chicago")).collect();
+    assert_eq!(rows, ["| Chicago January | bdq | 12.3 | 6 | 16.20 | 3.24 | 8.10 | 0.0312 | 1.2e-4 |"], "{table}");
 }
