@@ -5,6 +5,10 @@ factorisation BDQ's branches make too. A short run shows the plumbing; a
 useful agent needs hundreds of episodes.
 
     python python/examples/ppo_discrete.py --period 1/9-1/9 --episodes 2 --out ppo-octopus.zip
+
+SB3's own curves go to ``--tensorboard`` (``runs/`` by default), where
+``octopus train`` writes its event files too: ``tensorboard --logdir runs/``
+shows both.
 """
 
 import argparse
@@ -14,8 +18,11 @@ from stable_baselines3 import PPO
 from octopus_gym import OctopusEnv
 
 
-def train(period: str, episodes: int, out: str, levels=(33, 9, 9, 5), seed: int = 0) -> PPO:
-    """PPO trained for ``episodes`` episodes of ``period``, saved to ``out``."""
+def train(
+    period: str, episodes: int, out: str, levels=(33, 9, 9, 5), seed: int = 0, tensorboard: str | None = None
+) -> PPO:
+    """PPO trained for ``episodes`` episodes of ``period``, saved to ``out``;
+    its curves logged under ``tensorboard`` (run ``ppo_N``), if given."""
     env = OctopusEnv(period=period, levels=list(levels), weather_variation={}, seed=seed)
     try:
         _, _ = env.reset()
@@ -35,8 +42,9 @@ def train(period: str, episodes: int, out: str, levels=(33, 9, 9, 5), seed: int 
             seed=seed,
             verbose=0,
             device="cpu",
+            tensorboard_log=tensorboard,
         )
-        model.learn(total_timesteps=episodes * steps_per_episode)
+        model.learn(total_timesteps=episodes * steps_per_episode, tb_log_name="ppo")
         model.save(out)
         return model
     finally:
@@ -48,8 +56,9 @@ def main() -> None:
     parser.add_argument("--period", default="january")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--out", default="ppo-octopus.zip")
+    parser.add_argument("--tensorboard", default="runs", help="where SB3's event files go")
     args = parser.parse_args()
-    train(args.period, args.episodes, args.out)
+    train(args.period, args.episodes, args.out, tensorboard=args.tensorboard)
     print(f"saved {args.out}")
 
 

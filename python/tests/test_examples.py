@@ -18,8 +18,13 @@ def test_ppo_trains_two_short_episodes_and_saves_a_model_that_acts(tmp_path):
     from stable_baselines3 import PPO
 
     out = tmp_path / "ppo-octopus.zip"
-    ppo_discrete.train(period="1/9-1/9", episodes=2, out=str(out))
+    ppo_discrete.train(period="1/9-1/9", episodes=2, out=str(out), tensorboard=str(tmp_path / "runs"))
     assert out.is_file()
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    curves = EventAccumulator(str(tmp_path / "runs" / "ppo_1"))
+    curves.Reload()
+    assert "time/fps" in curves.Tags()["scalars"], "SB3 logs its curves beside octopus train's"
     model = PPO.load(out, device="cpu")
     assert model.num_timesteps == 2 * 96
     action, _ = model.predict(model.observation_space.sample(), deterministic=True)

@@ -9,6 +9,7 @@
 //! knows no agent).
 
 pub mod evaluate;
+pub mod events;
 pub mod train;
 
 use std::path::Path;

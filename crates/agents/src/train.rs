@@ -11,13 +11,14 @@ use anyhow::{bail, ensure, Context, Result};
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use octopus_bdq::checkpoint::{self, CheckpointState};
 use octopus_bdq::policy::shapes;
-use octopus_bdq::{Agent, AgentPolicy};
+use octopus_bdq::{Agent, AgentPolicy, Exploration};
 use octopus_building::{BuildingController, Policy, Rules, Summary};
 
 use octopus::cli::TrainArgs;
 use octopus_env::config::{load_config_and_model, state_items, ConfigFile, Model, TrainingEntry, HELD_OUT_SEEDS_FROM};
 use octopus_env::simulation::{execute, prepare, Simulation};
 
+use crate::events::EventWriter;
 use crate::{action_config, hyperparameters, Kind};
 
 pub async fn command(args: TrainArgs) -> Result<()> {
@@ -194,6 +195,8 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         (agent, 0)
     };
     truncate_csv_to(&csv_path, done)?;
+    let mut events =
+        EventWriter::create(&out).with_context(|| format!("cannot write an event file in {}", out.display()))?;
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
     eprintln!(
@@ -339,6 +342,36 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             stats.mean_loss,
         );
         append_csv(&csv_path, &row)?;
+        let exploration = match policy.agent().exploration {
+            Exploration::Gaussian => ("train/sigma", policy.agent().sigma()),
+            Exploration::EpsilonGreedy => ("train/epsilon", policy.agent().epsilon()),
+        };
+        let kpis = summary.kpis.unwrap_or_else(|| unreachable!("a building controller's summary has its KPIs"));
+        events
+            .scalars(
+                done,
+                &[
+                    ("episode/reward", stats.total_reward),
+                    ("episode/energy_kwh", summary.energy_kwh),
+                    ("episode/pmv_violation", summary.pmv.violation_rate),
+                    ("episode/illuminance_violation", summary.illuminance.violation_rate),
+                    ("episode/co2_violation", summary.co2.violation_rate),
+                    ("kpi/tdis_kh", kpis.tdis_kh),
+                    ("kpi/idis_ppmh", kpis.idis_ppmh),
+                    ("kpi/ener_kwh_m2", kpis.ener_kwh_m2),
+                    ("kpi/cost_per_m2", kpis.cost_per_m2),
+                    ("kpi/emis_kg_m2", kpis.emis_kg_m2),
+                    ("kpi/pele_kw_m2", kpis.pele_kw_m2),
+                    ("kpi/time_rat", kpis.time_rat),
+                    // No loss before the learner's first update (episodes.csv says 0).
+                    ("train/loss", if stats.learn_steps > 0 { stats.mean_loss } else { f64::NAN }),
+                    exploration,
+                    ("time/wall_s", wall),
+                    ("time/learner_s", learner),
+                    ("time/energyplus_s", report.summary.wall.as_secs_f64() - waited),
+                ],
+            )
+            .with_context(|| format!("cannot write {}", events.path().display()))?;
         fallback_steps += summary.fallback_steps;
         done += 1;
         overall.set_position(done);
