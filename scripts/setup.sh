@@ -53,6 +53,7 @@ if [ "$mode" = checkout ]; then
   "$venv/bin/python3" -c "import stable_baselines3" 2>/dev/null || need+=("stable-baselines3>=2.3")
   "$venv/bin/python3" -c "import pytest" 2>/dev/null || need+=("pytest>=7")
   "$venv/bin/python3" -c "import tensorboard" 2>/dev/null || need+=("tensorboard>=2.16")
+  "$venv/bin/python3" -c "import ray.rllib" 2>/dev/null || need+=("ray[rllib]>=2.50,<3")
   "$venv/bin/python3" -c "import pytest_timeout" 2>/dev/null || need+=("pytest-timeout>=2")
 fi
 if [ ${#need[@]} -gt 0 ]; then
