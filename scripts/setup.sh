@@ -10,7 +10,9 @@
 # OCTOPUS_SETUP=image (the Dockerfile's build stage) installs only what the
 # binaries need: EnergyPlus, and PyTorch's wheel for its libtorch without
 # the CUDA libraries that libtorch_cpu does not link (all but the CUDA
-# runtime and CUPTI), and no Python front.
+# runtime and CUPTI), and no Python front. OCTOPUS_SETUP=run (scripts/run.sh)
+# installs only what `octopus run` needs: EnergyPlus and the validator; no
+# PyTorch, which the agent commands and the Python front bring later.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${OCTOPUS_VENV:-$root/.venv}"
@@ -29,8 +31,8 @@ fi
 
 mode="${OCTOPUS_SETUP:-checkout}"
 case "$mode" in
-  checkout | image) ;;
-  *) echo "setup: OCTOPUS_SETUP must be checkout or image, not $mode" >&2; exit 1 ;;
+  checkout | image | run) ;;
+  *) echo "setup: OCTOPUS_SETUP must be checkout, image or run, not $mode" >&2; exit 1 ;;
 esac
 torch="torch==2.15.0"
 has_torch() { "$venv/bin/python3" -c "from importlib.metadata import version; assert version('torch').split('+')[0] == '2.15.0'" 2>/dev/null; }
@@ -45,7 +47,7 @@ if [ "$mode" = image ]; then
   fi
 else
   "$venv/bin/python3" -c "import lxml.etree" 2>/dev/null || need+=("lxml>=5")
-  has_torch || need+=("$torch")
+  [ "$mode" = run ] || has_torch || need+=("$torch")
 fi
 if [ "$mode" = checkout ]; then
   "$venv/bin/python3" -c "import maturin" 2>/dev/null || need+=("maturin>=1.5,<2")
@@ -62,9 +64,11 @@ if [ ${#need[@]} -gt 0 ]; then
 fi
 
 # .cargo/config.toml points LIBTORCH at this link, whatever the Python version.
-torch_dir="$("$venv/bin/python3" -c 'import importlib.util; print(importlib.util.find_spec("torch").submodule_search_locations[0])')"
-if [ "$(readlink "$venv/libtorch" 2>/dev/null)" != "$torch_dir" ]; then
-  ln -sfn "$torch_dir" "$venv/libtorch"
+if [ "$mode" != run ] || has_torch; then
+  torch_dir="$("$venv/bin/python3" -c 'import importlib.util; print(importlib.util.find_spec("torch").submodule_search_locations[0])')"
+  if [ "$(readlink "$venv/libtorch" 2>/dev/null)" != "$torch_dir" ]; then
+    ln -sfn "$torch_dir" "$venv/libtorch"
+  fi
 fi
 
 if ! command -v cargo >/dev/null 2>&1; then
@@ -83,7 +87,7 @@ done
 # workspace's target folder, so that it shares the build with `octopus`),
 # the package from python/. Rebuilt when a Rust or Python source is newer.
 stamp="$venv/.octopus_gym-built"
-if [ "$mode" = image ]; then
+if [ "$mode" = image ] || [ "$mode" = run ]; then
   :
 elif [ ! -f "$stamp" ] || ! "$venv/bin/python3" -c "import octopus_gym" 2>/dev/null \
   || [ -n "$(find "$root/crates" "$root/python/octopus_gym" "$root/python/pyproject.toml" "$root/Cargo.lock" \

@@ -61,7 +61,8 @@ pub fn exec_agents_binary(args: impl IntoIterator<Item = OsString>) -> Error {
     let error = std::process::Command::new(&binary).args(args).exec();
     Error::new(error).context(format!(
         "this command runs a trained agent, which is {AGENTS_BINARY}'s (it links libtorch), and {} cannot be \
-         started; `cargo build --release` builds it beside octopus",
+         started; `scripts/setup.sh && cargo build --release -p octopus-agents` installs libtorch and builds it \
+         beside octopus",
         binary.display()
     ))
 }
