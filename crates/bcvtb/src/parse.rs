@@ -189,7 +189,7 @@ fn values_by_fields(
     if fields.len() != declared {
         return Err(DecodeErrorKind::CountMismatch { declared, found: fields.len() });
     }
-    debug_assert!(rest.is_empty());
+    assert!(rest.is_empty(), "the values parser stops only at the end of the line");
 
     let mut doubles = Vec::with_capacity(n_dbl);
     for (index, field) in fields[..n_dbl].iter().enumerate() {

@@ -16,7 +16,7 @@ pub struct Observation<'a> {
 impl<'a> Observation<'a> {
     /// `outputs` in the wire order of `roles.sensors`.
     pub fn new(roles: &'a RoleMap, outputs: &'a [f64]) -> Observation<'a> {
-        debug_assert_eq!(roles.sensors.len(), outputs.len());
+        assert_eq!(roles.sensors.len(), outputs.len(), "one output per sensor, in wire order");
         Observation { roles, outputs }
     }
 

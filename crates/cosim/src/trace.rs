@@ -189,7 +189,7 @@ impl Recorder {
 
     /// Adds the `# context: ` comment; `context` is one line.
     pub fn context(&mut self, context: &str) -> io::Result<()> {
-        debug_assert!(!context.contains('\n'), "a trace's context is one line");
+        assert!(!context.contains('\n'), "a trace's context is one line");
         writeln!(self.out, "{CONTEXT_PREFIX}{}", context.replace('\n', " "))
     }
 
