@@ -3,7 +3,8 @@
 //! that says how it went.
 //!
 //! Being an integration test of this package also makes the workspace's
-//! `cargo test` build the worker into `target/debug`, beside the `octopus`
+//! `cargo test` build the worker into its profile's folder (`target/release`
+//! under scripts/test.sh), beside the `octopus`
 //! and `octopus-agents` that the other packages' tests run with
 //! `--transport api` (they find it there, as a user's install does).
 
