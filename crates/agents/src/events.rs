@@ -10,9 +10,9 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
-/// `tensorflow.Event`: the fields a scalar summary needs (`file_version`
-/// and `summary` are two arms of its `oneof what`, which prost encodes the
-/// same as two optional fields).
+/// `tensorflow.Event`: the fields a scalar summary needs (`file_version`,
+/// `summary` and `session_log` are arms of its `oneof what`, which prost
+/// encodes the same as optional fields).
 #[derive(Clone, PartialEq, prost::Message)]
 struct Event {
     #[prost(double, tag = "1")]
@@ -23,7 +23,21 @@ struct Event {
     file_version: Option<String>,
     #[prost(message, optional, tag = "5")]
     summary: Option<Summary>,
+    #[prost(message, optional, tag = "7")]
+    session_log: Option<SessionLog>,
 }
+
+/// `tensorflow.SessionLog`, for its START: TensorBoard then drops the
+/// events of earlier files at this step and after, which a resumed run
+/// writes again.
+#[derive(Clone, PartialEq, prost::Message)]
+struct SessionLog {
+    /// `SessionStatus`: START is 1.
+    #[prost(int32, tag = "1")]
+    status: i32,
+}
+
+const SESSION_START: i32 = 1;
 
 /// `tensorflow.Summary`.
 #[derive(Clone, PartialEq, prost::Message)]
@@ -49,10 +63,12 @@ pub struct EventWriter {
 }
 
 impl EventWriter {
-    /// A new event file in `dir` (`events.out.tfevents.SECONDS.octopus`:
-    /// TensorBoard reads every file whose name holds `tfevents`; a resumed
-    /// run adds one).
-    pub fn create(dir: &Path) -> std::io::Result<EventWriter> {
+    /// A new event file in `dir` (`events.out.tfevents.SECONDS.PID.octopus`:
+    /// TensorBoard reads every file whose name holds `tfevents`, in name
+    /// order) for a run whose next episode is `first_step`: a resumed run
+    /// adds one, and its session start there hides what an earlier file
+    /// holds of the episodes after the checkpoint it resumed from.
+    pub fn create(dir: &Path, first_step: u64) -> std::io::Result<EventWriter> {
         let now = SystemTime::now().duration_since(UNIX_EPOCH).unwrap_or_default();
         let path = dir.join(format!("events.out.tfevents.{}.{}.octopus", now.as_secs(), std::process::id()));
         let mut writer = EventWriter { file: File::create(&path)?, path };
@@ -61,6 +77,14 @@ impl EventWriter {
             step: 0,
             file_version: Some("brain.Event:2".into()),
             summary: None,
+            session_log: None,
+        })?;
+        writer.write(&Event {
+            wall_time: now.as_secs_f64(),
+            step: first_step as i64,
+            file_version: None,
+            summary: None,
+            session_log: Some(SessionLog { status: SESSION_START }),
         })?;
         Ok(writer)
     }
@@ -77,7 +101,8 @@ impl EventWriter {
             .filter(|(_, value)| value.is_finite())
             .map(|&(tag, value)| Value { tag: tag.to_owned(), simple_value: Some(value as f32) })
             .collect();
-        self.write(&Event { wall_time, step: step as i64, file_version: None, summary: Some(Summary { value }) })?;
+        let summary = Some(Summary { value });
+        self.write(&Event { wall_time, step: step as i64, file_version: None, summary, session_log: None })?;
         self.file.sync_data()
     }
 
@@ -107,7 +132,7 @@ mod tests {
     #[test]
     fn records_are_framed_with_masked_crcs_and_hold_the_scalars() {
         let dir = tempfile::tempdir().unwrap();
-        let mut writer = EventWriter::create(dir.path()).unwrap();
+        let mut writer = EventWriter::create(dir.path(), 2).unwrap();
         writer.scalars(3, &[("episode/reward", -12.5), ("train/loss", f64::NAN)]).unwrap();
         let bytes = std::fs::read(writer.path()).unwrap();
         let mut events = Vec::new();
@@ -122,8 +147,9 @@ mod tests {
             rest = &tail[8 + n..];
         }
         assert_eq!(events[0].file_version.as_deref(), Some("brain.Event:2"));
-        let summary = events[1].summary.as_ref().unwrap();
-        assert_eq!(events[1].step, 3);
+        assert_eq!((events[1].step, events[1].session_log.as_ref().map(|log| log.status)), (2, Some(SESSION_START)));
+        let summary = events[2].summary.as_ref().unwrap();
+        assert_eq!(events[2].step, 3);
         // A NaN (no loss before the learner starts) is left out, not written.
         assert_eq!(summary.value, [Value { tag: "episode/reward".into(), simple_value: Some(-12.5) }]);
         // TFRecord's mask: CRC32C("") is 0, masked 0xa282ead8.

@@ -196,7 +196,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
     };
     truncate_csv_to(&csv_path, done)?;
     let mut events =
-        EventWriter::create(&out).with_context(|| format!("cannot write an event file in {}", out.display()))?;
+        EventWriter::create(&out, done).with_context(|| format!("cannot write an event file in {}", out.display()))?;
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
     eprintln!(
