@@ -24,7 +24,7 @@ strip "$data/bin/octopus-energyplus-worker" 2>/dev/null || true
 # Every bundled model (energyplus_models/*/*.toml that describes one, with
 # its IDF), and the bundled weather they name.
 for model in energyplus_models/octopus_office/octopus_office energyplus_models/octopus_office/octopus_office_literal \
-  energyplus_models/test_zone/test_zone; do
+  energyplus_models/test_zone/test_zone energyplus_models/doe_small_office/doe_small_office; do
   mkdir -p "$data/$(dirname "$model")"
   cp "$model.toml" "$model.idf" "$data/$(dirname "$model")/"
 done

@@ -101,3 +101,42 @@ fn a_bundled_model_that_does_not_load_is_left_out_with_why_and_the_others_listed
     let said = String::from_utf8_lossy(&output.stderr);
     assert!(said.contains("broken.toml is left out") && said.contains("missing.idf"), "{said}");
 }
+
+/// Every bundled model over one winter day, on both transports: a step per
+/// zone time step, energy, and the same summary to 1e-9 either way.
+#[test]
+fn every_bundled_model_runs_a_winter_day_alike_over_both_transports() {
+    let listed = last_json(&octopus(&["models", "--json"]));
+    let scratch = tempfile::tempdir().unwrap();
+    for model in listed.as_array().unwrap() {
+        let name = model["name"].as_str().unwrap();
+        let run = |transport: &str| {
+            let out = scratch.path().join(format!("{name}-{transport}"));
+            last_json(&octopus(&[
+                "run",
+                "--model",
+                name,
+                "--period",
+                "1/9-1/9",
+                "--transport",
+                transport,
+                "--json",
+                "--out",
+                out.to_str().unwrap(),
+            ]))
+        };
+        let (bcvtb, api) = (run("bcvtb"), run("api"));
+        let steps = bcvtb["steps"].as_u64().unwrap();
+        assert!(steps == 96 || steps == 144, "{name}: {steps} steps, a day of 15- or 10-minute steps");
+        assert!(bcvtb["energy_kwh"].as_f64().unwrap() > 0.0, "{name}: {bcvtb}");
+        for key in ["steps", "energy_kwh", "hvac_kwh", "lights_kwh", "heating_kwh", "cooling_kwh", "fans_kwh"] {
+            let (a, b) = (bcvtb[key].as_f64().unwrap(), api[key].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{name}: {key} {a} over BCVTB, {b} over the API");
+        }
+        assert_eq!(bcvtb["pmv"], api["pmv"], "{name}");
+    }
+    assert!(
+        listed.as_array().unwrap().iter().any(|m| m["name"] == "doe_small_office"),
+        "the DOE small office is bundled"
+    );
+}

@@ -20,8 +20,9 @@
 //! step's value over its step (BOPTEST integrates its 30-second samples by
 //! trapezoids: the same integral, sampled finer). The price and emission
 //! factor are constant within a step (BOPTEST's are interpolated, its issue
-//! 858). All of this building's energy is electric, so `ener`, `cost`,
-//! `emis` and `pele` read the same energy.
+//! 858). `ener`, `cost`, `emis` and `pele` read the one energy the run
+//! measures: all electric for the OCTOPUS office; a building that burns gas
+//! (the DOE small office's furnaces) has it counted as electricity.
 
 use chrono::{NaiveDateTime, Timelike};
 use serde::{Deserialize, Serialize};

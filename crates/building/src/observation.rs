@@ -20,8 +20,12 @@ impl<'a> Observation<'a> {
         Observation { roles, outputs }
     }
 
+    /// What the building reports for `role`: its object's value, or for a
+    /// summed role mapped to several objects, their sum.
     pub fn get(&self, role: Sensor) -> Option<f64> {
-        self.roles.sensor_index(role).map(|i| self.outputs[i])
+        let mut wires = self.roles.sensor_indices(role);
+        let first = self.outputs[wires.next()?];
+        Some(wires.fold(first, |total, i| total + self.outputs[i]))
     }
 
     pub fn outputs(&self) -> &[f64] {
@@ -156,6 +160,8 @@ pub enum StateError {
     Unknown(String),
     #[error("state item {0} needs the {1} sensor, which the building does not map")]
     NeedsSensor(&'static str, Sensor),
+    #[error("state item {0} is a sum over several objects, which the state does not take")]
+    Summed(&'static str),
 }
 
 fn known_items() -> String {
@@ -182,6 +188,9 @@ impl StateEncoder {
         for &item in items {
             let (low, high) = item.bounds();
             let index = match item {
+                StateItem::Sensor(sensor) if roles.sensor_indices(sensor).nth(1).is_some() => {
+                    return Err(StateError::Summed(item.name()))
+                }
                 StateItem::Sensor(sensor) => match roles.sensor_index(sensor) {
                     Some(index) => Some(index),
                     None if Sensor::STATE.contains(&sensor) => continue,

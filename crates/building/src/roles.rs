@@ -70,6 +70,14 @@ pub enum Sensor {
 }
 
 impl Sensor {
+    /// The roles that are a building's total over several objects (a coil
+    /// or fan per unit, a lights object per zone): each may be mapped with
+    /// several keys, and reads as their sum. Every other role reads one
+    /// object.
+    pub fn is_summed(self) -> bool {
+        matches!(self, Sensor::HeatingCoilEnergy | Sensor::CoolingCoilEnergy | Sensor::FanEnergy | Sensor::LightsEnergy)
+    }
+
     pub const ALL: [Sensor; 22] = [
         Sensor::OutdoorTemperature,
         Sensor::OutdoorHumidity,
@@ -178,6 +186,10 @@ pub struct RoleMap {
 pub enum RoleError {
     #[error("role {0} is mapped twice")]
     Duplicate(String),
+    #[error("sensor {role} reads one object, not several (only the energy roles sum over keys)")]
+    NotSummed { role: Sensor },
+    #[error("sensor {role} names the key {key:?} twice")]
+    SameKey { role: Sensor, key: String },
     #[error("{role}: range [{min}, {max}] is empty or not finite")]
     BadRange { role: String, min: String, max: String },
     #[error("the building has no sensor for {needed}, which {why}")]
@@ -202,8 +214,11 @@ impl RoleMap {
         }
         let mut seen = std::collections::HashSet::new();
         for wire in &self.sensors {
-            if !seen.insert(wire.role.name()) {
-                return Err(RoleError::Duplicate(wire.role.name().into()));
+            if !seen.insert((wire.role, wire.key.to_ascii_uppercase())) {
+                return Err(RoleError::SameKey { role: wire.role, key: wire.key.clone() });
+            }
+            if !wire.role.is_summed() && self.sensor_indices(wire.role).nth(1).is_some() {
+                return Err(RoleError::NotSummed { role: wire.role });
             }
         }
         for &(needed, why) in required {
@@ -214,8 +229,25 @@ impl RoleMap {
         Ok(())
     }
 
+    /// The wire of a role's first (for most roles, its only) object.
     pub fn sensor_index(&self, role: Sensor) -> Option<usize> {
         self.sensors.iter().position(|s| s.role == role)
+    }
+
+    /// The wires of every object a role reads, in wire order.
+    pub fn sensor_indices(&self, role: Sensor) -> impl Iterator<Item = usize> + '_ {
+        self.sensors.iter().enumerate().filter(move |(_, s)| s.role == role).map(|(i, _)| i)
+    }
+
+    /// A sensor's column name: its role's, with its key where the role
+    /// reads several objects (`fan_energy[PSZ-AC:1_FAN]`).
+    pub fn sensor_column(&self, index: usize) -> String {
+        let wire = &self.sensors[index];
+        if self.sensor_indices(wire.role).nth(1).is_some() {
+            format!("{}[{}]", wire.role.name(), wire.key)
+        } else {
+            wire.role.name().to_owned()
+        }
     }
 
     pub fn actuator_index(&self, role: Actuator) -> Option<usize> {
@@ -238,6 +270,46 @@ pub(crate) fn sensing(sensors: &[Sensor]) -> RoleMap {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Guards several keys per role: an energy role sums its objects, in
+    /// wire order and column by key; any other role, or a key given twice,
+    /// is refused.
+    #[test]
+    fn energy_roles_sum_over_keys_and_other_roles_read_one_object() {
+        let wire = |role, key: &str| SensorWire { role, key: key.into(), variable: "V".into() };
+        let fans = RoleMap {
+            actuators: vec![],
+            sensors: vec![
+                wire(Sensor::IndoorTemperature, "CORE"),
+                wire(Sensor::FanEnergy, "UNIT 1"),
+                wire(Sensor::FanEnergy, "UNIT 2"),
+            ],
+        };
+        assert_eq!(fans.validate(&[]), Ok(()));
+        assert_eq!(fans.sensor_indices(Sensor::FanEnergy).collect::<Vec<_>>(), [1, 2]);
+        assert_eq!(
+            (0..3).map(|i| fans.sensor_column(i)).collect::<Vec<_>>(),
+            ["indoor_temperature", "fan_energy[UNIT 1]", "fan_energy[UNIT 2]"]
+        );
+        let outputs = [21.5, 1000.0, 250.0];
+        let observation = crate::Observation::new(&fans, &outputs);
+        assert_eq!(observation.get(Sensor::FanEnergy), Some(1250.0));
+        assert_eq!(observation.get(Sensor::IndoorTemperature), Some(21.5));
+        assert_eq!(observation.get(Sensor::LightsEnergy), None);
+        for (sensors, error) in [
+            (
+                vec![wire(Sensor::IndoorTemperature, "A"), wire(Sensor::IndoorTemperature, "B")],
+                "sensor indoor_temperature reads one object, not several (only the energy roles sum over keys)",
+            ),
+            (
+                vec![wire(Sensor::FanEnergy, "Unit 1"), wire(Sensor::FanEnergy, "UNIT 1")],
+                "sensor fan_energy names the key \"UNIT 1\" twice",
+            ),
+        ] {
+            let map = RoleMap { actuators: vec![], sensors };
+            assert_eq!(map.validate(&[]).unwrap_err().to_string(), error);
+        }
+    }
 
     #[test]
     fn the_state_items_are_the_papers_fifteen() {

@@ -4,20 +4,23 @@ use crate::Object;
 
 /// The floor area of the model's zones, m²: the area of every floor
 /// surface given by its vertices (`BuildingSurface:Detailed` of type
-/// Floor, `Floor:Detailed`), times its zone's multiplier. None when the
-/// model has no such surface (a model drawn with the simple `Floor:*`
+/// Floor, `Floor:Detailed`), times its zone's multiplier, leaving out the
+/// zones that are not part of the total floor area (an attic). None when
+/// the model has no such surface (a model drawn with the simple `Floor:*`
 /// objects names its area in its description instead).
 pub fn floor_area_m2(objects: &[Object]) -> Option<f64> {
     // EnergyPlus 25.2's IDD: `BuildingSurface:Detailed` has its vertices
     // after field 11 (Number of Vertices), `Floor:Detailed` after field 10;
-    // its Zone Name is field 4 and 3, and a Zone's Multiplier field 7.
+    // its Zone Name is field 4 and 3; a Zone's Multiplier is field 7 and
+    // its Part of Total Floor Area field 13.
     let multiplier = |zone: Option<&str>| {
-        zone.and_then(|zone| {
+        let zone = zone.and_then(|zone| {
             objects.iter().find(|o| o.is("Zone") && o.name().is_some_and(|n| n.eq_ignore_ascii_case(zone)))
-        })
-        .and_then(|zone| zone.field(6))
-        .and_then(|m| m.parse::<f64>().ok())
-        .unwrap_or(1.0)
+        });
+        if zone.and_then(|zone| zone.field(12)).is_some_and(|part| part.eq_ignore_ascii_case("No")) {
+            return 0.0;
+        }
+        zone.and_then(|zone| zone.field(6)).and_then(|m| m.parse::<f64>().ok()).unwrap_or(1.0)
     };
     let mut area = 0.0;
     let mut any = false;
@@ -79,6 +82,16 @@ mod tests {
                  BuildingSurface:Detailed, B Floor, floor, Floor, B, , Ground, , NoSun, NoWind, , autocalculate,\n\
                  0, 0, 0,  0, 5, 0,  2, 5, 0,  2, 0, 0;",
                 Some(4.0 * 3.0 + 10.0),
+            ),
+            (
+                "an attic, not part of the total floor area",
+                "Zone, Attic, 0, 0, 0, 0, 1, 1, , , autocalculate, , , No;\n\
+                 Zone, Office;\n\
+                 BuildingSurface:Detailed, Attic Floor, Floor, Ceiling, Attic, , Surface, , NoSun, NoWind, , 4,\n\
+                 0, 0, 3,  0, 10, 3,  10, 10, 3,  10, 0, 3;\n\
+                 BuildingSurface:Detailed, Office Floor, Floor, Floor, Office, , Ground, , NoSun, NoWind, , 4,\n\
+                 0, 0, 0,  0, 10, 0,  10, 10, 0,  10, 0, 0;",
+                Some(100.0),
             ),
             ("no floor given by its vertices", "Zone, A;\nFloor:Adiabatic, A Floor, Floor, A, , 0, 0, 0, 0, 0, 10, 10;", None),
         ] {

@@ -298,6 +298,18 @@ pub fn controllable_copy(
     }
 
     let mut replaced: Vec<(&Object, String)> = Vec::new();
+    // The co-simulation is the weather-file run: a model set to simulate
+    // its sizing periods alone (as the DOE reference buildings are) would
+    // end before the first exchange.
+    if changes.run_period.is_some() {
+        if let Some(control) = objects.iter().find(|o| o.is("SimulationControl")) {
+            if control.field(4).is_some_and(|run| run.eq_ignore_ascii_case("No")) {
+                let mut fields = control.fields.clone();
+                fields[4] = "Yes".into();
+                replaced.push((control, render(&control.class, &fields)));
+            }
+        }
+    }
     if let Some(north_axis) = changes.north_axis_deg {
         let building = objects.iter().find(|o| o.is("Building")).ok_or(IdfError::NoBuilding)?;
         let mut fields = building.fields.clone();

@@ -68,7 +68,11 @@ struct ActuatorEntry {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SensorEntry {
-    key: String,
+    /// The object it reads...
+    key: Option<String>,
+    /// ...or, for an energy role, the objects whose sum it reads (a coil
+    /// per unit, a lights object per zone).
+    keys: Option<Vec<String>>,
     variable: String,
 }
 
@@ -146,7 +150,14 @@ pub fn load_model(path: &Path) -> Result<Model> {
                 Sensor::ALL.map(Sensor::name).join(", ")
             )
         })?;
-        sensors.push(SensorWire { role, key: entry.key.clone(), variable: entry.variable.clone() });
+        let keys = match (&entry.key, &entry.keys) {
+            (Some(key), None) => std::slice::from_ref(key),
+            (None, Some(keys)) if !keys.is_empty() => keys.as_slice(),
+            _ => bail!("{}: sensor {name} needs exactly one of `key` and `keys` (a non-empty list)", path.display()),
+        };
+        for key in keys {
+            sensors.push(SensorWire { role, key: key.clone(), variable: entry.variable.clone() });
+        }
     }
     ensure!(!sensors.is_empty(), "{}: a model must map at least one sensor", path.display());
     // Wire order is role order, whatever the order of the file.
