@@ -16,18 +16,21 @@ venv="$root/.venv"
 data=python/octopus_gym/data
 trap 'rm -rf "$data"' EXIT
 rm -rf "$data"
-cargo build --release --locked --quiet -p octopus-cosim --bin octopus-energyplus-worker
+cargo build --release --locked --quiet -p octopus -p octopus-cosim
 mkdir -p "$data/bin" "$data/weather"
 cp target/release/octopus-energyplus-worker "$data/bin/"
 # The release profile keeps line tables for backtraces; the wheel need not.
 strip "$data/bin/octopus-energyplus-worker" 2>/dev/null || true
-# Every bundled model (energyplus_models/*/*.toml that describes one, with
-# its IDF), and the bundled weather they name.
-for model in energyplus_models/octopus_office/octopus_office energyplus_models/octopus_office/octopus_office_literal \
-  energyplus_models/test_zone/test_zone energyplus_models/doe_small_office/doe_small_office; do
-  mkdir -p "$data/$(dirname "$model")"
-  cp "$model.toml" "$model.idf" "$data/$(dirname "$model")/"
-done
+# Every bundled model, as the core lists them (`octopus models`): its
+# description and the IDF it runs; and the bundled weather they name.
+target/release/octopus models --json | "$venv/bin/python3" -c '
+import json, pathlib, shutil, sys
+data = pathlib.Path(sys.argv[1])
+for model in json.load(sys.stdin):
+    for path in map(pathlib.Path, (model["description"], model["idf"])):
+        (data / path.parent).mkdir(parents=True, exist_ok=True)
+        shutil.copy(path, data / path)
+' "$data"
 cp weather/*.epw "$data/weather/"
 rm -rf dist
 # The wheel is tagged for this platform's glibc (linux_x86_64), not audited

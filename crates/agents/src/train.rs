@@ -346,7 +346,7 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
             Exploration::Gaussian => ("train/sigma", policy.agent().sigma()),
             Exploration::EpsilonGreedy => ("train/epsilon", policy.agent().epsilon()),
         };
-        let kpis = summary.kpis.unwrap_or_else(|| unreachable!("a building controller's summary has its KPIs"));
+        let kpis = summary.kpis.expect("a building controller's summary has its KPIs");
         events
             .scalars(
                 done,

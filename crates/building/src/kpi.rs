@@ -258,11 +258,16 @@ pub struct Tariff {
 
 impl Default for Tariff {
     fn default() -> Tariff {
-        Tariff { hours: vec![(0.2, 0.5)] }
+        Tariff { hours: vec![(Tariff::BOPTEST_PRICE_PER_KWH, Tariff::BOPTEST_EMISSION_KG_PER_KWH)] }
     }
 }
 
 impl Tariff {
+    /// BOPTEST's constant electricity price, per kWh.
+    pub const BOPTEST_PRICE_PER_KWH: f64 = 0.2;
+    /// BOPTEST's electricity emission factor, kg CO2 per kWh.
+    pub const BOPTEST_EMISSION_KG_PER_KWH: f64 = 0.5;
+
     pub fn constant(price_per_kwh: f64, emission_kg_per_kwh: f64) -> Result<Tariff, KpiSettingError> {
         Ok(Tariff {
             hours: vec![(

@@ -23,6 +23,9 @@ impl<'a> Observation<'a> {
     /// What the building reports for `role`: its object's value, or for a
     /// summed role mapped to several objects, their sum.
     pub fn get(&self, role: Sensor) -> Option<f64> {
+        if !role.is_summed() {
+            return self.roles.sensor_index(role).map(|i| self.outputs[i]);
+        }
         let mut wires = self.roles.sensor_indices(role);
         let first = self.outputs[wires.next()?];
         Some(wires.fold(first, |total, i| total + self.outputs[i]))

@@ -12,6 +12,8 @@ pub struct ModelListing {
     pub name: String,
     /// Its description, relative to the checkout.
     pub description: String,
+    /// The IDF it runs, relative to the checkout.
+    pub idf: String,
     /// `Zone` objects in its IDF.
     pub zones: usize,
     /// The actuator roles it maps, in wire order.
@@ -59,6 +61,7 @@ fn listing(root: &std::path::Path, name: String, path: &std::path::Path) -> Resu
         gym_id: gym_id(&name),
         name,
         description: path.strip_prefix(root).unwrap_or(path).display().to_string(),
+        idf: model.idf.strip_prefix(root).unwrap_or(&model.idf).display().to_string(),
         zones: objects.iter().filter(|object| object.is("Zone")).count(),
         actuated: model.roles.actuators.iter().map(|actuator| actuator.role.name()).collect(),
         sensors: model.roles.sensors.len(),

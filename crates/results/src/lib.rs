@@ -38,6 +38,7 @@ mod tables;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use octopus_building::Kpis;
 use serde::Deserialize;
 
 use seeds::SeedRow;
@@ -94,19 +95,6 @@ pub struct RunSummary {
     /// BOPTEST's KPIs; None in summaries written before they were measured.
     #[serde(default)]
     pub kpis: Option<Kpis>,
-}
-
-/// BOPTEST's core KPIs as a run's summary has them (`octopus_building::Kpis`,
-/// read back here without the simulation).
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-pub struct Kpis {
-    pub tdis_kh: f64,
-    pub idis_ppmh: f64,
-    pub ener_kwh_m2: f64,
-    pub cost_per_m2: f64,
-    pub emis_kg_m2: f64,
-    pub pele_kw_m2: f64,
-    pub time_rat: f64,
 }
 
 /// One controller of a comparison: its summary and its daily energy.

@@ -204,11 +204,10 @@ pub fn load_model(path: &Path) -> Result<Model> {
 /// The tariff `[tariff]` gives, BOPTEST's constants where it gives none.
 fn tariff(entry: Option<&TariffEntry>, base: &Path) -> Result<Tariff> {
     let Some(entry) = entry else { return Ok(Tariff::default()) };
-    let default = Tariff::default().at(chrono::NaiveDateTime::default());
     match &entry.schedule {
         None => Ok(Tariff::constant(
-            entry.price_per_kwh.unwrap_or(default.0),
-            entry.emission_kg_per_kwh.unwrap_or(default.1),
+            entry.price_per_kwh.unwrap_or(Tariff::BOPTEST_PRICE_PER_KWH),
+            entry.emission_kg_per_kwh.unwrap_or(Tariff::BOPTEST_EMISSION_KG_PER_KWH),
         )?),
         Some(schedule) => {
             ensure!(
