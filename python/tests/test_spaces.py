@@ -45,9 +45,9 @@ def test_every_bundled_model_is_a_gymnasium_id_that_runs_a_winter_day_of_random_
             _, _, terminated, truncated, info = env.step(env.action_space.sample())
             steps += 1
             assert not terminated
-        # A day of the model's zone time steps: 15 minutes (96), or the DOE
-        # small office's 10 (144).
-        assert steps == info["episode"]["steps"] in (96, 144) and info["episode"]["energy_kwh"] > 0, info["episode"]
+        # A day of the model's zone time steps.
+        assert steps == info["episode"]["steps"] == 24 * model["steps_per_hour"], info["episode"]
+        assert info["episode"]["energy_kwh"] > 0, info["episode"]
     finally:
         env.close()
 

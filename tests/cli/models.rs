@@ -126,8 +126,12 @@ fn every_bundled_model_runs_a_winter_day_alike_over_both_transports() {
             ]))
         };
         let (bcvtb, api) = (run("bcvtb"), run("api"));
-        let steps = bcvtb["steps"].as_u64().unwrap();
-        assert!(steps == 96 || steps == 144, "{name}: {steps} steps, a day of 15- or 10-minute steps");
+        let per_hour = model["steps_per_hour"].as_u64().unwrap();
+        assert_eq!(
+            bcvtb["steps"].as_u64().unwrap(),
+            24 * per_hour,
+            "{name}: a day of {per_hour} zone time steps an hour"
+        );
         assert!(bcvtb["energy_kwh"].as_f64().unwrap() > 0.0, "{name}: {bcvtb}");
         for key in ["steps", "energy_kwh", "hvac_kwh", "lights_kwh", "heating_kwh", "cooling_kwh", "fans_kwh"] {
             let (a, b) = (bcvtb[key].as_f64().unwrap(), api[key].as_f64().unwrap());
@@ -139,4 +143,72 @@ fn every_bundled_model_runs_a_winter_day_alike_over_both_transports() {
         listed.as_array().unwrap().iter().any(|m| m["name"] == "doe_small_office"),
         "the DOE small office is bundled"
     );
+}
+
+/// Guards one action over several schedules, end to end, over both
+/// transports: the warehouse's fine storage has its own heating schedule;
+/// mapped beside the office's under one `heating_setpoint`, its thermostat
+/// reads the action's value. A role's entries that read different
+/// variables (a list of tables) are summed too.
+#[test]
+fn one_action_drives_every_schedule_its_role_names() {
+    let scratch = tempfile::tempdir().unwrap();
+    let idf = repo().join("energyplus_models/doe_warehouse/doe_warehouse.idf");
+    let mapping = |schedules: &str| {
+        format!(
+            r#"idf = {idf:?}
+[actuators]
+heating_setpoint = {{ {schedules}, min = 10.0, max = 30.0, initial = 17.0 }}
+[sensors]
+indoor_temperature = {{ key = "FineStorage", variable = "Zone Mean Air Temperature" }}
+heating_setpoint = {{ key = "FineStorage", variable = "Zone Thermostat Heating Setpoint Temperature" }}
+heating_coil_energy = [
+  {{ key = "FURNACE_PACU_CAV_2:2_Unitary_Package_HeatCoil", variable = "Heating Coil NaturalGas Energy" }},
+  {{ key = "FURNACE_PACU_CAV_2:2_Unitary_Package_fan", variable = "Fan Electricity Energy" }},
+]
+"#
+        )
+    };
+    let run = |name: &str, schedules: &str, transport: &str| {
+        let description = scratch.path().join(format!("{name}.toml"));
+        std::fs::write(&description, mapping(schedules)).unwrap();
+        let out = scratch.path().join(format!("{name}-{transport}"));
+        let summary = last_json(&octopus(&[
+            "run",
+            "--model",
+            description.to_str().unwrap(),
+            "--set",
+            "heating_setpoint=17.25",
+            "--period",
+            "1/9-1/9",
+            "--transport",
+            transport,
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]));
+        let steps = std::fs::read_to_string(out.join("steps.csv")).unwrap();
+        let mut rows = steps.lines().map(|line| line.split(',').map(str::to_owned).collect::<Vec<_>>());
+        let header = rows.next().unwrap();
+        let column =
+            |name: &str| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name} in {header:?}"));
+        let read = column("heating_setpoint");
+        let setpoints: Vec<f64> = rows.skip(1).map(|row| row[read].parse().unwrap()).collect();
+        (summary, header, setpoints)
+    };
+    for transport in ["bcvtb", "api"] {
+        let (summary, header, setpoints) =
+            run("both", r#"schedules = ["HTGSETP_SCH", "HTGSETP_FineStorage_SCH"]"#, transport);
+        assert!(setpoints.iter().all(|&c| c == 17.25), "{transport}: fine storage reads {setpoints:?}");
+        for column in ["action_heating_setpoint[HTGSETP_SCH]", "action_heating_setpoint[HTGSETP_FineStorage_SCH]"] {
+            assert!(header.iter().any(|h| h == column), "{column} in {header:?}");
+        }
+        assert!(
+            header.iter().any(|h| h == "heating_coil_energy[FURNACE_PACU_CAV_2:2_Unitary_Package_fan]"),
+            "{header:?}"
+        );
+        assert!(summary["heating_kwh"].as_f64().unwrap() > 0.0, "{summary}");
+        let (_, _, own) = run("office", r#"schedule = "HTGSETP_SCH""#, transport);
+        assert!(own.iter().any(|&c| c != 17.25), "{transport}: fine storage keeps its own schedule alone");
+    }
 }

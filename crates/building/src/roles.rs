@@ -186,6 +186,10 @@ pub struct RoleMap {
 pub enum RoleError {
     #[error("role {0} is mapped twice")]
     Duplicate(String),
+    #[error("actuator {role} drives {input:?} twice")]
+    SameInput { role: Actuator, input: String },
+    #[error("actuator {role} drives several inputs with different ranges or initial values (one action, one range)")]
+    SharedRange { role: Actuator },
     #[error("sensor {role} reads one object, not several (only the energy roles sum over keys)")]
     NotSummed { role: Sensor },
     #[error("sensor {role} names the key {key:?} twice")]
@@ -200,8 +204,18 @@ impl RoleMap {
     /// Checks the map; `required` sensors must be present.
     pub fn validate(&self, required: &[(Sensor, &'static str)]) -> Result<(), RoleError> {
         let mut seen = std::collections::HashSet::new();
-        for wire in &self.actuators {
-            if !seen.insert(wire.role.name()) {
+        for (index, wire) in self.actuators.iter().enumerate() {
+            if !seen.insert((wire.role, wire.input.name().to_ascii_uppercase())) {
+                return Err(RoleError::SameInput { role: wire.role, input: wire.input.name().to_owned() });
+            }
+            // A role that drives several inputs (one thermostat schedule
+            // per zone) is one action: its wires sit side by side and
+            // share one range.
+            let first = &self.actuators[self.actuator_index(wire.role).expect("the wire's own role")];
+            if (first.min, first.max, first.initial) != (wire.min, wire.max, wire.initial) {
+                return Err(RoleError::SharedRange { role: wire.role });
+            }
+            if index > 0 && self.actuators[index - 1].role != wire.role && !std::ptr::eq(first, wire) {
                 return Err(RoleError::Duplicate(wire.role.name().into()));
             }
             if !(wire.min.is_finite() && wire.max.is_finite() && wire.min <= wire.max) {
@@ -250,8 +264,26 @@ impl RoleMap {
         }
     }
 
+    /// An input's column name: `action_` and its role's name, with the
+    /// input where the role drives several (`action_heating_setpoint[HTGSETP_SCH]`).
+    pub fn actuator_column(&self, index: usize) -> String {
+        let wire = &self.actuators[index];
+        if self.actuators.iter().filter(|a| a.role == wire.role).nth(1).is_some() {
+            format!("action_{}[{}]", wire.role.name(), wire.input.name())
+        } else {
+            format!("action_{}", wire.role.name())
+        }
+    }
+
     pub fn actuator_index(&self, role: Actuator) -> Option<usize> {
         self.actuators.iter().position(|a| a.role == role)
+    }
+
+    /// The actions: one wire per actuator role, its first, in wire order.
+    /// A role that drives several inputs is one action, whose value every
+    /// input of the role takes.
+    pub fn actions(&self) -> impl Iterator<Item = &ActuatorWire> + '_ {
+        self.actuators.iter().enumerate().filter(move |(i, a)| self.actuator_index(a.role) == Some(*i)).map(|(_, a)| a)
     }
 
     pub fn has(&self, role: Actuator) -> bool {
@@ -307,6 +339,59 @@ mod tests {
             ),
         ] {
             let map = RoleMap { actuators: vec![], sensors };
+            assert_eq!(map.validate(&[]).unwrap_err().to_string(), error);
+        }
+    }
+
+    /// Guards one action over several inputs (a thermostat schedule per
+    /// zone): the role is one action, with one range, whose value every
+    /// input takes; the same input twice, ranges that differ, or a role
+    /// split around another are refused.
+    #[test]
+    fn an_actuator_role_may_drive_several_inputs_as_one_action() {
+        let wire = |role, schedule: &str, max| ActuatorWire {
+            role,
+            input: Input::Schedule(schedule.into()),
+            min: 10.0,
+            max,
+            initial: 20.0,
+        };
+        let shared = RoleMap {
+            actuators: vec![
+                wire(Actuator::HeatingSetpoint, "HTG CORE", 30.0),
+                wire(Actuator::HeatingSetpoint, "HTG EAST", 30.0),
+                wire(Actuator::CoolingSetpoint, "CLG", 30.0),
+            ],
+            sensors: vec![],
+        };
+        assert_eq!(shared.validate(&[]), Ok(()));
+        assert_eq!(
+            shared.actions().map(|a| a.role).collect::<Vec<_>>(),
+            [Actuator::HeatingSetpoint, Actuator::CoolingSetpoint]
+        );
+        assert_eq!(
+            (0..3).map(|i| shared.actuator_column(i)).collect::<Vec<_>>(),
+            ["action_heating_setpoint[HTG CORE]", "action_heating_setpoint[HTG EAST]", "action_cooling_setpoint"]
+        );
+        for (actuators, error) in [
+            (
+                vec![wire(Actuator::HeatingSetpoint, "HTG", 30.0), wire(Actuator::HeatingSetpoint, "htg", 30.0)],
+                "actuator heating_setpoint drives \"htg\" twice",
+            ),
+            (
+                vec![wire(Actuator::HeatingSetpoint, "A", 30.0), wire(Actuator::HeatingSetpoint, "B", 25.0)],
+                "actuator heating_setpoint drives several inputs with different ranges or initial values (one action, one range)",
+            ),
+            (
+                vec![
+                    wire(Actuator::HeatingSetpoint, "A", 30.0),
+                    wire(Actuator::CoolingSetpoint, "C", 30.0),
+                    wire(Actuator::HeatingSetpoint, "B", 30.0),
+                ],
+                "role heating_setpoint is mapped twice",
+            ),
+        ] {
+            let map = RoleMap { actuators, sensors: vec![] };
             assert_eq!(map.validate(&[]).unwrap_err().to_string(), error);
         }
     }

@@ -369,17 +369,17 @@ impl Env {
                 high.push(h);
             }
         }
-        let actuators = &self.model.roles.actuators;
+        let actions: Vec<_> = self.model.roles.actions().collect();
         Spaces {
             state_names,
             observation_low: low,
             observation_high: high,
             action_kind: self.action_kind,
-            action_names: actuators.iter().map(|a| a.role.name().to_owned()).collect(),
+            action_names: actions.iter().map(|a| a.role.name().to_owned()).collect(),
             branch_names: self.space.branches.iter().map(|(branch, _)| branch.name().to_owned()).collect(),
             branch_sizes: self.space.sizes(),
-            action_low: actuators.iter().map(|a| a.min).collect(),
-            action_high: actuators.iter().map(|a| a.max).collect(),
+            action_low: actions.iter().map(|a| a.min).collect(),
+            action_high: actions.iter().map(|a| a.max).collect(),
         }
     }
 
@@ -675,7 +675,7 @@ fn actuation(
 ) -> std::result::Result<Actuation, EnvError> {
     let spaces_len = match kind {
         ActionKind::Discrete => space.branches.len(),
-        ActionKind::Continuous => roles.actuators.len(),
+        ActionKind::Continuous => roles.actions().count(),
     };
     if action.len() != spaces_len {
         return Err(EnvError::Action(format!(
@@ -703,9 +703,9 @@ fn actuation(
     }
 }
 
-/// One value per actuator of `roles`, each within its bounds.
+/// One value per action of `roles` (per actuator role), each within its bounds.
 fn continuous_actuation(roles: &octopus_building::RoleMap, action: &[f64]) -> std::result::Result<Actuation, EnvError> {
-    let actuators = &roles.actuators;
+    let actuators: Vec<_> = roles.actions().collect();
     if action.len() != actuators.len() {
         return Err(EnvError::Action(format!(
             "{} values given; the model has {} actuators ({})",
@@ -715,7 +715,7 @@ fn continuous_actuation(roles: &octopus_building::RoleMap, action: &[f64]) -> st
         )));
     }
     let mut actuation = Actuation::default();
-    for (wire, &value) in actuators.iter().zip(action) {
+    for (wire, &value) in actuators.into_iter().zip(action) {
         if !(wire.min..=wire.max).contains(&value) {
             return Err(EnvError::Action(format!(
                 "the action is outside the space: {} = {value} is outside [{}, {}]",

@@ -16,6 +16,9 @@ pub struct ModelListing {
     pub idf: String,
     /// `Zone` objects in its IDF.
     pub zones: usize,
+    /// Zone time steps an hour (its `Timestep` object; EnergyPlus's
+    /// default, 6, where it has none): one exchange each.
+    pub steps_per_hour: u32,
     /// The actuator roles it maps, in wire order.
     pub actuated: Vec<&'static str>,
     /// How many sensor roles it maps.
@@ -63,7 +66,13 @@ fn listing(root: &std::path::Path, name: String, path: &std::path::Path) -> Resu
         description: path.strip_prefix(root).unwrap_or(path).display().to_string(),
         idf: model.idf.strip_prefix(root).unwrap_or(&model.idf).display().to_string(),
         zones: objects.iter().filter(|object| object.is("Zone")).count(),
-        actuated: model.roles.actuators.iter().map(|actuator| actuator.role.name()).collect(),
+        steps_per_hour: match objects.iter().find(|object| object.is("Timestep")).and_then(|object| object.field(0)) {
+            Some(field) => {
+                field.parse().with_context(|| format!("{}: Timestep {field:?} is not a count", path.display()))?
+            }
+            None => 6,
+        },
+        actuated: model.roles.actions().map(|actuator| actuator.role.name()).collect(),
         sensors: model.roles.sensors.len(),
         weather: model.default_weather.clone(),
     })

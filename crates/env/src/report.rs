@@ -190,7 +190,7 @@ pub fn write(
     let mut csv = csv::Writer::from_path(&path).with_context(|| format!("cannot write {}", path.display()))?;
     let mut header = vec!["time_s".to_owned(), "datetime".to_owned(), "occupied".to_owned()];
     header.extend((0..roles.sensors.len()).map(|i| roles.sensor_column(i)));
-    header.extend(roles.actuators.iter().map(|a| format!("action_{}", a.role.name())));
+    header.extend((0..roles.actuators.len()).map(|i| roles.actuator_column(i)));
     header.extend(
         [
             "illuminance_lux",

@@ -179,11 +179,16 @@ pub fn transport(
         })?;
         let csv = setup_csv(energyplus).context("no SetupOutputVariables.csv beside EnergyPlus")?;
         let dictionary = variable_dictionary(&csv)?;
+        let idf =
+            std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
+        let objects = octopus_idf::objects(&idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
         let reporting = model
             .roles
             .sensors
             .iter()
-            .map(|sensor| dictionary.reporting(&sensor.variable).with_context(|| sensor.role.name()))
+            .map(|sensor| {
+                dictionary.reporting_of(&sensor.variable, &sensor.key, &objects).with_context(|| sensor.role.name())
+            })
             .collect::<Result<Vec<_>>>()?;
         Ok(Transport::Api { worker, library: path, reporting })
     };

@@ -3,6 +3,8 @@
 
 use std::collections::{HashMap, HashSet};
 
+use crate::Object;
+
 /// Output variable names: literal ones, and patterns in which `{}` stands
 /// for a part EnergyPlus fills in at run time ("{} Air Relative Humidity").
 #[derive(Debug, Clone, Default)]
@@ -127,11 +129,51 @@ impl VariableDictionary {
         }
     }
 
+    /// How EnergyPlus keeps the variable `name` of the object `key` among
+    /// `objects`. Where the name alone is [`ReportingError::Ambiguous`]
+    /// because two modules set it up at different steps ("Baseboard
+    /// Electricity Energy": an HVAC baseboard's, every system step; an
+    /// internal-gains baseboard's, every zone step), the key's class
+    /// decides: a zone or an internal gain reports every zone step, any
+    /// other object (HVAC equipment) every system step.
+    pub fn reporting_of(&self, name: &str, key: &str, objects: &[Object]) -> Result<Reporting, ReportingError> {
+        let ambiguous = match self.reporting(name) {
+            Err(ReportingError::Ambiguous(ambiguous)) => ambiguous,
+            decided => return decided,
+        };
+        let class = objects.iter().find(|object| object.name().is_some_and(|n| n.eq_ignore_ascii_case(key)));
+        let Some(class) = class else { return Err(ReportingError::Ambiguous(ambiguous)) };
+        let zone_step = ZONE_STEP_CLASSES.iter().any(|zone_step| class.is(zone_step));
+        let kinds: HashSet<Reporting> =
+            self.literal.get(&name.to_ascii_lowercase()).into_iter().flatten().copied().collect();
+        let mut fitting = kinds.into_iter().filter(|kind| kind.system_step != zone_step);
+        match (fitting.next(), fitting.next()) {
+            (Some(kind), None) => Ok(kind),
+            _ => Err(ReportingError::Ambiguous(ambiguous)),
+        }
+    }
+
     /// Up to three known names like `name`, best first.
     pub fn closest(&self, name: &str) -> Vec<String> {
         super::closest(name, self.all.iter().map(String::as_str))
     }
 }
+
+/// The classes whose objects' variables EnergyPlus updates once per zone
+/// time step: the zone itself and the internal gains (`InternalHeatGains.cc`).
+const ZONE_STEP_CLASSES: &[&str] = &[
+    "Zone",
+    "People",
+    "Lights",
+    "ElectricEquipment",
+    "GasEquipment",
+    "HotWaterEquipment",
+    "SteamEquipment",
+    "OtherEquipment",
+    "ElectricEquipment:ITE:AirCooled",
+    "ZoneBaseboard:OutdoorTemperatureControlled",
+    "ZoneContaminantSourceAndSink:CarbonDioxide",
+];
 
 /// Whether `name` is `parts` joined by non-empty fillings.
 fn matches(parts: &[String], name: &str) -> bool {
@@ -194,6 +236,34 @@ mod tests {
         for (name, expected) in cases {
             assert_eq!(dictionary.reporting(name), expected, "{name}");
         }
+    }
+
+    /// Guards the small data centre's baseboard over the API: a name two
+    /// modules set up at different steps is read as its key's class says.
+    #[test]
+    fn an_ambiguous_name_is_read_at_the_step_of_its_keys_class() {
+        let csv = "Filename,Variable name,Units,Variable reference,Index type key,Variable type key,Keyed value\n\
+            BaseboardElectric.cc,\"\"\"Baseboard Electricity Energy\"\"\",J,x,OutputProcessor::TimeStepType::System,OutputProcessor::StoreType::Sum,k\n\
+            InternalHeatGains.cc,\"\"\"Baseboard Electricity Energy\"\"\",J,x,OutputProcessor::TimeStepType::Zone,OutputProcessor::StoreType::Sum,k\n";
+        let dictionary = VariableDictionary::from_setup_csv(csv).unwrap();
+        let objects = crate::objects(
+            "ZoneHVAC:Baseboard:Convective:Electric, Room Baseboard, Always On;\n\
+             ZoneBaseboard:OutdoorTemperatureControlled, Gains Baseboard, Room;\n",
+        )
+        .unwrap();
+        let name = "Baseboard Electricity Energy";
+        let cases = [
+            ("Room Baseboard", Ok(Reporting { system_step: true, summed: true })),
+            ("gains baseboard", Ok(Reporting { system_step: false, summed: true })),
+            ("Nowhere", Err(ReportingError::Ambiguous(name.into()))),
+        ];
+        for (key, expected) in cases {
+            assert_eq!(dictionary.reporting_of(name, key, &objects), expected, "{key}");
+        }
+        assert_eq!(
+            dictionary.reporting_of("Odd", "Room Baseboard", &objects),
+            Err(ReportingError::Unknown("Odd".into()))
+        );
     }
 
     #[test]

@@ -51,9 +51,16 @@ pub fn models(args: ModelsArgs) -> Result<()> {
         println!("{}", serde_json::to_string(&listed)?);
         return Ok(());
     }
-    println!("{:<26} {:>5}  {:<9} actuated", "model", "zones", "weather");
+    println!("{:<26} {:>5} {:>7}  {:<9} actuated", "model", "zones", "steps/h", "weather");
     for model in &listed {
-        println!("{:<26} {:>5}  {:<9} {}", model.name, model.zones, model.weather, model.actuated.join(", "));
+        println!(
+            "{:<26} {:>5} {:>7}  {:<9} {}",
+            model.name,
+            model.zones,
+            model.steps_per_hour,
+            model.weather,
+            model.actuated.join(", ")
+        );
     }
     Ok(())
 }

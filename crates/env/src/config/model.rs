@@ -28,7 +28,7 @@ struct ModelFile {
     #[serde(default)]
     actuators: BTreeMap<String, ActuatorEntry>,
     #[serde(default)]
-    sensors: BTreeMap<String, SensorEntry>,
+    sensors: BTreeMap<String, SensorEntries>,
     /// Check sensor variable names against EnergyPlus's list (default true).
     check_variable_names: Option<bool>,
     /// The weather a run of this model takes unless told otherwise: a
@@ -58,6 +58,9 @@ struct TariffEntry {
 struct ActuatorEntry {
     /// The schedule it drives...
     schedule: Option<String>,
+    /// ...or the schedules that all take its one value (a thermostat
+    /// schedule per zone, shared by one action)...
+    schedules: Option<Vec<String>>,
     /// ...or the `ExternalInterface:Variable` (EMS variable).
     variable: Option<String>,
     min: f64,
@@ -74,6 +77,46 @@ struct SensorEntry {
     /// per unit, a lights object per zone).
     keys: Option<Vec<String>>,
     variable: String,
+}
+
+/// A role's objects: one entry, or, for an energy role whose objects
+/// report different variables (a building's gas furnaces and electric
+/// reheat coils), a list of entries whose objects are summed together.
+#[derive(Debug)]
+enum SensorEntries {
+    One(SensorEntry),
+    Several(Vec<SensorEntry>),
+}
+
+/// A table is one entry, an array several: read by what the TOML holds,
+/// so that a misspelt field is named as for any other table (an untagged
+/// enum would only say that neither form fits).
+impl<'de> Deserialize<'de> for SensorEntries {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Entries;
+        impl<'de> serde::de::Visitor<'de> for Entries {
+            type Value = SensorEntries;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a table { key or keys, variable }, or an array of such tables")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<SensorEntries, A::Error> {
+                SensorEntry::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(SensorEntries::One)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, seq: A) -> Result<SensorEntries, A::Error> {
+                Vec::deserialize(serde::de::value::SeqAccessDeserializer::new(seq)).map(SensorEntries::Several)
+            }
+        }
+        deserializer.deserialize_any(Entries)
+    }
+}
+
+impl SensorEntries {
+    fn entries(&self) -> &[SensorEntry] {
+        match self {
+            SensorEntries::One(entry) => std::slice::from_ref(entry),
+            SensorEntries::Several(entries) => entries,
+        }
+    }
 }
 
 /// A loaded model.
@@ -134,15 +177,23 @@ pub fn load_model(path: &Path) -> Result<Model> {
             entry.max
         );
         let initial = entry.initial.unwrap_or((entry.min + entry.max) / 2.0);
-        let input = match (&entry.schedule, &entry.variable) {
-            (Some(schedule), None) => Input::Schedule(schedule.clone()),
-            (None, Some(variable)) => Input::Variable(variable.clone()),
-            _ => bail!("{}: actuator {name} needs exactly one of `schedule` and `variable`", path.display()),
+        let inputs = match (&entry.schedule, &entry.schedules, &entry.variable) {
+            (Some(schedule), None, None) => vec![Input::Schedule(schedule.clone())],
+            (None, Some(schedules), None) if !schedules.is_empty() => {
+                schedules.iter().map(|schedule| Input::Schedule(schedule.clone())).collect()
+            }
+            (None, None, Some(variable)) => vec![Input::Variable(variable.clone())],
+            _ => bail!(
+                "{}: actuator {name} needs exactly one of `schedule`, `schedules` (a non-empty list) and `variable`",
+                path.display()
+            ),
         };
-        actuators.push(ActuatorWire { role, input, min: entry.min, max: entry.max, initial });
+        for input in inputs {
+            actuators.push(ActuatorWire { role, input, min: entry.min, max: entry.max, initial });
+        }
     }
     let mut sensors = Vec::new();
-    for (name, entry) in &file.sensors {
+    for (name, entries) in &file.sensors {
         let role = Sensor::from_name(name).with_context(|| {
             format!(
                 "{}: unknown sensor role {name:?} (known: {})",
@@ -150,13 +201,18 @@ pub fn load_model(path: &Path) -> Result<Model> {
                 Sensor::ALL.map(Sensor::name).join(", ")
             )
         })?;
-        let keys = match (&entry.key, &entry.keys) {
-            (Some(key), None) => std::slice::from_ref(key),
-            (None, Some(keys)) if !keys.is_empty() => keys.as_slice(),
-            _ => bail!("{}: sensor {name} needs exactly one of `key` and `keys` (a non-empty list)", path.display()),
-        };
-        for key in keys {
-            sensors.push(SensorWire { role, key: key.clone(), variable: entry.variable.clone() });
+        ensure!(!entries.entries().is_empty(), "{}: sensor {name} is an empty list", path.display());
+        for entry in entries.entries() {
+            let keys = match (&entry.key, &entry.keys) {
+                (Some(key), None) => std::slice::from_ref(key),
+                (None, Some(keys)) if !keys.is_empty() => keys.as_slice(),
+                _ => {
+                    bail!("{}: sensor {name} needs exactly one of `key` and `keys` (a non-empty list)", path.display())
+                }
+            };
+            for key in keys {
+                sensors.push(SensorWire { role, key: key.clone(), variable: entry.variable.clone() });
+            }
         }
     }
     ensure!(!sensors.is_empty(), "{}: a model must map at least one sensor", path.display());
@@ -312,4 +368,60 @@ pub fn resolve_model(named: &Path) -> Result<PathBuf> {
     }
     let names: Vec<&str> = bundled.iter().map(|(name, _)| name.as_str()).collect();
     bail!("no model description {} and no bundled model of that name (bundled: {})", named.display(), names.join(", "))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Guards the mapping's forms: one action over several schedules, a
+    /// role's entries of different variables summed, and errors that name
+    /// the field at fault.
+    #[test]
+    fn a_mapping_takes_shared_schedules_and_lists_of_entries_and_names_what_is_wrong() {
+        let dir = tempfile::tempdir().unwrap();
+        let idf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../energyplus_models/test_zone/test_zone.idf");
+        let load = |body: &str| {
+            let path = dir.path().join("m.toml");
+            std::fs::write(&path, format!("idf = {idf:?}\n{body}")).unwrap();
+            load_model(&path).map_err(|error| format!("{error:#}"))
+        };
+        let sensors =
+            "[sensors]\nindoor_temperature = { key = \"ZONE ONE\", variable = \"Zone Mean Air Temperature\" }\n";
+        let model = load(&format!(
+            "[actuators]\nheating_setpoint = {{ schedules = [\"HtgSP\", \"Other\"], min = 10.0, max = 30.0 }}\n{sensors}\
+             heating_coil_energy = [{{ key = \"A\", variable = \"V1\" }}, {{ keys = [\"B\", \"C\"], variable = \"V2\" }}]\n"
+        ))
+        .unwrap();
+        let inputs: Vec<_> = model.roles.actuators.iter().map(|a| (a.role, a.input.name(), a.initial)).collect();
+        assert_eq!(inputs, [(Actuator::HeatingSetpoint, "HtgSP", 20.0), (Actuator::HeatingSetpoint, "Other", 20.0)]);
+        assert_eq!(model.roles.actions().count(), 1);
+        let heating: Vec<_> = model
+            .roles
+            .sensor_indices(Sensor::HeatingCoilEnergy)
+            .map(|i| (model.roles.sensors[i].key.as_str(), model.roles.sensors[i].variable.as_str()))
+            .collect();
+        assert_eq!(heating, [("A", "V1"), ("B", "V2"), ("C", "V2")]);
+        let cases = [
+            (
+                format!("[actuators]\nheating_setpoint = {{ schedules = [], min = 10.0, max = 30.0 }}\n{sensors}"),
+                "needs exactly one of `schedule`, `schedules` (a non-empty list) and `variable`",
+            ),
+            (
+                format!("[actuators]\nheating_setpoint = {{ schedules = [\"A\", \"a\"], min = 10.0, max = 30.0 }}\n{sensors}"),
+                "actuator heating_setpoint drives \"a\" twice",
+            ),
+            (
+                "[sensors]\nindoor_temperature = { key = \"ZONE ONE\", varible = \"Zone Mean Air Temperature\" }\n".into(),
+                "unknown field `varible`, expected one of `key`, `keys`, `variable`",
+            ),
+            ("[sensors]\nfan_energy = [{ key = \"A\" }]\n".into(), "missing field `variable`"),
+            ("[sensors]\nfan_energy = []\n".into(), "sensor fan_energy is an empty list"),
+            ("[sensors]\nfan_energy = 3\n".into(), "a table { key or keys, variable }, or an array of such tables"),
+        ];
+        for (body, expected) in cases {
+            let error = load(&body).unwrap_err();
+            assert!(error.contains(expected), "{body}: {error}");
+        }
+    }
 }
