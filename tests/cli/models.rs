@@ -133,11 +133,31 @@ fn every_bundled_model_runs_a_winter_day_alike_over_both_transports() {
             "{name}: a day of {per_hour} zone time steps an hour"
         );
         assert!(bcvtb["energy_kwh"].as_f64().unwrap() > 0.0, "{name}: {bcvtb}");
-        for key in ["steps", "energy_kwh", "hvac_kwh", "lights_kwh", "heating_kwh", "cooling_kwh", "fans_kwh"] {
-            let (a, b) = (bcvtb[key].as_f64().unwrap(), api[key].as_f64().unwrap());
-            assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{name}: {key} {a} over BCVTB, {b} over the API");
+        // The same summary to 1e-9: BCVTB's text and the API's doubles
+        // may part in the last digits of a standard deviation.
+        let mut compared = 0;
+        for key in ["steps", "energy_kwh", "hvac_kwh", "lights_kwh", "heating_kwh", "cooling_kwh", "fans_kwh"]
+            .map(|key| vec![key])
+            .into_iter()
+            .chain(["pmv", "illuminance", "co2"].into_iter().flat_map(|measure| {
+                ["mean", "std", "violation_rate", "occupied_steps"].map(|stat| vec![measure, stat])
+            }))
+            .chain(
+                ["tdis_kh", "idis_ppmh", "ener_kwh_m2", "cost_per_m2", "emis_kg_m2", "pele_kw_m2"]
+                    .map(|kpi| vec!["kpis", kpi]),
+            )
+        {
+            let value = |summary: &serde_json::Value| {
+                key.iter()
+                    .fold(summary, |value, part| &value[part])
+                    .as_f64()
+                    .unwrap_or_else(|| panic!("{name}: {key:?}"))
+            };
+            let (a, b) = (value(&bcvtb), value(&api));
+            assert!((a - b).abs() <= 1e-9 * a.abs().max(1.0), "{name}: {key:?} {a} over BCVTB, {b} over the API");
+            compared += 1;
         }
-        assert_eq!(bcvtb["pmv"], api["pmv"], "{name}");
+        assert_eq!(compared, 25);
     }
     assert!(
         listed.as_array().unwrap().iter().any(|m| m["name"] == "doe_small_office"),

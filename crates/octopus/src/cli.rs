@@ -342,7 +342,7 @@ pub struct Common {
 pub struct RunArgs {
     #[command(flatten)]
     pub common: Common,
-    /// Weather: chicago (default), merced (Travis AFB, the stand-in for the paper's Merced), tucson (hotter and drier), or an EPW file.
+    /// Weather: chicago (default), merced (Travis AFB, the stand-in for the paper's Merced), tucson (hotter and drier), stockholm, or an EPW file.
     #[arg(long)]
     pub weather: Option<String>,
     /// The run's output folder (new or empty); default runs/<model>-<time>.

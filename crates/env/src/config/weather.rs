@@ -17,6 +17,7 @@ pub const WEATHER: &[(&str, &str, &str)] = &[
         "weather/USA_CA_Travis.AFB.745160_TMY3.epw",
         "Travis AFB TMY3, Fairfield CA (stand-in for the paper's Merced)",
     ),
+    ("stockholm", "weather/SWE_Stockholm.Arlanda.024600_IWEC.epw", "Stockholm Arlanda IWEC"),
 ];
 
 /// The checkout whose bundled models and weather the defaults name:
