@@ -91,3 +91,52 @@ fn run_json_has_boptests_kpis_which_steps_csv_gives_back() {
     let cost = own_kpi("cost_per_m2") / own_kpi("ener_kwh_m2");
     assert!(cost > 0.1 && cost < 0.4, "the price is the schedule's, hour by hour: {cost}");
 }
+
+/// Guards the multi-zone KPIs end to end: the mid-rise apartment
+/// building's 23 flats and office, occupied on their own schedules, each have their `tdis` in
+/// `summary.json`'s `zones`, which each room's own columns of `steps.csv`
+/// give back (its temperature, its occupancy), and the run's `tdis_kh` is
+/// their mean.
+#[test]
+fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
+    let scratch = tempfile::tempdir().unwrap();
+    let out = scratch.path().join("apartments");
+    let run = last_json(
+        &Command::new(env!("CARGO_BIN_EXE_octopus"))
+            .args(["run", "--model", "doe_midrise_apartment", "--period", "1/9-1/9", "--json", "--transport", "api"])
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("octopus runs"),
+    );
+    let zones = run["zones"].as_array().unwrap_or_else(|| panic!("no zones in {run}"));
+    let names: Vec<&str> = zones.iter().map(|zone| zone["zone"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 24);
+    assert_eq!(names[0], "M S1 Apartment", "the first zone is the one the observation reads");
+    let mut reader = csv::Reader::from_path(out.join("steps.csv")).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let column = |name: String| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name}"));
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let (mut total, mut occupancies) = (0.0, std::collections::BTreeSet::new());
+    for (zone, name) in zones.iter().zip(&names) {
+        let (temperature, occupants) =
+            (column(format!("indoor_temperature[{name}]")), column(format!("occupants[{name}]")));
+        let (mut start, mut tdis) = (0.0, 0.0);
+        occupancies.insert(rows.iter().map(|row| &row[occupants] != "0").collect::<Vec<_>>());
+        for row in &rows {
+            let number = |i: usize| row[i].parse::<f64>().unwrap();
+            let hours = (number(0) - start) / 3600.0;
+            start = number(0);
+            let [low, high] = if number(occupants) > 0.0 { [21.0, 24.0] } else { [15.0, 30.0] };
+            let t = number(temperature);
+            tdis += ((low - t).max(0.0) + (t - high).max(0.0)) * hours;
+        }
+        let reported = zone["tdis_kh"].as_f64().unwrap();
+        assert!((reported - tdis).abs() < 1e-6, "{name}: {reported} against {tdis} from steps.csv");
+        assert!(zone["idis_ppmh"].is_null(), "{name}: the model reads no CO2");
+        total += tdis;
+    }
+    assert!(occupancies.len() > 1, "the zones are occupied at different hours");
+    let tdis = run["kpis"]["tdis_kh"].as_f64().unwrap();
+    assert!(total > 0.0 && (tdis - total / 24.0).abs() < 1e-6, "{tdis} against the zones' mean {}", total / 24.0);
+}

@@ -83,7 +83,7 @@ pub async fn compare_command(args: CompareArgs) -> Result<()> {
     }
     let out = args.scenario.out.clone().unwrap_or_else(|| default_run_dir(&format!("{}-compare", model.name)));
     let compared = compare(&config, &model, &weather, weather_variation, period.as_deref(), &agents, &out).await?;
-    let rows: Vec<(String, Summary)> = compared.iter().map(|c| (c.name.clone(), c.summary)).collect();
+    let rows: Vec<(String, Summary)> = compared.iter().map(|c| (c.name.clone(), c.summary.clone())).collect();
     if args.json {
         println!("{}", comparison_json(&compared));
     } else {

@@ -8,7 +8,7 @@ use octopus_control::{ControlError, Controller, Layout, SessionEnd, Step};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
 
-use crate::kpi::{KpiSite, KpiStep, Kpis};
+use crate::kpi::{KpiSite, KpiStep, Kpis, ZoneKpis, ZoneReading};
 use crate::observation::Observation;
 use crate::policy::{Context, Policy, RuleBased};
 use crate::reward::{kwh, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
@@ -82,25 +82,62 @@ impl<P: Policy> BuildingController<P> {
     }
 
     pub fn summary(&self) -> Summary {
-        Summary { fallback_steps: self.fallback_steps, kpis: Some(self.kpis()), ..self.metrics.summary() }
+        let steps = self.kpi_steps();
+        let mut zones = ZoneKpis::of(&steps, &self.setup.kpi_site.comfort);
+        let names = self.setup.roles.zones();
+        for (zone, name) in zones.iter_mut().zip(&names) {
+            zone.zone = (*name).to_owned();
+        }
+        Summary {
+            fallback_steps: self.fallback_steps,
+            kpis: Some(Kpis::of(&steps, &self.setup.kpi_site, self.choosing_s)),
+            // One zone is the run's KPIs already.
+            zones: if zones.len() > 1 { zones } else { Vec::new() },
+            ..self.metrics.summary()
+        }
     }
 
     /// BOPTEST's KPIs of the steps so far.
     pub fn kpis(&self) -> Kpis {
-        let temperature = self.setup.roles.sensor_index(Sensor::IndoorTemperature);
-        let steps: Vec<KpiStep> = self
-            .records
+        Kpis::of(&self.kpi_steps(), &self.setup.kpi_site, self.choosing_s)
+    }
+
+    /// What the KPIs read of each step: every zone the mapping reads. A
+    /// zonal role mapped in one zone only reads there; occupancy mapped in
+    /// one zone stands for every zone.
+    fn kpi_steps(&self) -> Vec<KpiStep> {
+        let roles = &self.setup.roles;
+        let wires = |role| roles.sensor_indices(role).collect::<Vec<_>>();
+        let (temperatures, co2, occupants) =
+            (wires(Sensor::IndoorTemperature), wires(Sensor::Co2), wires(Sensor::Occupants));
+        let zones = temperatures.len().max(co2.len()).max(occupants.len()).max(1);
+        let in_zone = |wires: &[usize], zone: usize| match wires.len() {
+            1 if zone == 0 => Some(wires[0]),
+            n if n > 1 => Some(wires[zone]),
+            _ => None,
+        };
+        self.records
             .iter()
             .map(|record| KpiStep {
                 end_s: record.time,
                 clock: record.clock,
-                occupied: record.measures.occupied,
-                zone_temperature_c: temperature.map(|i| record.outputs[i]),
-                co2_ppm: record.measures.co2,
+                zones: (0..zones)
+                    .map(|zone| ZoneReading {
+                        occupied: match occupants.len() {
+                            n if n > 1 => record.outputs[occupants[zone]] > 0.0,
+                            _ => record.measures.occupied,
+                        },
+                        temperature_c: in_zone(&temperatures, zone).map(|i| record.outputs[i]),
+                        co2_ppm: if zone == 0 {
+                            record.measures.co2
+                        } else {
+                            in_zone(&co2, zone).map(|i| record.outputs[i])
+                        },
+                    })
+                    .collect(),
                 electricity_kwh: record.measures.energy_kwh(),
             })
-            .collect();
-        Kpis::of(&steps, &self.setup.kpi_site, self.choosing_s)
+            .collect()
     }
 
     pub fn records(&self) -> &[StepRecord] {

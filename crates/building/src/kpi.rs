@@ -6,9 +6,11 @@
 //! documentation and `kpis/kpi_calculator.py`):
 //!
 //! - `tdis_kh`: thermal discomfort, the time integral of how far the zone
-//!   air temperature is outside its comfort band, K·h per zone;
+//!   air temperature is outside its comfort band, K·h per zone: the mean
+//!   over the zones read (BOPTEST normalises its total by the number of
+//!   zones), each zone's own in [`ZoneKpis`];
 //! - `idis_ppmh`: indoor air quality discomfort, the integral of CO2 above
-//!   its limit, ppm·h per zone;
+//!   its limit, ppm·h per zone, likewise;
 //! - `ener_kwh_m2`: energy use per floor area;
 //! - `cost_per_m2`: its cost at the tariff's price per kWh, per floor area;
 //! - `emis_kg_m2`: its emissions at the tariff's kg CO2 per kWh, per floor area;
@@ -48,23 +50,10 @@ impl Kpis {
     /// the first beginning at t = 0), for a building of `site`, whose
     /// controller spent `controller_s` seconds deciding them.
     pub fn of(steps: &[KpiStep], site: &KpiSite, controller_s: f64) -> Kpis {
-        let bands = &site.comfort;
-        let (mut tdis, mut idis, mut energy, mut cost, mut emissions, mut simulated_s) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        let (mut energy, mut cost, mut emissions, mut simulated_s) = (0.0, 0.0, 0.0, 0.0);
         let mut peak = PeakDemand::default();
         let mut start_s = 0.0;
         for step in steps {
-            let hours = (step.end_s - start_s) / 3600.0;
-            let (band, co2_limit) = if step.occupied {
-                (bands.occupied_c, bands.co2_occupied_ppm)
-            } else {
-                (bands.unoccupied_c, bands.co2_unoccupied_ppm)
-            };
-            if let Some(t) = step.zone_temperature_c {
-                tdis += ((band[0] - t).max(0.0) + (t - band[1]).max(0.0)) * hours;
-            }
-            if let Some(co2) = step.co2_ppm {
-                idis += (co2 - co2_limit).max(0.0) * hours;
-            }
             let began = step.clock - chrono::Duration::milliseconds(((step.end_s - start_s) * 1000.0).round() as i64);
             let (price, factor) = site.tariff.at(began);
             energy += step.electricity_kwh;
@@ -74,12 +63,15 @@ impl Kpis {
             simulated_s += step.end_s - start_s;
             start_s = step.end_s;
         }
-        // One zone today: the per-zone totals are the zone's.
-        let zones = 1.0;
+        let zones = ZoneKpis::of(steps, &site.comfort);
+        let mean = |value: fn(&ZoneKpis) -> Option<f64>| {
+            let read: Vec<f64> = zones.iter().filter_map(value).collect();
+            read.iter().fold(0.0, |total, zone| total + zone / read.len() as f64)
+        };
         let area = site.floor_area_m2;
         Kpis {
-            tdis_kh: tdis / zones,
-            idis_ppmh: idis / zones,
+            tdis_kh: mean(|zone| zone.tdis_kh),
+            idis_ppmh: mean(|zone| zone.idis_ppmh),
             ener_kwh_m2: energy / area,
             cost_per_m2: cost / area,
             emis_kg_m2: emissions / area,
@@ -89,18 +81,64 @@ impl Kpis {
     }
 }
 
+/// One zone's discomfort, where its temperature or CO2 is read (`None`
+/// where it is not), in the order of the steps' zones.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ZoneKpis {
+    /// The zone's key in the mapping (empty until named).
+    pub zone: String,
+    pub tdis_kh: Option<f64>,
+    pub idis_ppmh: Option<f64>,
+}
+
+impl ZoneKpis {
+    /// Each zone's integrals over `steps`, against `bands` by the zone's
+    /// own occupancy.
+    pub fn of(steps: &[KpiStep], bands: &ComfortBands) -> Vec<ZoneKpis> {
+        let count = steps.first().map_or(0, |step| step.zones.len());
+        let mut zones = vec![ZoneKpis { zone: String::new(), tdis_kh: None, idis_ppmh: None }; count];
+        let mut start_s = 0.0;
+        for step in steps {
+            let hours = (step.end_s - start_s) / 3600.0;
+            for (zone, reading) in zones.iter_mut().zip(&step.zones) {
+                let (band, co2_limit) = if reading.occupied {
+                    (bands.occupied_c, bands.co2_occupied_ppm)
+                } else {
+                    (bands.unoccupied_c, bands.co2_unoccupied_ppm)
+                };
+                if let Some(t) = reading.temperature_c {
+                    let outside = ((band[0] - t).max(0.0) + (t - band[1]).max(0.0)) * hours;
+                    zone.tdis_kh = Some(zone.tdis_kh.unwrap_or(0.0) + outside);
+                }
+                if let Some(co2) = reading.co2_ppm {
+                    zone.idis_ppmh = Some(zone.idis_ppmh.unwrap_or(0.0) + (co2 - co2_limit).max(0.0) * hours);
+                }
+            }
+            start_s = step.end_s;
+        }
+        zones
+    }
+}
+
 /// What the KPIs read of one zone time step.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct KpiStep {
     /// The end of the step, seconds since the start of the run period.
     pub end_s: f64,
     /// The end of the step on the calendar (the tariff's price is that of
     /// the hour the step begins in).
     pub clock: NaiveDateTime,
-    pub occupied: bool,
-    pub zone_temperature_c: Option<f64>,
-    pub co2_ppm: Option<f64>,
+    /// Each zone read, the same zones in every step.
+    pub zones: Vec<ZoneReading>,
     pub electricity_kwh: f64,
+}
+
+/// One zone in one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ZoneReading {
+    pub occupied: bool,
+    pub temperature_c: Option<f64>,
+    pub co2_ppm: Option<f64>,
 }
 
 /// Electric demand averaged over 15-minute intervals of the run (BOPTEST
@@ -322,9 +360,11 @@ time_s,datetime,occupied,indoor_temperature,co2,energy_kwh
                 KpiStep {
                     end_s: f[0].parse().unwrap(),
                     clock: NaiveDateTime::parse_from_str(f[1], "%Y-%m-%d %H:%M:%S").unwrap(),
-                    occupied: f[2] == "1",
-                    zone_temperature_c: Some(f[3].parse().unwrap()),
-                    co2_ppm: Some(f[4].parse().unwrap()),
+                    zones: vec![ZoneReading {
+                        occupied: f[2] == "1",
+                        temperature_c: Some(f[3].parse().unwrap()),
+                        co2_ppm: Some(f[4].parse().unwrap()),
+                    }],
                     electricity_kwh: f[5].parse().unwrap(),
                 }
             })
@@ -374,6 +414,43 @@ time_s,datetime,occupied,indoor_temperature,co2,energy_kwh
         }
     }
 
+    /// Guards the multi-zone KPIs: each zone's integral by its own
+    /// occupancy, the run's the mean over the zones that read a value
+    /// (BOPTEST's normalisation by the number of zones).
+    #[test]
+    fn each_zone_is_integrated_on_its_own_and_the_run_takes_their_mean() {
+        let clock = NaiveDateTime::parse_from_str("2017-01-02 08:00:00", "%Y-%m-%d %H:%M:%S").unwrap();
+        let zone = |occupied, temperature_c, co2_ppm| ZoneReading { occupied, temperature_c, co2_ppm };
+        // Two half-hour steps. Zone A occupied at 20 °C then 25 °C: 1 K and
+        // 1 K outside 21–24 for 0.5 h each, 1.0 K h; CO2 1200 then 900 ppm:
+        // 100 ppm h. Zone B empty at 14 °C then 16 °C: 1 K outside 15–30 for
+        // 0.5 h, 0.5 K h; no CO2 read. Zone C: no temperature, CO2 1100
+        // ppm while empty then 1000 occupied: 50 ppm h.
+        let steps = [1800.0, 3600.0].map(|end_s| KpiStep {
+            end_s,
+            clock,
+            zones: if end_s < 3000.0 {
+                vec![
+                    zone(true, Some(20.0), Some(1200.0)),
+                    zone(false, Some(14.0), None),
+                    zone(false, None, Some(1100.0)),
+                ]
+            } else {
+                vec![zone(true, Some(25.0), Some(900.0)), zone(false, Some(16.0), None), zone(true, None, Some(1000.0))]
+            },
+            electricity_kwh: 1.0,
+        });
+        let zones = ZoneKpis::of(&steps, &ComfortBands::default());
+        let read: Vec<_> = zones.iter().map(|z| (z.tdis_kh, z.idis_ppmh)).collect();
+        assert_eq!(read, [(Some(1.0), Some(100.0)), (Some(0.5), None), (None, Some(50.0))]);
+        let kpis = Kpis::of(&steps, &site(Tariff::default()), 0.0);
+        assert_eq!((kpis.tdis_kh, kpis.idis_ppmh), ((1.0 + 0.5) / 2.0, (100.0 + 50.0) / 2.0));
+        let one_zone: Vec<KpiStep> =
+            steps.iter().map(|step| KpiStep { zones: step.zones[..1].to_vec(), ..step.clone() }).collect();
+        let alone = Kpis::of(&one_zone, &site(Tariff::default()), 0.0);
+        assert_eq!((alone.tdis_kh, alone.idis_ppmh), (1.0, 100.0), "one zone's KPIs are its own");
+    }
+
     #[test]
     fn a_step_longer_than_fifteen_minutes_spreads_its_demand() {
         // An hourly time step: 4 kWh in one hour is 4 kW in each quarter.
@@ -381,9 +458,7 @@ time_s,datetime,occupied,indoor_temperature,co2,energy_kwh
         let step = KpiStep {
             end_s: 3600.0,
             clock,
-            occupied: false,
-            zone_temperature_c: None,
-            co2_ppm: None,
+            zones: vec![ZoneReading { occupied: false, temperature_c: None, co2_ppm: None }],
             electricity_kwh: 4.0,
         };
         let kpis = Kpis::of(&[step], &site(Tariff::default()), 0.0);

@@ -30,7 +30,7 @@ pub mod wrappers;
 
 pub use actions::{ActionConfig, ActionSpace, Actuation, Branch, Levels};
 pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
-pub use kpi::{ComfortBands, KpiSettingError, KpiSite, KpiStep, Kpis, Tariff};
+pub use kpi::{ComfortBands, KpiSettingError, KpiSite, KpiStep, Kpis, Tariff, ZoneKpis, ZoneReading};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback};
 pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};

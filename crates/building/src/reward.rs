@@ -199,7 +199,7 @@ impl Accumulator {
 }
 
 /// The summary of a run: the paper's table row.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Summary {
     pub steps: u64,
     pub occupied_steps: u64,
@@ -220,6 +220,9 @@ pub struct Summary {
     /// BOPTEST's KPIs, where the run's steps are known (a building
     /// controller's summary; metrics alone do not keep them).
     pub kpis: Option<Kpis>,
+    /// Each zone's `tdis` and `idis`, where the mapping reads several
+    /// zones (the KPIs' are their means); empty for one zone.
+    pub zones: Vec<crate::kpi::ZoneKpis>,
 }
 
 impl Metrics {
@@ -268,6 +271,7 @@ impl Metrics {
             total_reward: self.reward,
             fallback_steps: 0,
             kpis: None,
+            zones: Vec::new(),
         }
     }
 }

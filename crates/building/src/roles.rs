@@ -73,9 +73,16 @@ impl Sensor {
     /// The roles that are a building's total over several objects (a coil
     /// or fan per unit, a lights object per zone): each may be mapped with
     /// several keys, and reads as their sum. Every other role reads one
-    /// object.
+    /// object, but for the zonal ones.
     pub fn is_summed(self) -> bool {
         matches!(self, Sensor::HeatingCoilEnergy | Sensor::CoolingCoilEnergy | Sensor::FanEnergy | Sensor::LightsEnergy)
+    }
+
+    /// The roles a multi-zone mapping reads in each zone, a key per zone in
+    /// the same order: the first key's zone is the one the observation,
+    /// reward and rules read; the KPIs read every zone.
+    pub fn is_zonal(self) -> bool {
+        matches!(self, Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Co2)
     }
 
     pub const ALL: [Sensor; 22] = [
@@ -190,8 +197,13 @@ pub enum RoleError {
     SameInput { role: Actuator, input: String },
     #[error("actuator {role} drives several inputs with different ranges or initial values (one action, one range)")]
     SharedRange { role: Actuator },
-    #[error("sensor {role} reads one object, not several (only the energy roles sum over keys)")]
+    #[error(
+        "sensor {role} reads one object, not several (the energy roles sum over keys; indoor_temperature, \
+         occupants and co2 read one per zone)"
+    )]
     NotSummed { role: Sensor },
+    #[error("sensor {role} names {keys} zones where {other} names {zones}: the zonal roles name the same zones, in one order")]
+    ZoneCount { role: Sensor, keys: usize, other: Sensor, zones: usize },
     #[error("sensor {role} names the key {key:?} twice")]
     SameKey { role: Sensor, key: String },
     #[error("{role}: range [{min}, {max}] is empty or not finite")]
@@ -231,9 +243,21 @@ impl RoleMap {
             if !seen.insert((wire.role, wire.key.to_ascii_uppercase())) {
                 return Err(RoleError::SameKey { role: wire.role, key: wire.key.clone() });
             }
-            if !wire.role.is_summed() && self.sensor_indices(wire.role).nth(1).is_some() {
+            if !wire.role.is_summed() && !wire.role.is_zonal() && self.sensor_indices(wire.role).nth(1).is_some() {
                 return Err(RoleError::NotSummed { role: wire.role });
             }
+        }
+        // A zonal role read in one zone reads the first; read in several,
+        // it reads as many as every other zonal role read in several.
+        let several: Vec<(Sensor, usize)> = [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Co2]
+            .into_iter()
+            .map(|role| (role, self.sensor_indices(role).count()))
+            .filter(|&(_, keys)| keys > 1)
+            .collect();
+        if let (Some(&(other, zones)), Some(&(role, keys))) =
+            (several.first(), several.iter().find(|(_, k)| *k != several[0].1))
+        {
+            return Err(RoleError::ZoneCount { role, keys, other, zones });
         }
         for &(needed, why) in required {
             if self.sensor_index(needed).is_none() {
@@ -241,6 +265,20 @@ impl RoleMap {
             }
         }
         Ok(())
+    }
+
+    /// The zones a multi-zone mapping reads, by the keys of its zonal roles
+    /// (the first zonal role with most keys: indoor_temperature's, then
+    /// co2's, then occupants'); one zone, or none, for most buildings.
+    pub fn zones(&self) -> Vec<&str> {
+        let mut best: Vec<&str> = Vec::new();
+        for role in [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants] {
+            let keys: Vec<&str> = self.sensor_indices(role).map(|i| self.sensors[i].key.as_str()).collect();
+            if keys.len() > best.len() {
+                best = keys;
+            }
+        }
+        best
     }
 
     /// The wire of a role's first (for most roles, its only) object.
@@ -330,8 +368,9 @@ mod tests {
         assert_eq!(observation.get(Sensor::LightsEnergy), None);
         for (sensors, error) in [
             (
-                vec![wire(Sensor::IndoorTemperature, "A"), wire(Sensor::IndoorTemperature, "B")],
-                "sensor indoor_temperature reads one object, not several (only the energy roles sum over keys)",
+                vec![wire(Sensor::Pmv, "A"), wire(Sensor::Pmv, "B")],
+                "sensor pmv reads one object, not several (the energy roles sum over keys; indoor_temperature, \
+                 occupants and co2 read one per zone)",
             ),
             (
                 vec![wire(Sensor::FanEnergy, "Unit 1"), wire(Sensor::FanEnergy, "UNIT 1")],
@@ -394,6 +433,43 @@ mod tests {
             let map = RoleMap { actuators, sensors: vec![] };
             assert_eq!(map.validate(&[]).unwrap_err().to_string(), error);
         }
+    }
+
+    /// Guards multi-zone mappings: the zonal roles take a key per zone, in
+    /// one order, the first the zone every per-step reader takes.
+    #[test]
+    fn zonal_roles_read_a_key_per_zone_and_agree_on_the_zones() {
+        let wire = |role, key: &str| SensorWire { role, key: key.into(), variable: "V".into() };
+        let zoned = RoleMap {
+            actuators: vec![],
+            sensors: vec![
+                wire(Sensor::IndoorTemperature, "CORE"),
+                wire(Sensor::IndoorTemperature, "EAST"),
+                wire(Sensor::Occupants, "CORE"),
+                wire(Sensor::Occupants, "EAST"),
+                wire(Sensor::Co2, "CORE"),
+            ],
+        };
+        assert_eq!(zoned.validate(&[]), Ok(()));
+        assert_eq!(zoned.zones(), ["CORE", "EAST"]);
+        let observation = crate::Observation::new(&zoned, &[21.0, 25.0, 3.0, 0.0, 600.0]);
+        assert_eq!(observation.get(Sensor::IndoorTemperature), Some(21.0), "the first zone's");
+        assert_eq!(zoned.sensor_column(1), "indoor_temperature[EAST]");
+        let uneven = RoleMap {
+            actuators: vec![],
+            sensors: vec![
+                wire(Sensor::IndoorTemperature, "A"),
+                wire(Sensor::IndoorTemperature, "B"),
+                wire(Sensor::Co2, "A"),
+                wire(Sensor::Co2, "B"),
+                wire(Sensor::Co2, "C"),
+            ],
+        };
+        assert_eq!(
+            uneven.validate(&[]).unwrap_err().to_string(),
+            "sensor co2 names 3 zones where indoor_temperature names 2: the zonal roles name the same zones, in one order"
+        );
+        assert_eq!(RoleMap::default().zones(), Vec::<&str>::new());
     }
 
     #[test]

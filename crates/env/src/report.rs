@@ -49,7 +49,7 @@ fn comfort_json(stats: &ComfortStats) -> serde_json::Value {
 }
 
 pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSummary) -> serde_json::Value {
-    json!({
+    let mut json = json!({
         "model": info.model,
         "weather": info.weather,
         "period": info.period,
@@ -84,7 +84,12 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
             "pin": t.pin_reason,
             "handoff": t.handoff,
         })),
-    })
+    });
+    // Where the mapping reads several zones: each one's tdis and idis.
+    if !summary.zones.is_empty() {
+        json["zones"] = json!(summary.zones);
+    }
+    json
 }
 
 /// The table row as text.
@@ -126,6 +131,17 @@ pub fn table(info: &RunInfo<'_>, summary: &Summary, session: &SessionSummary) ->
              pele {:.4} kW/m2, time_rat {:.1e}\n",
             k.tdis_kh, k.idis_ppmh, k.ener_kwh_m2, k.cost_per_m2, k.emis_kg_m2, k.pele_kw_m2, k.time_rat
         ));
+    }
+    for zone in &summary.zones {
+        let mut line = format!("    zone {:<24}", zone.zone);
+        if let Some(tdis) = zone.tdis_kh {
+            line.push_str(&format!(" tdis {tdis:.2} K h"));
+        }
+        if let Some(idis) = zone.idis_ppmh {
+            line.push_str(&format!(" idis {idis:.0} ppm h"));
+        }
+        text.push_str(&line);
+        text.push('\n');
     }
     text.push_str(&format!("  output in {}\n", info.dir.display()));
     text
@@ -267,6 +283,7 @@ mod tests {
             total_reward: -2.5,
             fallback_steps: 0,
             kpis: None,
+            zones: Vec::new(),
         }
     }
 
