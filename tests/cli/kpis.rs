@@ -96,7 +96,8 @@ fn run_json_has_boptests_kpis_which_steps_csv_gives_back() {
 /// building's 23 flats and office, occupied on their own schedules, each have their `tdis` in
 /// `summary.json`'s `zones`, which each room's own columns of `steps.csv`
 /// give back (its temperature, its occupancy), and the run's `tdis_kh` is
-/// their mean.
+/// their mean; each zone's PMV is counted over its own occupied steps, and
+/// weighted by its floor area.
 #[test]
 fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
     let scratch = tempfile::tempdir().unwrap();
@@ -117,7 +118,7 @@ fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
     let header = reader.headers().unwrap().clone();
     let column = |name: String| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name}"));
     let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
-    let (mut total, mut occupancies) = (0.0, std::collections::BTreeSet::new());
+    let (mut total, mut occupancies, mut weighted) = (0.0, std::collections::BTreeSet::new(), (0.0, 0.0));
     for (zone, name) in zones.iter().zip(&names) {
         let (temperature, occupants) =
             (column(format!("indoor_temperature[{name}]")), column(format!("occupants[{name}]")));
@@ -133,9 +134,28 @@ fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
         }
         let reported = zone["tdis_kh"].as_f64().unwrap();
         assert!((reported - tdis).abs() < 1e-6, "{name}: {reported} against {tdis} from steps.csv");
-        assert!(zone["idis_ppmh"].is_null(), "{name}: the model reads no CO2");
+        assert!(zone["idis_ppmh"].is_null() && zone["co2"].is_null(), "{name}: the model reads no CO2");
         total += tdis;
+        // The zone's PMV over its own occupied steps, outside ±0.5.
+        let pmv = column(format!("pmv[{name} People]"));
+        let occupied: Vec<&csv::StringRecord> = rows.iter().filter(|row| &row[occupants] != "0").collect();
+        let outside = occupied.iter().filter(|row| row[pmv].parse::<f64>().unwrap().abs() > 0.5).count();
+        let rate = outside as f64 / occupied.len() as f64;
+        assert_eq!(zone["pmv"]["occupied_steps"].as_u64(), Some(occupied.len() as u64), "{name}");
+        assert!((zone["pmv"]["violation_rate"].as_f64().unwrap() - rate).abs() < 1e-12, "{name}: {zone}");
+        let area = zone["area_m2"].as_f64().unwrap();
+        weighted.0 += rate * area;
+        weighted.1 += area;
     }
+    let by_area = run["area_weighted"]["pmv_violation_rate"].as_f64().unwrap();
+    assert!((by_area - weighted.0 / weighted.1).abs() < 1e-12, "{by_area} against {}", weighted.0 / weighted.1);
+    let floor = run["kpis"]["ener_kwh_m2"].as_f64().unwrap();
+    let building = run["energy_kwh"].as_f64().unwrap() / floor;
+    assert!(
+        weighted.1 > 0.5 * building && weighted.1 < building,
+        "the zones' {} m² of the {building} m² floor",
+        weighted.1
+    );
     assert!(occupancies.len() > 1, "the zones are occupied at different hours");
     let tdis = run["kpis"]["tdis_kh"].as_f64().unwrap();
     assert!(total > 0.0 && (tdis - total / 24.0).abs() < 1e-6, "{tdis} against the zones' mean {}", total / 24.0);

@@ -12,6 +12,7 @@ use crate::kpi::{KpiSite, KpiStep, Kpis, ZoneKpis, ZoneReading};
 use crate::observation::Observation;
 use crate::policy::{Context, Policy, RuleBased};
 use crate::reward::{kwh, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
+use crate::reward::{outside, Accumulator, AreaWeighted, ComfortStats, ZoneSummary};
 use crate::roles::{Actuator, RoleMap, Sensor};
 
 /// What a building controller needs to know of the building and the run.
@@ -83,17 +84,71 @@ impl<P: Policy> BuildingController<P> {
 
     pub fn summary(&self) -> Summary {
         let steps = self.kpi_steps();
-        let mut zones = ZoneKpis::of(&steps, &self.setup.kpi_site.comfort);
-        let names = self.setup.roles.zones();
-        for (zone, name) in zones.iter_mut().zip(&names) {
-            zone.zone = (*name).to_owned();
+        let kpis = Some(Kpis::of(&steps, &self.setup.kpi_site, self.choosing_s));
+        let zone_kpis = ZoneKpis::of(&steps, &self.setup.kpi_site.comfort);
+        if zone_kpis.len() < 2 {
+            // One zone is the run's KPIs and metrics already.
+            return Summary { fallback_steps: self.fallback_steps, kpis, ..self.metrics.summary() };
         }
+        let names = self.setup.roles.zones();
+        let areas = self.setup.kpi_site.zone_areas_m2.as_ref();
+        let zones: Vec<ZoneSummary> = zone_kpis
+            .into_iter()
+            .enumerate()
+            .map(|(zone, mut kpis)| {
+                kpis.zone = names.get(zone).map(|name| (*name).to_owned()).unwrap_or_default();
+                let (pmv, co2) = self.zone_comfort(zone);
+                ZoneSummary { kpis, area_m2: areas.and_then(|areas| areas.get(zone).copied()), pmv, co2 }
+            })
+            .collect();
         Summary {
             fallback_steps: self.fallback_steps,
-            kpis: Some(Kpis::of(&steps, &self.setup.kpi_site, self.choosing_s)),
-            // One zone is the run's KPIs already.
-            zones: if zones.len() > 1 { zones } else { Vec::new() },
+            kpis,
+            area_weighted: AreaWeighted::of(&zones),
+            zones,
             ..self.metrics.summary()
+        }
+    }
+
+    /// A zone's PMV and CO2 over its own occupied steps, where it reads them.
+    fn zone_comfort(&self, zone: usize) -> (Option<ComfortStats>, Option<ComfortStats>) {
+        let ranges = self.setup.reward.ranges;
+        let (pmv, co2) = (self.in_zone(Sensor::Pmv, zone), self.in_zone(Sensor::Co2, zone));
+        let (mut pmv_stats, mut co2_stats) = (Accumulator::default(), Accumulator::default());
+        for record in &self.records {
+            if !self.occupied_in(record, zone) {
+                continue;
+            }
+            if let Some(i) = pmv {
+                let value = record.outputs[i];
+                pmv_stats.add(value, value.abs() > ranges.pmv);
+            }
+            if let Some(i) = co2 {
+                let value = record.outputs[i];
+                co2_stats.add(value, outside(value, ranges.co2_ppm) > 0.0);
+            }
+        }
+        (pmv.map(|_| pmv_stats.stats()), co2.map(|_| co2_stats.stats()))
+    }
+
+    /// The wire that reads `role` in `zone`: the zone's own, or the only
+    /// one for the first zone.
+    fn in_zone(&self, role: Sensor, zone: usize) -> Option<usize> {
+        let wires: Vec<usize> = self.setup.roles.sensor_indices(role).collect();
+        match wires.len() {
+            1 if zone == 0 => Some(wires[0]),
+            n if n > 1 => wires.get(zone).copied(),
+            _ => None,
+        }
+    }
+
+    /// Whether someone is in `zone` during the step of `record`: its own
+    /// occupant count, or the first zone's where occupancy names one.
+    fn occupied_in(&self, record: &StepRecord, zone: usize) -> bool {
+        let occupants: Vec<usize> = self.setup.roles.sensor_indices(Sensor::Occupants).collect();
+        match occupants.len() {
+            n if n > 1 => record.outputs[occupants[zone]] > 0.0,
+            _ => record.measures.occupied,
         }
     }
 
@@ -107,15 +162,15 @@ impl<P: Policy> BuildingController<P> {
     /// one zone stands for every zone.
     fn kpi_steps(&self) -> Vec<KpiStep> {
         let roles = &self.setup.roles;
-        let wires = |role| roles.sensor_indices(role).collect::<Vec<_>>();
-        let (temperatures, co2, occupants) =
-            (wires(Sensor::IndoorTemperature), wires(Sensor::Co2), wires(Sensor::Occupants));
-        let zones = temperatures.len().max(co2.len()).max(occupants.len()).max(1);
-        let in_zone = |wires: &[usize], zone: usize| match wires.len() {
-            1 if zone == 0 => Some(wires[0]),
-            n if n > 1 => Some(wires[zone]),
-            _ => None,
-        };
+        let zones = [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants, Sensor::Pmv]
+            .map(|role| roles.sensor_indices(role).count())
+            .into_iter()
+            .max()
+            .unwrap_or(0)
+            .max(1);
+        let (temperature, co2): (Vec<_>, Vec<_>) = (0..zones)
+            .map(|zone| (self.in_zone(Sensor::IndoorTemperature, zone), self.in_zone(Sensor::Co2, zone)))
+            .unzip();
         self.records
             .iter()
             .map(|record| KpiStep {
@@ -123,16 +178,9 @@ impl<P: Policy> BuildingController<P> {
                 clock: record.clock,
                 zones: (0..zones)
                     .map(|zone| ZoneReading {
-                        occupied: match occupants.len() {
-                            n if n > 1 => record.outputs[occupants[zone]] > 0.0,
-                            _ => record.measures.occupied,
-                        },
-                        temperature_c: in_zone(&temperatures, zone).map(|i| record.outputs[i]),
-                        co2_ppm: if zone == 0 {
-                            record.measures.co2
-                        } else {
-                            in_zone(&co2, zone).map(|i| record.outputs[i])
-                        },
+                        occupied: self.occupied_in(record, zone),
+                        temperature_c: temperature[zone].map(|i| record.outputs[i]),
+                        co2_ppm: if zone == 0 { record.measures.co2 } else { co2[zone].map(|i| record.outputs[i]) },
                     })
                     .collect(),
                 electricity_kwh: record.measures.energy_kwh(),
@@ -315,6 +363,7 @@ mod tests {
                 comfort: Default::default(),
                 tariff: Default::default(),
                 floor_area_m2: 100.0,
+                zone_areas_m2: None,
             },
         }
     }

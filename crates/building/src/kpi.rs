@@ -190,6 +190,10 @@ pub struct KpiSite {
     pub tariff: Tariff,
     /// The conditioned floor area the per-m² KPIs divide by.
     pub floor_area_m2: f64,
+    /// Each zone's floor area, in the mapping's zone order, where the
+    /// mapping reads several zones and each is a zone of the model with a
+    /// floor: the weights of the area-weighted comfort.
+    pub zone_areas_m2: Option<Vec<f64>>,
 }
 
 /// The comfort bands `tdis` and `idis` measure against, for occupied and
@@ -372,7 +376,7 @@ time_s,datetime,occupied,indoor_temperature,co2,energy_kwh
     }
 
     fn site(tariff: Tariff) -> KpiSite {
-        KpiSite { comfort: ComfortBands::default(), tariff, floor_area_m2: 10.0 }
+        KpiSite { comfort: ComfortBands::default(), tariff, floor_area_m2: 10.0, zone_areas_m2: None }
     }
 
     #[test]

@@ -33,7 +33,9 @@ pub use controller::{measure, BuildingController, BuildingSetup, StepRecord};
 pub use kpi::{ComfortBands, KpiSettingError, KpiSite, KpiStep, Kpis, Tariff, ZoneKpis, ZoneReading};
 pub use observation::{state_items, HourlyTemperature, Observation, StateEncoder, StateError, StateItem};
 pub use policy::{Context, FixedPolicy, InWireOrder, OfficeHours, Policy, RuleBased, RuleBasedSetback};
-pub use reward::{ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary};
+pub use reward::{
+    AreaWeighted, ComfortRanges, ComfortStats, Metrics, RewardConfig, RewardTerms, StepMeasures, Summary, ZoneSummary,
+};
 pub use roles::{Actuator, ActuatorWire, Input, RoleMap, Sensor, SensorWire};
 pub use rules::{
     rules_of_state, AgentRules, DaylightDimming, DaylightReading, HeatingSetback, PrevailingOutdoor, Rules, RulesError,

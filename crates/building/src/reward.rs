@@ -172,7 +172,7 @@ pub struct Metrics {
 }
 
 #[derive(Debug, Clone, Copy, Default)]
-struct Accumulator {
+pub(crate) struct Accumulator {
     n: u64,
     sum: f64,
     sum_sq: f64,
@@ -180,14 +180,14 @@ struct Accumulator {
 }
 
 impl Accumulator {
-    fn add(&mut self, value: f64, violated: bool) {
+    pub(crate) fn add(&mut self, value: f64, violated: bool) {
         self.n += 1;
         self.sum += value;
         self.sum_sq += value * value;
         self.violations += u64::from(violated);
     }
 
-    fn stats(&self) -> ComfortStats {
+    pub(crate) fn stats(&self) -> ComfortStats {
         if self.n == 0 {
             return ComfortStats::default();
         }
@@ -220,9 +220,53 @@ pub struct Summary {
     /// BOPTEST's KPIs, where the run's steps are known (a building
     /// controller's summary; metrics alone do not keep them).
     pub kpis: Option<Kpis>,
-    /// Each zone's `tdis` and `idis`, where the mapping reads several
+    /// Each zone's comfort and discomfort, where the mapping reads several
     /// zones (the KPIs' are their means); empty for one zone.
-    pub zones: Vec<crate::kpi::ZoneKpis>,
+    pub zones: Vec<ZoneSummary>,
+    /// The zones' comfort weighted by their floor areas, where every zone
+    /// has one.
+    pub area_weighted: Option<AreaWeighted>,
+}
+
+/// One zone of a multi-zone run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZoneSummary {
+    pub kpis: crate::kpi::ZoneKpis,
+    pub area_m2: Option<f64>,
+    /// Over the zone's own occupied steps, where the zone's PMV or CO2 is read.
+    pub pmv: Option<ComfortStats>,
+    pub co2: Option<ComfortStats>,
+}
+
+/// The zones' comfort, each zone weighing its floor area: violation
+/// rates, and BOPTEST's discomfort, over the zones that read each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AreaWeighted {
+    pub tdis_kh: Option<f64>,
+    pub pmv_violation_rate: Option<f64>,
+    pub co2_violation_rate: Option<f64>,
+}
+
+impl AreaWeighted {
+    /// `zones` weighted by their areas; None where a zone has no area.
+    pub fn of(zones: &[ZoneSummary]) -> Option<AreaWeighted> {
+        let areas: Vec<f64> = zones.iter().map(|zone| zone.area_m2).collect::<Option<_>>()?;
+        let weighted = |value: &dyn Fn(&ZoneSummary) -> Option<f64>| {
+            let (mut total, mut area) = (0.0, 0.0);
+            for (zone, a) in zones.iter().zip(&areas) {
+                if let Some(v) = value(zone) {
+                    total += v * a;
+                    area += a;
+                }
+            }
+            (area > 0.0).then(|| total / area)
+        };
+        Some(AreaWeighted {
+            tdis_kh: weighted(&|zone| zone.kpis.tdis_kh),
+            pmv_violation_rate: weighted(&|zone| zone.pmv.map(|stats| stats.violation_rate)),
+            co2_violation_rate: weighted(&|zone| zone.co2.map(|stats| stats.violation_rate)),
+        })
+    }
 }
 
 impl Metrics {
@@ -272,6 +316,7 @@ impl Metrics {
             fallback_steps: 0,
             kpis: None,
             zones: Vec::new(),
+            area_weighted: None,
         }
     }
 }
@@ -291,6 +336,25 @@ pub const MEASURED: [(Sensor, &str); 3] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Guards the area weighting of multi-zone comfort: each zone weighs its
+    /// floor, over the zones that read a measure; a zone without an area
+    /// leaves the building without area weights.
+    #[test]
+    fn zones_weigh_their_floor_areas() {
+        let zone = |area_m2, tdis_kh, pmv_rate: Option<f64>| ZoneSummary {
+            kpis: crate::kpi::ZoneKpis { zone: String::new(), tdis_kh, idis_ppmh: None },
+            area_m2,
+            pmv: pmv_rate.map(|violation_rate| ComfortStats { violation_rate, ..ComfortStats::default() }),
+            co2: None,
+        };
+        let weighted =
+            AreaWeighted::of(&[zone(Some(30.0), Some(2.0), Some(0.5)), zone(Some(10.0), Some(6.0), None)]).unwrap();
+        assert_eq!(weighted.tdis_kh, Some((2.0 * 30.0 + 6.0 * 10.0) / 40.0));
+        assert_eq!(weighted.pmv_violation_rate, Some(0.5), "only the zone that reads PMV");
+        assert_eq!(weighted.co2_violation_rate, None);
+        assert_eq!(AreaWeighted::of(&[zone(Some(30.0), Some(2.0), None), zone(None, Some(6.0), None)]), None);
+    }
 
     fn step(occupied: bool, pmv: f64, lux: f64, ppm: f64, hvac_kwh: f64, lights_kwh: f64) -> StepMeasures {
         StepMeasures {

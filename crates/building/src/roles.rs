@@ -78,11 +78,12 @@ impl Sensor {
         matches!(self, Sensor::HeatingCoilEnergy | Sensor::CoolingCoilEnergy | Sensor::FanEnergy | Sensor::LightsEnergy)
     }
 
-    /// The roles a multi-zone mapping reads in each zone, a key per zone in
+    /// The roles a multi-zone mapping reads in each zone (PMV by each
+    /// zone's people object), a key per zone in
     /// the same order: the first key's zone is the one the observation,
     /// reward and rules read; the KPIs read every zone.
     pub fn is_zonal(self) -> bool {
-        matches!(self, Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Co2)
+        matches!(self, Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Pmv | Sensor::Co2)
     }
 
     pub const ALL: [Sensor; 22] = [
@@ -199,7 +200,7 @@ pub enum RoleError {
     SharedRange { role: Actuator },
     #[error(
         "sensor {role} reads one object, not several (the energy roles sum over keys; indoor_temperature, \
-         occupants and co2 read one per zone)"
+         occupants, pmv and co2 read one per zone)"
     )]
     NotSummed { role: Sensor },
     #[error("sensor {role} names {keys} zones where {other} names {zones}: the zonal roles name the same zones, in one order")]
@@ -249,7 +250,7 @@ impl RoleMap {
         }
         // A zonal role read in one zone reads the first; read in several,
         // it reads as many as every other zonal role read in several.
-        let several: Vec<(Sensor, usize)> = [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Co2]
+        let several: Vec<(Sensor, usize)> = [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Pmv, Sensor::Co2]
             .into_iter()
             .map(|role| (role, self.sensor_indices(role).count()))
             .filter(|&(_, keys)| keys > 1)
@@ -368,9 +369,9 @@ mod tests {
         assert_eq!(observation.get(Sensor::LightsEnergy), None);
         for (sensors, error) in [
             (
-                vec![wire(Sensor::Pmv, "A"), wire(Sensor::Pmv, "B")],
-                "sensor pmv reads one object, not several (the energy roles sum over keys; indoor_temperature, \
-                 occupants and co2 read one per zone)",
+                vec![wire(Sensor::IndoorHumidity, "A"), wire(Sensor::IndoorHumidity, "B")],
+                "sensor indoor_humidity reads one object, not several (the energy roles sum over keys; indoor_temperature, \
+                 occupants, pmv and co2 read one per zone)",
             ),
             (
                 vec![wire(Sensor::FanEnergy, "Unit 1"), wire(Sensor::FanEnergy, "UNIT 1")],

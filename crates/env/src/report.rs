@@ -85,9 +85,30 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
             "handoff": t.handoff,
         })),
     });
-    // Where the mapping reads several zones: each one's tdis and idis.
+    // Where the mapping reads several zones: each one's comfort and
+    // discomfort, and their area-weighted means.
     if !summary.zones.is_empty() {
-        json["zones"] = json!(summary.zones);
+        json["zones"] = summary
+            .zones
+            .iter()
+            .map(|zone| {
+                json!({
+                    "zone": zone.kpis.zone,
+                    "area_m2": zone.area_m2,
+                    "tdis_kh": zone.kpis.tdis_kh,
+                    "idis_ppmh": zone.kpis.idis_ppmh,
+                    "pmv": zone.pmv.as_ref().map(comfort_json),
+                    "co2": zone.co2.as_ref().map(comfort_json),
+                })
+            })
+            .collect();
+    }
+    if let Some(weighted) = &summary.area_weighted {
+        json["area_weighted"] = json!({
+            "tdis_kh": weighted.tdis_kh,
+            "pmv_violation_rate": weighted.pmv_violation_rate,
+            "co2_violation_rate": weighted.co2_violation_rate,
+        });
     }
     json
 }
@@ -133,15 +154,26 @@ pub fn table(info: &RunInfo<'_>, summary: &Summary, session: &SessionSummary) ->
         ));
     }
     for zone in &summary.zones {
-        let mut line = format!("    zone {:<24}", zone.zone);
-        if let Some(tdis) = zone.tdis_kh {
+        let mut line = format!("    zone {:<24}", zone.kpis.zone);
+        if let Some(pmv) = &zone.pmv {
+            line.push_str(&format!(" PMV {:>5.2} ({:>5.1} % outside)", pmv.mean, 100.0 * pmv.violation_rate));
+        }
+        if let Some(tdis) = zone.kpis.tdis_kh {
             line.push_str(&format!(" tdis {tdis:.2} K h"));
         }
-        if let Some(idis) = zone.idis_ppmh {
+        if let Some(idis) = zone.kpis.idis_ppmh {
             line.push_str(&format!(" idis {idis:.0} ppm h"));
         }
         text.push_str(&line);
         text.push('\n');
+    }
+    if let Some(weighted) = &summary.area_weighted {
+        let percent = |rate: Option<f64>| rate.map_or_else(|| "–".to_owned(), |r| format!("{:.1} %", 100.0 * r));
+        text.push_str(&format!(
+            "  by floor area PMV outside {}, tdis {}\n",
+            percent(weighted.pmv_violation_rate),
+            weighted.tdis_kh.map_or_else(|| "–".to_owned(), |t| format!("{t:.2} K h"))
+        ));
     }
     text.push_str(&format!("  output in {}\n", info.dir.display()));
     text
@@ -284,6 +316,7 @@ mod tests {
             fallback_steps: 0,
             kpis: None,
             zones: Vec::new(),
+            area_weighted: None,
         }
     }
 

@@ -41,6 +41,37 @@ pub fn floor_area_m2(objects: &[Object]) -> Option<f64> {
     any.then_some(area)
 }
 
+/// The floor area of one zone, m²: its floor surfaces given by their
+/// vertices, times its multiplier (whether or not it is part of the total
+/// floor area). None when the zone has no such surface.
+pub fn zone_floor_area_m2(objects: &[Object], zone: &str) -> Option<f64> {
+    let named = |name: Option<&str>| name.is_some_and(|name| name.eq_ignore_ascii_case(zone));
+    let multiplier = objects
+        .iter()
+        .find(|o| o.is("Zone") && named(o.name()))?
+        .field(6)
+        .and_then(|m| m.parse::<f64>().ok())
+        .unwrap_or(1.0);
+    let mut area = None;
+    for object in objects {
+        let (surface_zone, vertices) = if object.is("BuildingSurface:Detailed")
+            && object.field(1).is_some_and(|kind| kind.eq_ignore_ascii_case("Floor"))
+        {
+            (object.field(3), object.fields.get(11..))
+        } else if object.is("Floor:Detailed") {
+            (object.field(2), object.fields.get(10..))
+        } else {
+            continue;
+        };
+        if !named(surface_zone) {
+            continue;
+        }
+        let Some(points) = vertices.and_then(points) else { continue };
+        area = Some(area.unwrap_or(0.0) + polygon_area(&points) * multiplier);
+    }
+    area
+}
+
 fn points(fields: &[String]) -> Option<Vec<[f64; 3]>> {
     let numbers: Vec<f64> = fields.iter().map(|f| f.trim().parse().ok()).collect::<Option<_>>()?;
     (numbers.len() >= 9 && numbers.len() % 3 == 0).then(|| numbers.chunks(3).map(|c| [c[0], c[1], c[2]]).collect())
@@ -61,6 +92,20 @@ fn polygon_area(points: &[[f64; 3]]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Guards the area weights of multi-zone comfort: each zone's own floors
+    /// times its multiplier; a name that is no zone, or a zone with no floor
+    /// drawn by vertices, has none.
+    #[test]
+    fn a_zones_floor_area_is_its_own_floors_times_its_multiplier() {
+        let idf = "Zone, EAST, 0, 0, 0, 0, 1, 3;\nZone, WEST;\nZone, ROOF;\n\
+                   BuildingSurface:Detailed, E Floor, Floor, F, EAST, , Ground, , NoSun, NoWind, , 4,\n\
+                   0, 0, 0,   0, 5, 0,   4, 5, 0,   4, 0, 0;\n\
+                   Floor:Detailed, W Floor, F, WEST, , Ground, , NoSun, NoWind, , 3,  0, 0, 0,   0, 2, 0,   2, 0, 0;\n";
+        let objects = crate::objects(idf).unwrap();
+        let areas = ["east", "WEST", "ROOF", "Nowhere"].map(|zone| zone_floor_area_m2(&objects, zone));
+        assert_eq!(areas, [Some(60.0), Some(2.0), None, None]);
+    }
 
     #[test]
     fn floor_areas_are_summed_over_floors_and_zone_multipliers() {

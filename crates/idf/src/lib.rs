@@ -18,7 +18,7 @@ use std::fmt::Write as _;
 
 pub use dictionary::{Reporting, ReportingError, VariableDictionary};
 pub use edit::{field_index, idd_fields, with_field, FieldRef};
-pub use geometry::floor_area_m2;
+pub use geometry::{floor_area_m2, zone_floor_area_m2};
 pub use octopus_bcvtb::config::Input;
 pub use parse::{objects, Object, SyntaxError};
 

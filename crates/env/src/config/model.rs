@@ -225,6 +225,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
     let idf = model_input(&base.join(&file.idf))?;
     let kpi_site = KpiSite {
+        zone_areas_m2: zone_areas(&idf, &roles)?,
         comfort: file.comfort.unwrap_or_default(),
         tariff: tariff(file.tariff.as_ref(), base).with_context(|| format!("{}: [tariff]", path.display()))?,
         floor_area_m2: match file.floor_area_m2 {
@@ -287,6 +288,19 @@ fn tariff(entry: Option<&TariffEntry>, base: &Path) -> Result<Tariff> {
             Ok(Tariff::hourly(rows.iter().map(|row| (row.price_per_kwh, row.emission_kg_per_kwh)).collect())?)
         }
     }
+}
+
+/// Each zone's floor area, where the mapping reads several zones and each
+/// names a zone of the model with a floor (else the comfort is not
+/// area-weighted).
+fn zone_areas(idf: &Path, roles: &RoleMap) -> Result<Option<Vec<f64>>> {
+    let zones = roles.zones();
+    if zones.len() < 2 {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(idf).with_context(|| format!("cannot read {}", idf.display()))?;
+    let objects = octopus_idf::objects(&text).with_context(|| format!("cannot read {}", idf.display()))?;
+    Ok(zones.iter().map(|zone| octopus_idf::zone_floor_area_m2(&objects, zone)).collect())
 }
 
 /// The floor area of the IDF's floor surfaces.
