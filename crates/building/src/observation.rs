@@ -191,7 +191,8 @@ impl StateEncoder {
         for &item in items {
             let (low, high) = item.bounds();
             let index = match item {
-                StateItem::Sensor(sensor) if roles.sensor_indices(sensor).nth(1).is_some() => {
+                // A zonal role's item reads the first zone, as the reward does.
+                StateItem::Sensor(sensor) if sensor.is_summed() && roles.sensor_indices(sensor).nth(1).is_some() => {
                     return Err(StateError::Summed(item.name()))
                 }
                 StateItem::Sensor(sensor) => match roles.sensor_index(sensor) {

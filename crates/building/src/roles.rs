@@ -456,6 +456,10 @@ mod tests {
         let observation = crate::Observation::new(&zoned, &[21.0, 25.0, 3.0, 0.0, 600.0]);
         assert_eq!(observation.get(Sensor::IndoorTemperature), Some(21.0), "the first zone's");
         assert_eq!(zoned.sensor_column(1), "indoor_temperature[EAST]");
+        let items = [crate::StateItem::Sensor(Sensor::IndoorTemperature), crate::StateItem::Occupied];
+        let mut state = crate::StateEncoder::new(&zoned, &items, 0).expect("a zonal role is a state item");
+        let clock = chrono::NaiveDate::from_ymd_opt(2017, 1, 9).unwrap().and_hms_opt(9, 0, 0).unwrap();
+        assert_eq!(state.push(&observation, clock), [21.0 / 40.0, 1.0], "the first zone's, normalised");
         let uneven = RoleMap {
             actuators: vec![],
             sensors: vec![
