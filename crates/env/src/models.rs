@@ -12,7 +12,8 @@ pub struct ModelListing {
     pub name: String,
     /// Its description, relative to the checkout.
     pub description: String,
-    /// The IDF it runs, relative to the checkout.
+    /// The model file its description names (an IDF or an epJSON model),
+    /// relative to the checkout.
     pub idf: String,
     /// `Zone` objects in its IDF.
     pub zones: usize,
@@ -64,7 +65,7 @@ fn listing(root: &std::path::Path, name: String, path: &std::path::Path) -> Resu
         gym_id: gym_id(&name),
         name,
         description: path.strip_prefix(root).unwrap_or(path).display().to_string(),
-        idf: model.idf.strip_prefix(root).unwrap_or(&model.idf).display().to_string(),
+        idf: model.input.strip_prefix(root).unwrap_or(&model.input).display().to_string(),
         zones: objects.iter().filter(|object| object.is("Zone")).count(),
         steps_per_hour: match objects.iter().find(|object| object.is("Timestep")).and_then(|object| object.field(0)) {
             Some(field) => {

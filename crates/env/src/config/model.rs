@@ -123,6 +123,9 @@ impl SensorEntries {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Model {
     pub name: String,
+    /// The file the description names (an IDF, or an epJSON model).
+    pub input: PathBuf,
+    /// The IDF that runs: `input`, or the IDF an epJSON `input` converts to.
     pub idf: PathBuf,
     pub roles: RoleMap,
     pub north_axis_deg: Option<f64>,
@@ -223,7 +226,8 @@ pub fn load_model(path: &Path) -> Result<Model> {
     roles.validate(&[]).with_context(|| format!("invalid model description {}", path.display()))?;
     let base = path.parent().unwrap_or(Path::new("."));
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
-    let idf = model_input(&base.join(&file.idf))?;
+    let input = base.join(&file.idf);
+    let idf = model_input(&input)?;
     let kpi_site = KpiSite {
         zone_areas_m2: zone_areas(&idf, &roles)?,
         comfort: file.comfort.unwrap_or_default(),
@@ -244,6 +248,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
     };
     Ok(Model {
         name,
+        input,
         idf,
         roles,
         north_axis_deg: file.window_azimuth_deg,
