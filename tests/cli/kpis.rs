@@ -5,7 +5,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use crate::{last_json, repo};
+use crate::{last_json, repo, run_one_day};
 
 /// A cold day for the office (heating held at 19 °C, the window half open)
 /// on the model description `model`, over the API: its `--json`.
@@ -102,14 +102,7 @@ fn run_json_has_boptests_kpis_which_steps_csv_gives_back() {
 fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
     let scratch = tempfile::tempdir().unwrap();
     let out = scratch.path().join("apartments");
-    let run = last_json(
-        &Command::new(env!("CARGO_BIN_EXE_octopus"))
-            .args(["run", "--model", "doe_midrise_apartment", "--period", "1/9-1/9", "--json", "--transport", "api"])
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("octopus runs"),
-    );
+    let run = last_json(&run_one_day(Path::new("doe_midrise_apartment"), "api", &out));
     let zones = run["zones"].as_array().unwrap_or_else(|| panic!("no zones in {run}"));
     let names: Vec<&str> = zones.iter().map(|zone| zone["zone"].as_str().unwrap()).collect();
     assert_eq!(names.len(), 24);

@@ -21,14 +21,20 @@ pub(crate) fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// `octopus run --json` of `model` over one winter day (9 January) on
-/// `transport`, into `out`.
+/// `octopus run --json` of `model` (a description, or a bundled model's
+/// name) over one winter day (9 January) on `transport`, into `out`.
 pub(crate) fn run_one_day(model: &Path, transport: &str, out: &Path) -> Output {
+    run_one_day_with(model, transport, out, &[])
+}
+
+/// [`run_one_day`] with more of `run`'s arguments (`--set …`).
+pub(crate) fn run_one_day_with(model: &Path, transport: &str, out: &Path, more: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_octopus"))
         .args(["run", "--period", "1/9-1/9", "--json", "--transport", transport, "--model"])
         .arg(model)
         .arg("--out")
         .arg(out)
+        .args(more)
         .output()
         .expect("octopus runs")
 }

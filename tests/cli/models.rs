@@ -1,9 +1,10 @@
 //! The bundled models by name: `octopus models` lists them, `--model NAME`
 //! runs one, and a model description's `weather` is its runs' default.
 
+use std::path::Path;
 use std::process::Command;
 
-use crate::{last_json, repo};
+use crate::{last_json, repo, run_one_day, run_one_day_with};
 
 fn octopus(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_octopus")).args(args).current_dir(repo()).output().expect("octopus runs")
@@ -112,18 +113,7 @@ fn every_bundled_model_runs_a_winter_day_alike_over_both_transports() {
         let name = model["name"].as_str().unwrap();
         let run = |transport: &str| {
             let out = scratch.path().join(format!("{name}-{transport}"));
-            last_json(&octopus(&[
-                "run",
-                "--model",
-                name,
-                "--period",
-                "1/9-1/9",
-                "--transport",
-                transport,
-                "--json",
-                "--out",
-                out.to_str().unwrap(),
-            ]))
+            last_json(&run_one_day(Path::new(name), transport, &out))
         };
         let (bcvtb, api) = (run("bcvtb"), run("api"));
         let per_hour = model["steps_per_hour"].as_u64().unwrap();
@@ -193,20 +183,7 @@ heating_coil_energy = [
         let description = scratch.path().join(format!("{name}.toml"));
         std::fs::write(&description, mapping(schedules)).unwrap();
         let out = scratch.path().join(format!("{name}-{transport}"));
-        let summary = last_json(&octopus(&[
-            "run",
-            "--model",
-            description.to_str().unwrap(),
-            "--set",
-            "heating_setpoint=17.25",
-            "--period",
-            "1/9-1/9",
-            "--transport",
-            transport,
-            "--json",
-            "--out",
-            out.to_str().unwrap(),
-        ]));
+        let summary = last_json(&run_one_day_with(&description, transport, &out, &["--set", "heating_setpoint=17.25"]));
         let steps = std::fs::read_to_string(out.join("steps.csv")).unwrap();
         let mut rows = steps.lines().map(|line| line.split(',').map(str::to_owned).collect::<Vec<_>>());
         let header = rows.next().unwrap();

@@ -9,10 +9,8 @@ use crate::Object;
 /// the model has no such surface (a model drawn with the simple `Floor:*`
 /// objects names its area in its description instead).
 pub fn floor_area_m2(objects: &[Object]) -> Option<f64> {
-    // EnergyPlus 25.2's IDD: `BuildingSurface:Detailed` has its vertices
-    // after field 11 (Number of Vertices), `Floor:Detailed` after field 10;
-    // its Zone Name is field 4 and 3; a Zone's Multiplier is field 7 and
-    // its Part of Total Floor Area field 13.
+    // A Zone's Multiplier is field 7 and its Part of Total Floor Area
+    // field 13 (EnergyPlus 25.2's IDD).
     let multiplier = |zone: Option<&str>| {
         let zone = zone.and_then(|zone| {
             objects.iter().find(|o| o.is("Zone") && o.name().is_some_and(|n| n.eq_ignore_ascii_case(zone)))
@@ -22,23 +20,11 @@ pub fn floor_area_m2(objects: &[Object]) -> Option<f64> {
         }
         zone.and_then(|zone| zone.field(6)).and_then(|m| m.parse::<f64>().ok()).unwrap_or(1.0)
     };
-    let mut area = 0.0;
-    let mut any = false;
-    for object in objects {
-        let (zone, vertices) = if object.is("BuildingSurface:Detailed")
-            && object.field(1).is_some_and(|kind| kind.eq_ignore_ascii_case("Floor"))
-        {
-            (object.field(3), object.fields.get(11..))
-        } else if object.is("Floor:Detailed") {
-            (object.field(2), object.fields.get(10..))
-        } else {
-            continue;
-        };
-        let Some(points) = vertices.and_then(points) else { continue };
-        any = true;
-        area += polygon_area(&points) * multiplier(zone);
+    let mut area = None;
+    for (zone, floor) in floors(objects) {
+        area = Some(area.unwrap_or(0.0) + floor * multiplier(zone));
     }
-    any.then_some(area)
+    area
 }
 
 /// The floor area of one zone, m²: its floor surfaces given by their
@@ -53,23 +39,29 @@ pub fn zone_floor_area_m2(objects: &[Object], zone: &str) -> Option<f64> {
         .and_then(|m| m.parse::<f64>().ok())
         .unwrap_or(1.0);
     let mut area = None;
-    for object in objects {
-        let (surface_zone, vertices) = if object.is("BuildingSurface:Detailed")
+    for (_, floor) in floors(objects).filter(|(surface_zone, _)| named(*surface_zone)) {
+        area = Some(area.unwrap_or(0.0) + floor * multiplier);
+    }
+    area
+}
+
+/// Each floor surface given by its vertices, with its zone's name and its
+/// area. `BuildingSurface:Detailed` has its vertices after field 11 (Number
+/// of Vertices) and its Zone Name at field 4; `Floor:Detailed` after field
+/// 10, at field 3.
+fn floors(objects: &[Object]) -> impl Iterator<Item = (Option<&str>, f64)> {
+    objects.iter().filter_map(|object| {
+        let (zone, vertices) = if object.is("BuildingSurface:Detailed")
             && object.field(1).is_some_and(|kind| kind.eq_ignore_ascii_case("Floor"))
         {
             (object.field(3), object.fields.get(11..))
         } else if object.is("Floor:Detailed") {
             (object.field(2), object.fields.get(10..))
         } else {
-            continue;
+            return None;
         };
-        if !named(surface_zone) {
-            continue;
-        }
-        let Some(points) = vertices.and_then(points) else { continue };
-        area = Some(area.unwrap_or(0.0) + polygon_area(&points) * multiplier);
-    }
-    area
+        Some((zone, polygon_area(&vertices.and_then(points)?)))
+    })
 }
 
 fn points(fields: &[String]) -> Option<Vec<[f64; 3]>> {
