@@ -33,6 +33,10 @@ def test_a_bundled_model_is_chosen_by_name_and_an_unknown_one_is_named_with_thos
         OctopusEnv(model="tset_zone")
 
 
+# The bundled models whose mappings read several zones.
+MULTI_ZONE = {"doe_small_office", "doe_medium_office", "doe_midrise_apartment", "five_zone", "radiant_house"}
+
+
 @pytest.mark.parametrize("model", octopus_gym.bundled_models(), ids=lambda model: model["gym_id"])
 def test_every_bundled_model_is_a_gymnasium_id_that_runs_a_winter_day_of_random_actions(model):
     env = gymnasium.make(model["gym_id"], period=ONE_DAY)
@@ -48,6 +52,13 @@ def test_every_bundled_model_is_a_gymnasium_id_that_runs_a_winter_day_of_random_
         # A day of the model's zone time steps.
         assert steps == info["episode"]["steps"] == 24 * model["steps_per_hour"], info["episode"]
         assert info["episode"]["energy_kwh"] > 0, info["episode"]
+        # A multi-zone mapping's zones, each with its discomfort; the run's
+        # is their mean, as BOPTEST's.
+        zones = info["episode"].get("zones", [])
+        assert (len(zones) > 1) == (model["name"] in MULTI_ZONE), (model["name"], zones)
+        if zones:
+            read = [zone["tdis_kh"] for zone in zones if zone["tdis_kh"] is not None]
+            assert info["episode"]["kpis"]["tdis_kh"] == pytest.approx(sum(read) / len(read), abs=1e-9)
     finally:
         env.close()
 
