@@ -153,3 +153,65 @@ fn a_multi_zone_runs_tdis_is_each_zones_from_its_own_columns_and_their_mean() {
     let tdis = run["kpis"]["tdis_kh"].as_f64().unwrap();
     assert!(total > 0.0 && (tdis - total / 24.0).abs() < 1e-6, "{tdis} against the zones' mean {}", total / 24.0);
 }
+
+/// Guards per-zone illuminance: the radiant house mapped over its seven
+/// daylit rooms; each room's illuminance (its daylight: the house has no
+/// dimming actuator) is counted over its own occupied steps, as its own
+/// `steps.csv` columns give it, and weighted by floor area.
+#[test]
+fn each_daylit_zone_has_its_illuminance_over_its_own_occupied_steps() {
+    let scratch = tempfile::tempdir().unwrap();
+    let house = repo().join("energyplus_models/radiant_house");
+    let rooms = [
+        "FirstFloor:LivingRoom",
+        "FirstFloor:Kitchen",
+        "SecondFloor:BathXBed02",
+        "SecondFloor:BathXBed03",
+        "SecondFloor:Bedroom01",
+        "SecondFloor:Bedroom02",
+        "SecondFloor:Bedroom03",
+    ];
+    let keys = |format: &dyn Fn(&str) -> String| {
+        format!("[{}]", rooms.iter().map(|room| format!("{:?}", format(room))).collect::<Vec<_>>().join(", "))
+    };
+    let description = format!(
+        "idf = {:?}\nweather = \"stockholm\"\n[actuators]\n\
+         heating_setpoint = {{ schedule = \"Living Radiant Heating SP SCHED\", min = 15.0, max = 25.0, initial = 20.0 }}\n\
+         [sensors]\n\
+         indoor_temperature = {{ keys = {}, variable = \"Zone Mean Air Temperature\" }}\n\
+         occupants = {{ keys = {}, variable = \"Zone People Occupant Count\" }}\n\
+         daylight_illuminance = {{ keys = {}, variable = \"Daylighting Reference Point 1 Illuminance\" }}\n\
+         heating_coil_energy = {{ key = \"Boiler\", variable = \"Boiler NaturalGas Energy\" }}\n",
+        house.join("radiant_house.epJSON"),
+        keys(&|room| room.to_owned()),
+        keys(&|room| room.to_owned()),
+        keys(&|room| room.to_owned()),
+    );
+    let model = scratch.path().join("daylit.toml");
+    std::fs::write(&model, description).unwrap();
+    let out = scratch.path().join("daylit");
+    let run = last_json(&run_one_day(&model, "api", &out));
+    let mut reader = csv::Reader::from_path(out.join("steps.csv")).unwrap();
+    let header = reader.headers().unwrap().clone();
+    let column = |name: String| header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{name}"));
+    let rows: Vec<csv::StringRecord> = reader.records().map(Result::unwrap).collect();
+    let zones = run["zones"].as_array().unwrap();
+    let (mut weighted, mut area, mut means) = (0.0, 0.0, std::collections::BTreeSet::new());
+    for (zone, room) in zones.iter().zip(rooms) {
+        let (daylight, occupants) =
+            (column(format!("daylight_illuminance[{room}]")), column(format!("occupants[{room}]")));
+        let occupied: Vec<&csv::StringRecord> = rows.iter().filter(|row| &row[occupants] != "0").collect();
+        let lux: Vec<f64> = occupied.iter().map(|row| row[daylight].parse().unwrap()).collect();
+        let rate = lux.iter().filter(|&&lux| !(500.0..=1000.0).contains(&lux)).count() as f64 / lux.len() as f64;
+        let mean = lux.iter().sum::<f64>() / lux.len() as f64;
+        let stats = &zone["illuminance"];
+        assert!((stats["violation_rate"].as_f64().unwrap() - rate).abs() < 1e-12, "{room}: {stats} against {rate}");
+        assert!((stats["mean"].as_f64().unwrap() - mean).abs() < 1e-9, "{room}: {stats} against {mean}");
+        means.insert((mean * 1e6) as u64);
+        weighted += rate * zone["area_m2"].as_f64().unwrap();
+        area += zone["area_m2"].as_f64().unwrap();
+    }
+    assert!(means.len() > 1, "the rooms' daylight differs");
+    let by_area = run["area_weighted"]["illuminance_violation_rate"].as_f64().unwrap();
+    assert!((by_area - weighted / area).abs() < 1e-12, "{by_area} against {}", weighted / area);
+}

@@ -97,8 +97,8 @@ impl<P: Policy> BuildingController<P> {
             .enumerate()
             .map(|(zone, mut kpis)| {
                 kpis.zone = names.get(zone).map(|name| (*name).to_owned()).unwrap_or_default();
-                let (pmv, co2) = self.zone_comfort(zone);
-                ZoneSummary { kpis, area_m2: areas.and_then(|areas| areas.get(zone).copied()), pmv, co2 }
+                let ZoneComfort { pmv, illuminance, co2 } = self.zone_comfort(zone);
+                ZoneSummary { kpis, area_m2: areas.and_then(|areas| areas.get(zone).copied()), pmv, illuminance, co2 }
             })
             .collect();
         Summary {
@@ -110,25 +110,43 @@ impl<P: Policy> BuildingController<P> {
         }
     }
 
-    /// A zone's PMV and CO2 over its own occupied steps, where it reads them.
-    fn zone_comfort(&self, zone: usize) -> (Option<ComfortStats>, Option<ComfortStats>) {
+    /// A zone's PMV, illuminance and CO2 over its own occupied steps, where
+    /// it reads them. Its illuminance is its own daylight plus the lights'
+    /// share at the building's one dimming level, as the first zone's is.
+    fn zone_comfort(&self, zone: usize) -> ZoneComfort {
         let ranges = self.setup.reward.ranges;
-        let (pmv, co2) = (self.in_zone(Sensor::Pmv, zone), self.in_zone(Sensor::Co2, zone));
-        let (mut pmv_stats, mut co2_stats) = (Accumulator::default(), Accumulator::default());
+        let roles = &self.setup.roles;
+        let (pmv, daylight, co2) = (
+            self.in_zone(Sensor::Pmv, zone),
+            self.in_zone(Sensor::DaylightIlluminance, zone),
+            self.in_zone(Sensor::Co2, zone),
+        );
+        let (dimming_input, dimming_sensor) =
+            (roles.actuator_index(Actuator::Dimming), roles.sensor_index(Sensor::Dimming));
+        let mut stats = [Accumulator::default(); 3];
         for record in &self.records {
             if !self.occupied_in(record, zone) {
                 continue;
             }
             if let Some(i) = pmv {
                 let value = record.outputs[i];
-                pmv_stats.add(value, value.abs() > ranges.pmv);
+                stats[0].add(value, value.abs() > ranges.pmv);
+            }
+            if let Some(i) = daylight {
+                let dimming = dimming_input
+                    .map(|input| record.applied[input])
+                    .or_else(|| dimming_sensor.map(|sensor| record.outputs[sensor]))
+                    .unwrap_or(0.0);
+                let lux = record.outputs[i] + dimming * self.setup.design_illuminance_lux;
+                stats[1].add(lux, outside(lux, ranges.illuminance_lux) > 0.0);
             }
             if let Some(i) = co2 {
                 let value = record.outputs[i];
-                co2_stats.add(value, outside(value, ranges.co2_ppm) > 0.0);
+                stats[2].add(value, outside(value, ranges.co2_ppm) > 0.0);
             }
         }
-        (pmv.map(|_| pmv_stats.stats()), co2.map(|_| co2_stats.stats()))
+        let read = |wire: Option<usize>, stats: &Accumulator| wire.map(|_| stats.stats());
+        ZoneComfort { pmv: read(pmv, &stats[0]), illuminance: read(daylight, &stats[1]), co2: read(co2, &stats[2]) }
     }
 
     /// The wire that reads `role` in `zone`: the zone's own, or the only
@@ -162,12 +180,13 @@ impl<P: Policy> BuildingController<P> {
     /// one zone stands for every zone.
     fn kpi_steps(&self) -> Vec<KpiStep> {
         let roles = &self.setup.roles;
-        let zones = [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants, Sensor::Pmv]
-            .map(|role| roles.sensor_indices(role).count())
-            .into_iter()
-            .max()
-            .unwrap_or(0)
-            .max(1);
+        let zones =
+            [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants, Sensor::Pmv, Sensor::DaylightIlluminance]
+                .map(|role| roles.sensor_indices(role).count())
+                .into_iter()
+                .max()
+                .unwrap_or(0)
+                .max(1);
         let (temperature, co2): (Vec<_>, Vec<_>) = (0..zones)
             .map(|zone| (self.in_zone(Sensor::IndoorTemperature, zone), self.in_zone(Sensor::Co2, zone)))
             .unzip();
@@ -208,6 +227,13 @@ fn panic_message(panic: &(dyn std::any::Any + Send)) -> &str {
         .copied()
         .or_else(|| panic.downcast_ref::<String>().map(String::as_str))
         .unwrap_or("no message")
+}
+
+/// One zone's comfort statistics, where it reads each measure.
+struct ZoneComfort {
+    pmv: Option<ComfortStats>,
+    illuminance: Option<ComfortStats>,
+    co2: Option<ComfortStats>,
 }
 
 /// What the step that ended in `observation` measured, with the inputs that

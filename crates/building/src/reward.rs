@@ -233,8 +233,10 @@ pub struct Summary {
 pub struct ZoneSummary {
     pub kpis: crate::kpi::ZoneKpis,
     pub area_m2: Option<f64>,
-    /// Over the zone's own occupied steps, where the zone's PMV or CO2 is read.
+    /// Over the zone's own occupied steps, where the zone's PMV, daylight or
+    /// CO2 is read.
     pub pmv: Option<ComfortStats>,
+    pub illuminance: Option<ComfortStats>,
     pub co2: Option<ComfortStats>,
 }
 
@@ -244,6 +246,7 @@ pub struct ZoneSummary {
 pub struct AreaWeighted {
     pub tdis_kh: Option<f64>,
     pub pmv_violation_rate: Option<f64>,
+    pub illuminance_violation_rate: Option<f64>,
     pub co2_violation_rate: Option<f64>,
 }
 
@@ -264,6 +267,7 @@ impl AreaWeighted {
         Some(AreaWeighted {
             tdis_kh: weighted(&|zone| zone.kpis.tdis_kh),
             pmv_violation_rate: weighted(&|zone| zone.pmv.map(|stats| stats.violation_rate)),
+            illuminance_violation_rate: weighted(&|zone| zone.illuminance.map(|stats| stats.violation_rate)),
             co2_violation_rate: weighted(&|zone| zone.co2.map(|stats| stats.violation_rate)),
         })
     }
@@ -346,13 +350,14 @@ mod tests {
             kpis: crate::kpi::ZoneKpis { zone: String::new(), tdis_kh, idis_ppmh: None },
             area_m2,
             pmv: pmv_rate.map(|violation_rate| ComfortStats { violation_rate, ..ComfortStats::default() }),
+            illuminance: None,
             co2: None,
         };
         let weighted =
             AreaWeighted::of(&[zone(Some(30.0), Some(2.0), Some(0.5)), zone(Some(10.0), Some(6.0), None)]).unwrap();
         assert_eq!(weighted.tdis_kh, Some((2.0 * 30.0 + 6.0 * 10.0) / 40.0));
         assert_eq!(weighted.pmv_violation_rate, Some(0.5), "only the zone that reads PMV");
-        assert_eq!(weighted.co2_violation_rate, None);
+        assert_eq!((weighted.illuminance_violation_rate, weighted.co2_violation_rate), (None, None));
         assert_eq!(AreaWeighted::of(&[zone(Some(30.0), Some(2.0), None), zone(None, Some(6.0), None)]), None);
     }
 

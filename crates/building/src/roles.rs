@@ -79,11 +79,15 @@ impl Sensor {
     }
 
     /// The roles a multi-zone mapping reads in each zone (PMV by each
-    /// zone's people object), a key per zone in
+    /// zone's people object, daylight by its daylighting control), a key
+    /// per zone in
     /// the same order: the first key's zone is the one the observation,
     /// reward and rules read; the KPIs read every zone.
     pub fn is_zonal(self) -> bool {
-        matches!(self, Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Pmv | Sensor::Co2)
+        matches!(
+            self,
+            Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Pmv | Sensor::DaylightIlluminance | Sensor::Co2
+        )
     }
 
     pub const ALL: [Sensor; 22] = [
@@ -200,7 +204,7 @@ pub enum RoleError {
     SharedRange { role: Actuator },
     #[error(
         "sensor {role} reads one object, not several (the energy roles sum over keys; indoor_temperature, \
-         occupants, pmv and co2 read one per zone)"
+         occupants, pmv, daylight_illuminance and co2 read one per zone)"
     )]
     NotSummed { role: Sensor },
     #[error("sensor {role} names {keys} zones where {other} names {zones}: the zonal roles name the same zones, in one order")]
@@ -250,11 +254,12 @@ impl RoleMap {
         }
         // A zonal role read in one zone reads the first; read in several,
         // it reads as many as every other zonal role read in several.
-        let several: Vec<(Sensor, usize)> = [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Pmv, Sensor::Co2]
-            .into_iter()
-            .map(|role| (role, self.sensor_indices(role).count()))
-            .filter(|&(_, keys)| keys > 1)
-            .collect();
+        let several: Vec<(Sensor, usize)> =
+            [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Pmv, Sensor::DaylightIlluminance, Sensor::Co2]
+                .into_iter()
+                .map(|role| (role, self.sensor_indices(role).count()))
+                .filter(|&(_, keys)| keys > 1)
+                .collect();
         if let (Some(&(other, zones)), Some(&(role, keys))) =
             (several.first(), several.iter().find(|(_, k)| *k != several[0].1))
         {
@@ -371,7 +376,7 @@ mod tests {
             (
                 vec![wire(Sensor::IndoorHumidity, "A"), wire(Sensor::IndoorHumidity, "B")],
                 "sensor indoor_humidity reads one object, not several (the energy roles sum over keys; indoor_temperature, \
-                 occupants, pmv and co2 read one per zone)",
+                 occupants, pmv, daylight_illuminance and co2 read one per zone)",
             ),
             (
                 vec![wire(Sensor::FanEnergy, "Unit 1"), wire(Sensor::FanEnergy, "UNIT 1")],

@@ -98,6 +98,7 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
                     "tdis_kh": zone.kpis.tdis_kh,
                     "idis_ppmh": zone.kpis.idis_ppmh,
                     "pmv": zone.pmv.as_ref().map(comfort_json),
+                    "illuminance": zone.illuminance.as_ref().map(comfort_json),
                     "co2": zone.co2.as_ref().map(comfort_json),
                 })
             })
@@ -107,6 +108,7 @@ pub fn summary_json(info: &RunInfo<'_>, summary: &Summary, session: &SessionSumm
         json["area_weighted"] = json!({
             "tdis_kh": weighted.tdis_kh,
             "pmv_violation_rate": weighted.pmv_violation_rate,
+            "illuminance_violation_rate": weighted.illuminance_violation_rate,
             "co2_violation_rate": weighted.co2_violation_rate,
         });
     }
