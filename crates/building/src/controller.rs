@@ -123,9 +123,10 @@ impl<P: Policy> BuildingController<P> {
         );
         let (dimming_input, dimming_sensor) =
             (roles.actuator_index(Actuator::Dimming), roles.sensor_index(Sensor::Dimming));
+        let occupants: Vec<usize> = roles.sensor_indices(Sensor::Occupants).collect();
         let mut stats = [Accumulator::default(); 3];
         for record in &self.records {
-            if !self.occupied_in(record, zone) {
+            if !Self::occupied_in(&occupants, record, zone) {
                 continue;
             }
             if let Some(i) = pmv {
@@ -161,9 +162,9 @@ impl<P: Policy> BuildingController<P> {
     }
 
     /// Whether someone is in `zone` during the step of `record`: its own
-    /// occupant count, or the first zone's where occupancy names one.
-    fn occupied_in(&self, record: &StepRecord, zone: usize) -> bool {
-        let occupants: Vec<usize> = self.setup.roles.sensor_indices(Sensor::Occupants).collect();
+    /// occupant count (`occupants`, the occupancy wires), or the first
+    /// zone's where occupancy names one.
+    fn occupied_in(occupants: &[usize], record: &StepRecord, zone: usize) -> bool {
         match occupants.len() {
             n if n > 1 => record.outputs[occupants[zone]] > 0.0,
             _ => record.measures.occupied,
@@ -187,6 +188,7 @@ impl<P: Policy> BuildingController<P> {
                 .max()
                 .unwrap_or(0)
                 .max(1);
+        let occupants: Vec<usize> = roles.sensor_indices(Sensor::Occupants).collect();
         let (temperature, co2): (Vec<_>, Vec<_>) = (0..zones)
             .map(|zone| (self.in_zone(Sensor::IndoorTemperature, zone), self.in_zone(Sensor::Co2, zone)))
             .unzip();
@@ -197,7 +199,7 @@ impl<P: Policy> BuildingController<P> {
                 clock: record.clock,
                 zones: (0..zones)
                     .map(|zone| ZoneReading {
-                        occupied: self.occupied_in(record, zone),
+                        occupied: Self::occupied_in(&occupants, record, zone),
                         temperature_c: temperature[zone].map(|i| record.outputs[i]),
                         co2_ppm: if zone == 0 { record.measures.co2 } else { co2[zone].map(|i| record.outputs[i]) },
                     })
