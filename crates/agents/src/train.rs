@@ -199,15 +199,19 @@ pub async fn train(request: TrainRequest) -> Result<Trained> {
         EventWriter::create(&out, done).with_context(|| format!("cannot write an event file in {}", out.display()))?;
     tracing::info!(agent = kind.name(), hyperparameters = ?agent.hp, state = encoder.len(), branches = ?space.sizes(), "agent");
     eprintln!("octopus train: {} with {:?}", kind.name(), agent.hp);
+    // The window's range is said only for a building that has a window.
+    let window = if model.roles.has(octopus_building::Actuator::WindowOpening) {
+        format!(", window opening {}–{}", training.window_range[0], training.window_range[1])
+    } else {
+        String::new()
+    };
     eprintln!(
-        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions), window opening {}–{}{}",
+        "octopus train: state [{}] × {} steps = {} values, branches {:?} ({} joint actions){window}{}",
         state_names.join(", "),
         training.history + 1,
         encoder.len(),
         space.sizes(),
         space.joint_size(),
-        training.window_range[0],
-        training.window_range[1],
         if training.rules.lights_shutoff() { ", lights off outside office hours" } else { "" }
     );
     if let Some(lockout) = training.rules.window() {
