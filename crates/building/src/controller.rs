@@ -181,13 +181,7 @@ impl<P: Policy> BuildingController<P> {
     /// one zone stands for every zone.
     fn kpi_steps(&self) -> Vec<KpiStep> {
         let roles = &self.setup.roles;
-        let zones =
-            [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants, Sensor::Pmv, Sensor::DaylightIlluminance]
-                .map(|role| roles.sensor_indices(role).count())
-                .into_iter()
-                .max()
-                .unwrap_or(0)
-                .max(1);
+        let zones = roles.zones().len().max(1);
         let occupants: Vec<usize> = roles.sensor_indices(Sensor::Occupants).collect();
         let (temperature, co2): (Vec<_>, Vec<_>) = (0..zones)
             .map(|zone| (self.in_zone(Sensor::IndoorTemperature, zone), self.in_zone(Sensor::Co2, zone)))

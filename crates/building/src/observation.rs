@@ -163,8 +163,6 @@ pub enum StateError {
     Unknown(String),
     #[error("state item {0} needs the {1} sensor, which the building does not map")]
     NeedsSensor(&'static str, Sensor),
-    #[error("state item {0} is a sum over several objects, which the state does not take")]
-    Summed(&'static str),
 }
 
 fn known_items() -> String {
@@ -191,10 +189,8 @@ impl StateEncoder {
         for &item in items {
             let (low, high) = item.bounds();
             let index = match item {
-                // A zonal role's item reads the first zone, as the reward does.
-                StateItem::Sensor(sensor) if sensor.is_summed() && roles.sensor_indices(sensor).nth(1).is_some() => {
-                    return Err(StateError::Summed(item.name()))
-                }
+                // A zonal role's item reads the first zone, as the reward
+                // does. (No state item is an energy role, summed.)
                 StateItem::Sensor(sensor) => match roles.sensor_index(sensor) {
                     Some(index) => Some(index),
                     None if Sensor::STATE.contains(&sensor) => continue,

@@ -84,11 +84,13 @@ impl Sensor {
     /// the same order: the first key's zone is the one the observation,
     /// reward and rules read; the KPIs read every zone.
     pub fn is_zonal(self) -> bool {
-        matches!(
-            self,
-            Sensor::IndoorTemperature | Sensor::Occupants | Sensor::Pmv | Sensor::DaylightIlluminance | Sensor::Co2
-        )
+        Sensor::ZONAL.contains(&self)
     }
+
+    /// The zonal roles, in the order their keys name a mapping's zones
+    /// (zone names first, then the people and daylighting objects').
+    pub const ZONAL: [Sensor; 5] =
+        [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants, Sensor::Pmv, Sensor::DaylightIlluminance];
 
     pub const ALL: [Sensor; 22] = [
         Sensor::OutdoorTemperature,
@@ -232,7 +234,8 @@ impl RoleMap {
             if (first.min, first.max, first.initial) != (wire.min, wire.max, wire.initial) {
                 return Err(RoleError::SharedRange { role: wire.role });
             }
-            if index > 0 && self.actuators[index - 1].role != wire.role && !std::ptr::eq(first, wire) {
+            if index > 0 && self.actuators[index - 1].role != wire.role && self.actuator_index(wire.role) != Some(index)
+            {
                 return Err(RoleError::Duplicate(wire.role.name().into()));
             }
             if !(wire.min.is_finite() && wire.max.is_finite() && wire.min <= wire.max) {
@@ -254,12 +257,11 @@ impl RoleMap {
         }
         // A zonal role read in one zone reads the first; read in several,
         // it reads as many as every other zonal role read in several.
-        let several: Vec<(Sensor, usize)> =
-            [Sensor::IndoorTemperature, Sensor::Occupants, Sensor::Pmv, Sensor::DaylightIlluminance, Sensor::Co2]
-                .into_iter()
-                .map(|role| (role, self.sensor_indices(role).count()))
-                .filter(|&(_, keys)| keys > 1)
-                .collect();
+        let several: Vec<(Sensor, usize)> = Sensor::ZONAL
+            .into_iter()
+            .map(|role| (role, self.sensor_indices(role).count()))
+            .filter(|&(_, keys)| keys > 1)
+            .collect();
         if let (Some(&(other, zones)), Some(&(role, keys))) =
             (several.first(), several.iter().find(|(_, k)| *k != several[0].1))
         {
@@ -274,11 +276,11 @@ impl RoleMap {
     }
 
     /// The zones a multi-zone mapping reads, by the keys of its zonal roles
-    /// (the first zonal role with most keys: indoor_temperature's, then
-    /// co2's, then occupants'); one zone, or none, for most buildings.
+    /// (the first of [`Sensor::ZONAL`] with most keys); one zone, or none,
+    /// for most buildings.
     pub fn zones(&self) -> Vec<&str> {
         let mut best: Vec<&str> = Vec::new();
-        for role in [Sensor::IndoorTemperature, Sensor::Co2, Sensor::Occupants] {
+        for role in Sensor::ZONAL {
             let keys: Vec<&str> = self.sensor_indices(role).map(|i| self.sensors[i].key.as_str()).collect();
             if keys.len() > best.len() {
                 best = keys;

@@ -179,17 +179,27 @@ pub fn transport(
         })?;
         let csv = setup_csv(energyplus).context("no SetupOutputVariables.csv beside EnergyPlus")?;
         let dictionary = variable_dictionary(&csv)?;
-        let idf =
-            std::fs::read_to_string(&model.idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
-        let objects = octopus_idf::objects(&idf).with_context(|| format!("cannot read {}", model.idf.display()))?;
-        let reporting = model
-            .roles
-            .sensors
-            .iter()
-            .map(|sensor| {
-                dictionary.reporting_of(&sensor.variable, &sensor.key, &objects).with_context(|| sensor.role.name())
-            })
-            .collect::<Result<Vec<_>>>()?;
+        // A name the dictionary alone cannot decide is decided by its key's
+        // class, for which the IDF is read, once, and only then.
+        let mut objects = None;
+        let mut reporting = Vec::with_capacity(model.roles.sensors.len());
+        for sensor in &model.roles.sensors {
+            let kind = match dictionary.reporting(&sensor.variable) {
+                Err(octopus_idf::ReportingError::Ambiguous(_)) => {
+                    if objects.is_none() {
+                        let text = std::fs::read_to_string(&model.idf)
+                            .with_context(|| format!("cannot read {}", model.idf.display()))?;
+                        objects = Some(
+                            octopus_idf::objects(&text)
+                                .with_context(|| format!("cannot read {}", model.idf.display()))?,
+                        );
+                    }
+                    dictionary.reporting_of(&sensor.variable, &sensor.key, objects.as_deref().unwrap_or_default())
+                }
+                decided => decided,
+            };
+            reporting.push(kind.with_context(|| sensor.role.name())?);
+        }
         Ok(Transport::Api { worker, library: path, reporting })
     };
     match (choice, api()) {

@@ -228,8 +228,16 @@ pub fn load_model(path: &Path) -> Result<Model> {
     let name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "model".into());
     let input = base.join(&file.idf);
     let idf = model_input(&input)?;
+    // The IDF is read for its floor areas only where the description does
+    // not give the building's, or the mapping reads several zones.
+    let objects = if file.floor_area_m2.is_none() || roles.zones().len() > 1 {
+        let text = std::fs::read_to_string(&idf).with_context(|| format!("cannot read {}", idf.display()))?;
+        octopus_idf::objects(&text).with_context(|| format!("cannot read {}", idf.display()))?
+    } else {
+        Vec::new()
+    };
     let kpi_site = KpiSite {
-        zone_areas_m2: zone_areas(&idf, &roles)?,
+        zone_areas_m2: zone_areas(&objects, &roles),
         comfort: file.comfort.unwrap_or_default(),
         tariff: tariff(file.tariff.as_ref(), base).with_context(|| format!("{}: [tariff]", path.display()))?,
         floor_area_m2: match file.floor_area_m2 {
@@ -241,8 +249,13 @@ pub fn load_model(path: &Path) -> Result<Model> {
                 );
                 area
             }
-            None => idf_floor_area(&idf).with_context(|| {
-                format!("{}: no floor area for the KPIs (give floor_area_m2 in m²)", path.display())
+            None => octopus_idf::floor_area_m2(&objects).filter(|area| *area > 0.0).with_context(|| {
+                format!(
+                    "{}: no floor area for the KPIs (give floor_area_m2 in m²): {} has no floor surface given by its \
+                     vertices",
+                    path.display(),
+                    idf.display()
+                )
             })?,
         },
     };
@@ -296,25 +309,14 @@ fn tariff(entry: Option<&TariffEntry>, base: &Path) -> Result<Tariff> {
 }
 
 /// Each zone's floor area, where the mapping reads several zones and each
-/// names a zone of the model with a floor (else the comfort is not
-/// area-weighted).
-fn zone_areas(idf: &Path, roles: &RoleMap) -> Result<Option<Vec<f64>>> {
+/// names a zone of the model (`objects`) with a floor (else the comfort is
+/// not area-weighted).
+fn zone_areas(objects: &[octopus_idf::Object], roles: &RoleMap) -> Option<Vec<f64>> {
     let zones = roles.zones();
     if zones.len() < 2 {
-        return Ok(None);
+        return None;
     }
-    let text = std::fs::read_to_string(idf).with_context(|| format!("cannot read {}", idf.display()))?;
-    let objects = octopus_idf::objects(&text).with_context(|| format!("cannot read {}", idf.display()))?;
-    Ok(zones.iter().map(|zone| octopus_idf::zone_floor_area_m2(&objects, zone)).collect())
-}
-
-/// The floor area of the IDF's floor surfaces.
-fn idf_floor_area(idf: &Path) -> Result<f64> {
-    let text = std::fs::read_to_string(idf).with_context(|| format!("cannot read {}", idf.display()))?;
-    let objects = octopus_idf::objects(&text).with_context(|| format!("cannot read {}", idf.display()))?;
-    octopus_idf::floor_area_m2(&objects)
-        .filter(|area| *area > 0.0)
-        .with_context(|| format!("{} has no floor surface given by its vertices", idf.display()))
+    zones.iter().map(|zone| octopus_idf::zone_floor_area_m2(objects, zone)).collect()
 }
 
 /// The IDF a model description's `idf` names: that file, or for an epJSON
